@@ -1,0 +1,317 @@
+//! The logical device: queues, allocator, pipeline cache, debug names and labels.
+use crate::{
+    choose_physical_device, plan_queues, Error, Instance, InstanceDesc, PhysicalDeviceInfo, QueueFamilyDesc,
+    Result,
+};
+use ash::vk;
+use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+use std::mem::ManuallyDrop;
+use std::sync::{Arc, Mutex, MutexGuard};
+
+/// How to create a [`Device`].
+#[derive(Clone, Debug, Default)]
+pub struct DeviceDesc {
+    /// The instance to create it from.
+    pub instance: InstanceDesc,
+    /// Device name substring to pick; default: `BRUME_DEVICE` from the environment.
+    pub device_name: Option<String>,
+}
+
+impl DeviceDesc {
+    /// Validation and synchronization validation on: what every GPU test uses.
+    pub fn validated() -> Self {
+        DeviceDesc { instance: InstanceDesc::validated(), device_name: None }
+    }
+}
+
+/// A queue and its family.
+#[derive(Clone, Copy, Debug)]
+pub struct Queue {
+    /// The raw queue.
+    pub raw: vk::Queue,
+    /// Its family index.
+    pub family: u32,
+    /// Nanoseconds per timestamp tick, and how many bits are valid (0: none).
+    pub timestamp_bits: u32,
+}
+
+/// The logical device and what hangs off it. Everything created from it holds an
+/// `Arc<Device>`, so it is destroyed last.
+pub struct Device {
+    pub(crate) instance: Arc<Instance>,
+    pub(crate) physical: vk::PhysicalDevice,
+    pub(crate) raw: ash::Device,
+    graphics: Queue,
+    compute: Queue,
+    allocator: ManuallyDrop<Mutex<Allocator>>,
+    debug_utils: Option<ash::ext::debug_utils::Device>,
+    pipeline_cache: vk::PipelineCache,
+    name: String,
+    properties: vk::PhysicalDeviceProperties,
+    command_pool: Mutex<vk::CommandPool>,
+}
+
+impl Device {
+    /// Creates instance and device as `desc` says.
+    pub fn new(desc: &DeviceDesc) -> Result<Arc<Device>> {
+        let instance = Instance::new(&desc.instance)?;
+        Self::from_instance(instance, desc.device_name.clone().or_else(|| std::env::var("BRUME_DEVICE").ok()))
+    }
+
+    /// A device with validation and synchronization validation on, for tests.
+    pub fn new_validated() -> Result<Arc<Device>> {
+        Self::new(&DeviceDesc::validated())
+    }
+
+    /// Creates the device on an existing instance.
+    pub fn from_instance(instance: Arc<Instance>, wanted: Option<String>) -> Result<Arc<Device>> {
+        let inst = &instance.raw;
+        // SAFETY: queries on a valid instance.
+        let physicals = unsafe { inst.enumerate_physical_devices() }?;
+        let infos: Vec<PhysicalDeviceInfo> = physicals
+            .iter()
+            .map(|&p| {
+                // SAFETY: p comes from enumerate_physical_devices.
+                let props = unsafe { inst.get_physical_device_properties(p) };
+                PhysicalDeviceInfo {
+                    name: props
+                        .device_name_as_c_str()
+                        .map(|s| s.to_string_lossy().into_owned())
+                        .unwrap_or_default(),
+                    kind: props.device_type.into(),
+                    api_version: props.api_version,
+                }
+            })
+            .collect();
+        let index = choose_physical_device(&infos, wanted.as_deref())?;
+        let physical = physicals[index];
+        // SAFETY: valid physical device.
+        let properties = unsafe { inst.get_physical_device_properties(physical) };
+        // SAFETY: as above.
+        let families = unsafe { inst.get_physical_device_queue_family_properties(physical) };
+        let table: Vec<QueueFamilyDesc> = families
+            .iter()
+            .map(|f| QueueFamilyDesc {
+                flags: f.queue_flags,
+                count: f.queue_count,
+                timestamp_bits: f.timestamp_valid_bits,
+            })
+            .collect();
+        let plan = plan_queues(&table).ok_or_else(|| {
+            Error::NoDevice(format!("{} has no graphics+compute queue family", infos[index].name))
+        })?;
+        let priorities = [1.0f32];
+        let mut queue_infos = vec![vk::DeviceQueueCreateInfo::default()
+            .queue_family_index(plan.graphics.0)
+            .queue_priorities(&priorities)];
+        if plan.has_async_compute() {
+            queue_infos.push(
+                vk::DeviceQueueCreateInfo::default()
+                    .queue_family_index(plan.compute.0)
+                    .queue_priorities(&priorities),
+            );
+        }
+        let mut f12 =
+            vk::PhysicalDeviceVulkan12Features::default().timeline_semaphore(true).host_query_reset(true);
+        let mut f13 =
+            vk::PhysicalDeviceVulkan13Features::default().synchronization2(true).dynamic_rendering(true);
+        let features = vk::PhysicalDeviceFeatures::default().shader_storage_image_write_without_format(true);
+        let info = vk::DeviceCreateInfo::default()
+            .queue_create_infos(&queue_infos)
+            .enabled_features(&features)
+            .push_next(&mut f12)
+            .push_next(&mut f13);
+        // SAFETY: valid physical device and create-info.
+        let raw = unsafe { inst.create_device(physical, &info, None) }?;
+        let queue = |(family, _): (u32, u32)| Queue {
+            // SAFETY: the family was requested with one queue.
+            raw: unsafe { raw.get_device_queue(family, 0) },
+            family,
+            timestamp_bits: table[family as usize].timestamp_bits,
+        };
+        let graphics = queue(plan.graphics);
+        let compute = queue(plan.compute);
+        let allocator = Allocator::new(&AllocatorCreateDesc {
+            instance: inst.clone(),
+            device: raw.clone(),
+            physical_device: physical,
+            debug_settings: Default::default(),
+            buffer_device_address: false,
+            allocation_sizes: Default::default(),
+        });
+        let allocator = match allocator {
+            Ok(a) => a,
+            Err(e) => {
+                // SAFETY: nothing was created from the device yet.
+                unsafe { raw.destroy_device(None) };
+                return Err(e.into());
+            }
+        };
+        let debug_utils = instance.debug_utils.then(|| ash::ext::debug_utils::Device::new(inst, &raw));
+        // SAFETY: valid device.
+        let pipeline_cache =
+            unsafe { raw.create_pipeline_cache(&vk::PipelineCacheCreateInfo::default(), None) }?;
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(graphics.family)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        // SAFETY: valid device.
+        let command_pool = unsafe { raw.create_command_pool(&pool_info, None) }?;
+        Ok(Arc::new(Device {
+            name: infos[index].name.clone(),
+            instance,
+            physical,
+            raw,
+            graphics,
+            compute,
+            allocator: ManuallyDrop::new(Mutex::new(allocator)),
+            debug_utils,
+            pipeline_cache,
+            properties,
+            command_pool: Mutex::new(command_pool),
+        }))
+    }
+
+    /// The raw ash device, for hosts.
+    pub fn raw(&self) -> &ash::Device {
+        &self.raw
+    }
+
+    /// The instance.
+    pub fn instance(&self) -> &Arc<Instance> {
+        &self.instance
+    }
+
+    /// The physical device.
+    pub fn physical(&self) -> vk::PhysicalDevice {
+        self.physical
+    }
+
+    /// The device's name, e.g. `llvmpipe (LLVM 15.0.6, 256 bits)`.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Nanoseconds per timestamp tick.
+    pub fn timestamp_period_ns(&self) -> f32 {
+        self.properties.limits.timestamp_period
+    }
+
+    /// The device limits.
+    pub fn limits(&self) -> &vk::PhysicalDeviceLimits {
+        &self.properties.limits
+    }
+
+    /// The graphics (+compute) queue.
+    pub fn graphics_queue(&self) -> Queue {
+        self.graphics
+    }
+
+    /// The async-compute queue; the graphics queue when the device has no compute-only family.
+    pub fn compute_queue(&self) -> Queue {
+        self.compute
+    }
+
+    /// Whether [`Device::compute_queue`] is a queue of its own.
+    pub fn has_async_compute(&self) -> bool {
+        self.compute.raw != self.graphics.raw
+    }
+
+    /// The pipeline cache every pipeline is created through.
+    pub fn pipeline_cache(&self) -> vk::PipelineCache {
+        self.pipeline_cache
+    }
+
+    /// The allocator.
+    pub(crate) fn allocator(&self) -> Result<MutexGuard<'_, Allocator>> {
+        self.allocator.lock().map_err(|_| Error::Invalid("allocator mutex poisoned".into()))
+    }
+
+    /// The validation log of the instance.
+    pub fn validation_log(&self) -> Arc<crate::ValidationLog> {
+        self.instance.validation_log()
+    }
+
+    /// Gives `handle` a debug name (no-op without debug utils).
+    pub fn set_name<H: vk::Handle>(&self, handle: H, name: &str) {
+        if let Some(d) = &self.debug_utils {
+            let Ok(name) = std::ffi::CString::new(name) else { return };
+            let info = vk::DebugUtilsObjectNameInfoEXT::default().object_handle(handle).object_name(&name);
+            // SAFETY: handle is a live object of this device. Naming is best-effort.
+            let _ = unsafe { d.set_debug_utils_object_name(&info) };
+        }
+    }
+
+    /// Opens a debug label region in `cmd` (no-op without debug utils).
+    pub fn begin_label(&self, cmd: vk::CommandBuffer, name: &str) {
+        if let Some(d) = &self.debug_utils {
+            let Ok(name) = std::ffi::CString::new(name) else { return };
+            let label = vk::DebugUtilsLabelEXT::default().label_name(&name);
+            // SAFETY: cmd is recording.
+            unsafe { d.cmd_begin_debug_utils_label(cmd, &label) };
+        }
+    }
+
+    /// Closes the region opened by [`Device::begin_label`].
+    pub fn end_label(&self, cmd: vk::CommandBuffer) {
+        if let Some(d) = &self.debug_utils {
+            // SAFETY: cmd is recording and has an open label.
+            unsafe { d.cmd_end_debug_utils_label(cmd) };
+        }
+    }
+
+    /// Records commands with `record`, submits them to the graphics queue and waits.
+    pub fn submit_and_wait<R>(&self, record: impl FnOnce(vk::CommandBuffer) -> Result<R>) -> Result<R> {
+        let pool =
+            self.command_pool.lock().map_err(|_| Error::Invalid("command pool mutex poisoned".into()))?;
+        let alloc = vk::CommandBufferAllocateInfo::default().command_pool(*pool).command_buffer_count(1);
+        // SAFETY: valid pool, used under its mutex.
+        let cmd = unsafe { self.raw.allocate_command_buffers(&alloc) }?[0];
+        let result = (|| {
+            let begin =
+                vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+            // SAFETY: freshly allocated buffer.
+            unsafe { self.raw.begin_command_buffer(cmd, &begin) }?;
+            let out = record(cmd)?;
+            // SAFETY: recording buffer; the fence is waited on and destroyed here.
+            unsafe {
+                self.raw.end_command_buffer(cmd)?;
+                let fence = self.raw.create_fence(&vk::FenceCreateInfo::default(), None)?;
+                let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(cmd)];
+                let submit = [vk::SubmitInfo2::default().command_buffer_infos(&cmds)];
+                let r = self
+                    .raw
+                    .queue_submit2(self.graphics.raw, &submit, fence)
+                    .and_then(|_| self.raw.wait_for_fences(&[fence], true, u64::MAX));
+                self.raw.destroy_fence(fence, None);
+                r?;
+            }
+            Ok(out)
+        })();
+        // SAFETY: the submission finished (or never started).
+        unsafe { self.raw.free_command_buffers(*pool, &[cmd]) };
+        result
+    }
+
+    /// Waits until the device is idle.
+    pub fn wait_idle(&self) -> Result<()> {
+        // SAFETY: valid device.
+        unsafe { self.raw.device_wait_idle() }?;
+        Ok(())
+    }
+}
+
+impl Drop for Device {
+    fn drop(&mut self) {
+        // SAFETY: all children hold Arc<Device>, so none is alive; the allocator is
+        // dropped before the device it allocates from.
+        unsafe {
+            let _ = self.raw.device_wait_idle();
+            if let Ok(pool) = self.command_pool.lock() {
+                self.raw.destroy_command_pool(*pool, None);
+            }
+            self.raw.destroy_pipeline_cache(self.pipeline_cache, None);
+            ManuallyDrop::drop(&mut self.allocator);
+            self.raw.destroy_device(None);
+        }
+    }
+}
