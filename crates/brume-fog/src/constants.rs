@@ -1,0 +1,118 @@
+//! The frame constants and light records exactly as `fog_common.hlsli` declares them.
+use crate::{FogScene, LightKind, ShadowCascades};
+
+/// `FogConstants` of fog_common.hlsli: 28 float4s.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FogConstants {
+    /// Every float4 in declaration order (uint4 members carry their bits).
+    pub data: [[f32; 4]; 28],
+}
+
+const FLAG_SUN: u32 = 1;
+const FLAG_SUN_SHADOWS: u32 = 2;
+const FLAG_SUN_DIMMED: u32 = 4;
+const FLAG_BOUNDED: u32 = 8;
+
+fn v4(v: glam::Vec3, w: f32) -> [f32; 4] {
+    [v.x, v.y, v.z, w]
+}
+
+fn u4(v: [u32; 4]) -> [f32; 4] {
+    v.map(f32::from_bits)
+}
+
+impl FogConstants {
+    /// Packs `scene` for an output of `output_size` pixels, with the host's cascades.
+    pub fn new(scene: &FogScene, output_size: [u32; 2], cascades: &ShadowCascades, esm_size: [u32; 2], light_count: u32) -> FogConstants {
+        let cam = &scene.camera;
+        let (right, up, fwd) = cam.basis();
+        let (tx, ty) = cam.tan_half_fov();
+        let s = &scene.settings;
+        let m = &scene.medium;
+        let mut flags = 0;
+        if let Some(sun) = &scene.sun {
+            flags |= FLAG_SUN;
+            if sun.shadows && !cascades.cascades.is_empty() {
+                flags |= FLAG_SUN_SHADOWS;
+            }
+            if sun.dimmed_by_medium {
+                flags |= FLAG_SUN_DIMMED;
+            }
+        }
+        if m.bounds.is_some() {
+            flags |= FLAG_BOUNDED;
+        }
+        let c = s.depth_concentration;
+        let slicing = if c > 0.0 { [c, c.exp_m1(), 1.0 / c, 0.0] } else { [0.0; 4] };
+        let bounds = m.bounds.unwrap_or(crate::Aabb { min: glam::Vec3::splat(-1e30), max: glam::Vec3::splat(1e30) });
+        let (sun_dir, sun_illum) = scene.sun.as_ref().map(|s| (s.direction_to_sun, s.illuminance)).unwrap_or_default();
+        let mut d = [[0.0f32; 4]; 28];
+        d[0] = v4(cam.position, cam.near);
+        d[1] = v4(right * tx, 0.0);
+        d[2] = v4(up * ty, 0.0);
+        d[3] = v4(fwd, s.far);
+        d[4] = u4([s.resolution[0], s.resolution[1], s.resolution[2], light_count]);
+        d[5] = u4([output_size[0], output_size[1], flags, cascades.cascades.len() as u32]);
+        d[6] = slicing;
+        d[7] = v4(m.scattering, m.anisotropy);
+        d[8] = v4(m.extinction(), m.height_falloff);
+        d[9] = v4(bounds.min, m.base_height);
+        d[10] = v4(bounds.max, 0.0);
+        d[11] = v4(sun_dir, 0.0);
+        d[12] = v4(sun_illum, 0.0);
+        d[13] = v4(scene.ambient, s.esm_exponent);
+        for (i, cascade) in cascades.cascades.iter().take(4).enumerate() {
+            for r in 0..3 {
+                d[14 + 3 * i + r] = cascade.rows[r];
+            }
+            d[26][i] = cascade.far;
+        }
+        d[27] = [esm_size[0] as f32, esm_size[1] as f32, 1.0 / esm_size[0] as f32, 1.0 / esm_size[1] as f32];
+        FogConstants { data: d }
+    }
+
+    /// The bytes to upload.
+    pub fn bytes(&self) -> Vec<u8> {
+        self.data.iter().flatten().flat_map(|f| f.to_le_bytes()).collect()
+    }
+}
+
+/// `LocalLight` of fog_common.hlsli.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct GpuLight {
+    /// Four float4s.
+    pub data: [[f32; 4]; 4],
+}
+
+impl GpuLight {
+    /// The atmosphere-flagged lights of `scene`, packed.
+    pub fn gather(scene: &FogScene) -> Vec<GpuLight> {
+        scene
+            .lights
+            .iter()
+            .filter(|l| l.atmosphere && l.volumetric_scale > 0.0 && l.intensity.max_element() > 0.0)
+            .map(|l| {
+                let (spot, dir, cos_outer, cos_inner) = match &l.kind {
+                    LightKind::Point => (0.0, glam::Vec3::Z, -1.0, -1.0),
+                    LightKind::Spot { direction, inner_angle_deg, outer_angle_deg } => {
+                        (1.0, *direction, outer_angle_deg.to_radians().cos(), inner_angle_deg.to_radians().cos())
+                    }
+                };
+                GpuLight {
+                    data: [
+                        v4(l.position, l.range.unwrap_or(0.0)),
+                        v4(l.intensity * l.volumetric_scale, spot),
+                        v4(dir, cos_outer),
+                        [cos_inner, 0.0, 0.0, 0.0],
+                    ],
+                }
+            })
+            .collect()
+    }
+
+    /// Bytes of a light list.
+    pub fn bytes(lights: &[GpuLight]) -> Vec<u8> {
+        lights.iter().flat_map(|l| l.data.iter().flatten().flat_map(|f| f.to_le_bytes())).collect()
+    }
+}

@@ -1,0 +1,107 @@
+//! The pass executor: every pass runs inside a debug label and a profiler scope, followed
+//! by a barrier that makes its writes visible to the next pass, so passes never instrument
+//! or synchronise themselves.
+use crate::Result;
+use brume_profiler::GpuProfiler;
+use brume_vk::{barrier, vk, ComputePipeline, DescriptorSet, Device};
+use std::sync::Arc;
+
+/// Records passes into one command buffer.
+pub struct Executor<'a> {
+    device: &'a Arc<Device>,
+    cmd: vk::CommandBuffer,
+    profiler: Option<&'a mut GpuProfiler>,
+    queue: &'static str,
+}
+
+/// One compute pass being declared: `exec.pass(name).compute(&pipeline, &set).push(&pc).dispatch(groups)`.
+pub struct ComputePass<'e, 'a> {
+    exec: &'e mut Executor<'a>,
+    name: &'e str,
+    pipeline: &'e ComputePipeline,
+    set: &'e DescriptorSet,
+    push: Vec<u8>,
+}
+
+/// A pass whose pipeline is not chosen yet.
+pub struct PassBuilder<'e, 'a> {
+    exec: &'e mut Executor<'a>,
+    name: &'e str,
+}
+
+impl<'a> Executor<'a> {
+    /// An executor recording into `cmd`, timing into `profiler`, labelling scopes with `queue`.
+    pub fn new(device: &'a Arc<Device>, cmd: vk::CommandBuffer, profiler: Option<&'a mut GpuProfiler>, queue: &'static str) -> Self {
+        Executor { device, cmd, profiler, queue }
+    }
+
+    /// The command buffer.
+    pub fn cmd(&self) -> vk::CommandBuffer {
+        self.cmd
+    }
+
+    /// The device.
+    pub fn device(&self) -> &Arc<Device> {
+        self.device
+    }
+
+    /// Starts declaring a pass.
+    pub fn pass<'e>(&'e mut self, name: &'e str) -> PassBuilder<'e, 'a> {
+        PassBuilder { exec: self, name }
+    }
+
+    /// Runs arbitrary recording (e.g. a host's raster pass) inside a label and a scope.
+    pub fn scoped<R>(&mut self, name: &str, record: impl FnOnce(vk::CommandBuffer) -> Result<R>) -> Result<R> {
+        self.device.begin_label(self.cmd, name);
+        let scope = match self.profiler.as_deref_mut() {
+            Some(p) => Some(p.begin_scope(self.cmd, name, self.queue)?),
+            None => None,
+        };
+        let result = record(self.cmd);
+        if let (Some(p), Some(id)) = (self.profiler.as_deref_mut(), scope) {
+            p.end_scope(self.cmd, id);
+        }
+        self.device.end_label(self.cmd);
+        result
+    }
+}
+
+impl<'e, 'a> PassBuilder<'e, 'a> {
+    /// The pass is a compute dispatch of `pipeline` with `set`.
+    pub fn compute(self, pipeline: &'e ComputePipeline, set: &'e DescriptorSet) -> ComputePass<'e, 'a> {
+        ComputePass { exec: self.exec, name: self.name, pipeline, set, push: Vec::new() }
+    }
+}
+
+impl ComputePass<'_, '_> {
+    /// Push constants for the dispatch.
+    pub fn push(mut self, bytes: &[u8]) -> Self {
+        self.push = bytes.to_vec();
+        self
+    }
+
+    /// Records the dispatch of `groups` work groups, then a barrier that makes its
+    /// writes visible to later compute, fragment and copy work.
+    pub fn dispatch(self, groups: [u32; 3]) -> Result<()> {
+        let ComputePass { exec, name, pipeline, set, push } = self;
+        let device = exec.device.clone();
+        exec.scoped(name, |cmd| {
+            if !push.is_empty() {
+                pipeline.push(cmd, &push)?;
+            }
+            pipeline.dispatch(cmd, set, groups);
+            Ok(())
+        })?;
+        let read = vk::AccessFlags2::SHADER_SAMPLED_READ | vk::AccessFlags2::SHADER_STORAGE_READ | vk::AccessFlags2::SHADER_STORAGE_WRITE;
+        barrier::memory(
+            &device,
+            exec.cmd,
+            (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE | vk::AccessFlags2::SHADER_SAMPLED_READ | vk::AccessFlags2::SHADER_STORAGE_READ),
+            (
+                vk::PipelineStageFlags2::COMPUTE_SHADER | vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COPY,
+                read | vk::AccessFlags2::TRANSFER_READ,
+            ),
+        );
+        Ok(())
+    }
+}

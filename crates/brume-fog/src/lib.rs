@@ -1,0 +1,41 @@
+//! brume-fog: the froxel volumetric fog plugin (AC4's technique, physically based).
+//!
+//! Data flow: the host fills a plain-data [`FogScene`] (camera, medium, sun, lights,
+//! [`FogSettings`]) and a [`HostInputs`] (its depth and colour views, its sun cascades) →
+//! [`FogPlugin::record`] writes the frame constants into the command stream and records,
+//! through the [`Executor`] (debug label + profiler scope per pass):
+//! 1. `shadow_downsample` + `shadow_blur`: cascades → exponential shadow map (R32F atlas);
+//! 2. `density_lighting`: per froxel, extinction σt and in-scattered source J;
+//! 3. `scatter`: front-to-back march per froxel column (energy-conserving integral);
+//! 4. `apply`: per pixel, `out = surface·T + S` at the pixel's depth.
+//!
+//! The scatter volume ([`FogPlugin::scatter_volume`]) is what forward-shaded transparents
+//! read through `shaders_hlsl/include/fog_apply.hlsli`.
+//!
+//! ```no_run
+//! # fn demo(device: std::sync::Arc<brume_vk::Device>, scene: brume_fog::FogScene,
+//! #         inputs: brume_fog::HostInputs, cmd: brume_vk::vk::CommandBuffer,
+//! #         profiler: &mut brume_profiler::GpuProfiler) -> brume_fog::Result<()> {
+//! use brume_fog::{Executor, FogPlugin, FogPluginDesc};
+//! let mut fog = FogPlugin::new(&FogPluginDesc { device: &device, settings: &scene.settings, output_size: [1280, 720] })?;
+//! fog.set_host_inputs(&inputs)?;               // once, and again when the host's views change
+//! // every frame, inside the host's command buffer, after its shadow and depth passes:
+//! let mut exec = Executor::new(&device, cmd, Some(profiler), "graphics");
+//! fog.record(&mut exec, &scene, &inputs.cascades)?;
+//! let (q, tau) = fog.scatter_volume();          // for the host's transparents
+//! # let _ = (q, tau); Ok(()) }
+//! ```
+
+mod constants;
+mod error;
+mod executor;
+mod plugin;
+mod scene;
+mod settings;
+
+pub use constants::{FogConstants, GpuLight};
+pub use error::{FogError, Result};
+pub use executor::Executor;
+pub use plugin::{Cascade, FogPlugin, FogPluginDesc, HostInputs, ShadowCascades, MAX_LIGHTS};
+pub use scene::{Aabb, Camera, FogScene, LightKind, LocalLight, Medium, Sun};
+pub use settings::{slice_boundary_depth, FogSettings};

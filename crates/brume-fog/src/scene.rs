@@ -1,0 +1,230 @@
+//! The plain-data scene the plugin (and the CPU reference) consume. Conventions: right-
+//! handed, Y up, metres; coefficients per linear-RGB channel.
+use crate::{FogError, FogSettings, Result};
+use glam::Vec3;
+
+/// An axis-aligned box, metres.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aabb {
+    /// Minimum corner.
+    pub min: Vec3,
+    /// Maximum corner.
+    pub max: Vec3,
+}
+
+/// The fog camera.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Camera {
+    /// Position, metres.
+    pub position: Vec3,
+    /// Point looked at, metres.
+    pub look_at: Vec3,
+    /// Up hint (need not be orthogonal to the view direction).
+    pub up: Vec3,
+    /// Vertical field of view, degrees. Default 60.
+    pub fov_y_deg: f32,
+    /// Near plane, metres (raster only: fog in front of it still counts). Default 0.05.
+    pub near: f32,
+    /// Width / height of the image. Default 16/9.
+    pub aspect: f32,
+}
+
+impl Camera {
+    /// Unit (right, up, forward) of the view.
+    pub fn basis(&self) -> (Vec3, Vec3, Vec3) {
+        let fwd = (self.look_at - self.position).normalize();
+        let right = fwd.cross(self.up).normalize();
+        let up = right.cross(fwd);
+        (right, up, fwd)
+    }
+
+    /// tan of half the (horizontal, vertical) field of view.
+    pub fn tan_half_fov(&self) -> (f32, f32) {
+        let ty = (self.fov_y_deg.to_radians() * 0.5).tan();
+        (ty * self.aspect, ty)
+    }
+
+    /// Unnormalised ray direction through pixel centre (i, j) of a `w`×`h` image
+    /// (j = 0 top); its component along forward is 1.
+    pub fn pixel_ray(&self, i: u32, j: u32, w: u32, h: u32) -> Vec3 {
+        let (right, up, fwd) = self.basis();
+        let (tx, ty) = self.tan_half_fov();
+        let x = ((i as f32 + 0.5) / w as f32) * 2.0 - 1.0;
+        let y = 1.0 - ((j as f32 + 0.5) / h as f32) * 2.0;
+        fwd + right * (x * tx) + up * (y * ty)
+    }
+}
+
+/// The global participating medium.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Medium {
+    /// Scattering σs, 1/m. Default 0.
+    pub scattering: Vec3,
+    /// Absorption σa, 1/m. Default 0.
+    pub absorption: Vec3,
+    /// Henyey-Greenstein g in (−1, 1). Default 0.
+    pub anisotropy: f32,
+    /// Where the medium is; vacuum outside. `None`: everywhere.
+    pub bounds: Option<Aabb>,
+    /// Height falloff b, 1/m: density × e^(−b (y − base_height)). Default 0.
+    pub height_falloff: f32,
+    /// Height where the falloff factor is 1, metres. Default 0.
+    pub base_height: f32,
+}
+
+impl Medium {
+    /// σt = σs + σa.
+    pub fn extinction(&self) -> Vec3 {
+        self.scattering + self.absorption
+    }
+}
+
+/// The sun.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sun {
+    /// Unit vector from the scene toward the sun.
+    pub direction_to_sun: Vec3,
+    /// Illuminance on a plane facing the sun before any medium, W/m² per channel.
+    pub illuminance: Vec3,
+    /// Shadowed by opaque geometry. Default true.
+    pub shadows: bool,
+    /// Extinguished by the medium on its way in. Default false.
+    pub dimmed_by_medium: bool,
+}
+
+/// Point or spot.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LightKind {
+    /// Emits equally in all directions.
+    Point,
+    /// A cone.
+    Spot {
+        /// Unit direction the spot points in.
+        direction: Vec3,
+        /// Full intensity inside this half-angle, degrees.
+        inner_angle_deg: f32,
+        /// Zero beyond this half-angle, degrees (smoothstep between).
+        outer_angle_deg: f32,
+    },
+}
+
+/// A local light.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LocalLight {
+    /// Point or spot.
+    pub kind: LightKind,
+    /// Position, metres.
+    pub position: Vec3,
+    /// Intensity, W/sr per channel.
+    pub intensity: Vec3,
+    /// Cut-off distance, metres: intensity × (1 − (r/range)⁴)² within it, 0 beyond. `None`: unlimited.
+    pub range: Option<f32>,
+    /// Scale on the light's contribution to the fog only. Default 1.
+    pub volumetric_scale: f32,
+    /// Whether it lights the fog at all. Default true.
+    pub atmosphere: bool,
+    /// Whether it casts shadows (not in the froxel path yet). Default false.
+    pub shadows: bool,
+}
+
+/// Everything the fog needs for one frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FogScene {
+    /// The camera.
+    pub camera: Camera,
+    /// The global medium.
+    pub medium: Medium,
+    /// The sun, if any.
+    pub sun: Option<Sun>,
+    /// Uniform sky radiance, W/(m² sr). Default 0.
+    pub ambient: Vec3,
+    /// Local lights (only those with `atmosphere` light the fog).
+    pub lights: Vec<LocalLight>,
+    /// Volume settings.
+    pub settings: FogSettings,
+}
+
+fn finite3(v: Vec3) -> bool {
+    v.is_finite()
+}
+
+impl FogScene {
+    /// Rejects what cannot be rendered, naming the field.
+    pub fn validate(&self) -> Result<()> {
+        self.settings.validate()?;
+        let c = &self.camera;
+        if !(finite3(c.position) && finite3(c.look_at) && finite3(c.up)) {
+            return Err(FogError::invalid("camera", "position, look_at and up must be finite"));
+        }
+        let fwd = c.look_at - c.position;
+        if fwd.length() < 1e-6 {
+            return Err(FogError::invalid("camera.look_at", "equals the camera position"));
+        }
+        if fwd.normalize().cross(c.up.normalize_or_zero()).length() < 1e-4 {
+            return Err(FogError::invalid("camera.up", "is zero or parallel to the view direction"));
+        }
+        if !(c.fov_y_deg.is_finite() && c.fov_y_deg > 0.1 && c.fov_y_deg < 179.0) {
+            return Err(FogError::invalid("camera.fov_y_deg", format!("{} is not in (0.1, 179)", c.fov_y_deg)));
+        }
+        if !(c.near.is_finite() && c.near > 0.0 && c.near < self.settings.far) {
+            return Err(FogError::invalid("camera.near", format!("{} is not in (0, fog.far)", c.near)));
+        }
+        if !(c.aspect.is_finite() && c.aspect > 0.0) {
+            return Err(FogError::invalid("camera.aspect", format!("{} is not positive", c.aspect)));
+        }
+        let m = &self.medium;
+        for (name, v) in [("medium.scattering", m.scattering), ("medium.absorption", m.absorption)] {
+            if !finite3(v) || v.min_element() < 0.0 {
+                return Err(FogError::invalid(name, format!("{v:?} must be finite and >= 0")));
+            }
+        }
+        if !(m.anisotropy.is_finite() && m.anisotropy.abs() < 1.0) {
+            return Err(FogError::invalid("medium.anisotropy", format!("{} is not in (-1, 1)", m.anisotropy)));
+        }
+        if !m.height_falloff.is_finite() || !m.base_height.is_finite() {
+            return Err(FogError::invalid("medium.height_falloff", "must be finite"));
+        }
+        if let Some(b) = &m.bounds {
+            if !(finite3(b.min) && finite3(b.max)) || b.min.cmpge(b.max).any() {
+                return Err(FogError::invalid("medium.bounds", "min must be below max on every axis, all finite"));
+            }
+        }
+        if let Some(s) = &self.sun {
+            if !finite3(s.direction_to_sun) || (s.direction_to_sun.length() - 1.0).abs() > 1e-3 {
+                return Err(FogError::invalid("sun.direction_to_sun", "must be a finite unit vector"));
+            }
+            if !finite3(s.illuminance) || s.illuminance.min_element() < 0.0 {
+                return Err(FogError::invalid("sun.illuminance", "must be finite and >= 0"));
+            }
+        }
+        if !finite3(self.ambient) || self.ambient.min_element() < 0.0 {
+            return Err(FogError::invalid("ambient.radiance", "must be finite and >= 0"));
+        }
+        for (i, l) in self.lights.iter().enumerate() {
+            let f = |k: &str| format!("light[{i}].{k}");
+            if !finite3(l.position) {
+                return Err(FogError::invalid(f("position"), "must be finite"));
+            }
+            if !finite3(l.intensity) || l.intensity.min_element() < 0.0 {
+                return Err(FogError::invalid(f("intensity"), "must be finite and >= 0"));
+            }
+            if let Some(r) = l.range {
+                if !(r.is_finite() && r > 0.0) {
+                    return Err(FogError::invalid(f("range"), format!("{r} must be > 0")));
+                }
+            }
+            if !(l.volumetric_scale.is_finite() && l.volumetric_scale >= 0.0) {
+                return Err(FogError::invalid(f("volumetric_scale"), "must be finite and >= 0"));
+            }
+            if let LightKind::Spot { direction, inner_angle_deg, outer_angle_deg } = &l.kind {
+                if !finite3(*direction) || (direction.length() - 1.0).abs() > 1e-3 {
+                    return Err(FogError::invalid(f("direction"), "must be a finite unit vector"));
+                }
+                if !(0.0 <= *inner_angle_deg && inner_angle_deg < outer_angle_deg && *outer_angle_deg < 90.0) {
+                    return Err(FogError::invalid(f("outer_angle_deg"), "need 0 <= inner < outer < 90 degrees"));
+                }
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,89 @@
+//! The froxel volume's settings and its depth slicing.
+use crate::{FogError, Result};
+
+/// Settings of the froxel volume.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FogSettings {
+    /// Froxels across, down and in depth. Default `[160, 90, 64]` (AC4); `[160, 90, 128]`
+    /// is AC4's "double resolution".
+    pub resolution: [u32; 3],
+    /// View depth the volume covers, metres from the camera plane. Default 150.
+    pub far: f32,
+    /// Concentration `c` of the exponential slice distribution: boundary `k` of `D` sits at
+    /// view depth `far · (e^(c·k/D) − 1) / (e^c − 1)`; 0 gives linear slices. Default 4.
+    pub depth_concentration: f32,
+    /// Exponent of the exponential shadow map (visibility = e^(c·(occluder − receiver))
+    /// with light depth in [0, 1]). Default 60.
+    pub esm_exponent: f32,
+}
+
+impl Default for FogSettings {
+    fn default() -> Self {
+        FogSettings { resolution: [160, 90, 64], far: 150.0, depth_concentration: 4.0, esm_exponent: 60.0 }
+    }
+}
+
+impl FogSettings {
+    /// Rejects what cannot be rendered, naming the field.
+    pub fn validate(&self) -> Result<()> {
+        for (axis, &n) in ["x", "y", "z"].iter().zip(&self.resolution) {
+            if n == 0 || n > 1024 {
+                return Err(FogError::invalid(format!("fog.resolution.{axis}"), format!("{n} is outside 1..=1024")));
+            }
+        }
+        let cells: u64 = self.resolution.iter().map(|&n| n as u64).product();
+        if cells > 32 << 20 {
+            return Err(FogError::invalid("fog.resolution", format!("{cells} froxels is more than 33554432")));
+        }
+        if !(self.far.is_finite() && self.far > 0.0 && self.far <= 1.0e5) {
+            return Err(FogError::invalid("fog.far", format!("{} is not in (0, 100000] m", self.far)));
+        }
+        if !(self.depth_concentration.is_finite() && (0.0..=40.0).contains(&self.depth_concentration)) {
+            return Err(FogError::invalid("fog.depth_concentration", format!("{} is not in [0, 40]", self.depth_concentration)));
+        }
+        if !(self.esm_exponent.is_finite() && self.esm_exponent > 0.0 && self.esm_exponent <= 500.0) {
+            return Err(FogError::invalid("fog.esm_exponent", format!("{} is not in (0, 500]", self.esm_exponent)));
+        }
+        Ok(())
+    }
+}
+
+/// View depth (m) of slice boundary `k` of `slices` (0 = camera plane, `slices` = `far`);
+/// the CPU twin of `slice_boundary_depth` in fog_common.hlsli.
+pub fn slice_boundary_depth(settings: &FogSettings, k: f64, slices: u32) -> f64 {
+    let w = k / slices as f64;
+    let c = settings.depth_concentration as f64;
+    if c == 0.0 {
+        settings.far as f64 * w
+    } else {
+        settings.far as f64 * (c * w).exp_m1() / c.exp_m1()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_absurd_values_are_named() {
+        FogSettings::default().validate().unwrap();
+        let bad = FogSettings { resolution: [0, 90, 64], ..Default::default() };
+        assert!(bad.validate().unwrap_err().to_string().contains("fog.resolution.x"));
+        let bad = FogSettings { far: f32::NAN, ..Default::default() };
+        assert!(bad.validate().unwrap_err().to_string().contains("fog.far"));
+        let bad = FogSettings { depth_concentration: -1.0, ..Default::default() };
+        assert!(bad.validate().is_err());
+    }
+
+    #[test]
+    fn slicing_spans_zero_to_far_and_is_concentrated_near() {
+        let s = FogSettings::default();
+        assert_eq!(slice_boundary_depth(&s, 0.0, 64), 0.0);
+        assert!((slice_boundary_depth(&s, 64.0, 64) - 150.0).abs() < 1e-9);
+        let first = slice_boundary_depth(&s, 1.0, 64);
+        let last = 150.0 - slice_boundary_depth(&s, 63.0, 64);
+        assert!(first < 0.3 && last > 5.0, "{first} {last}");
+        let linear = FogSettings { depth_concentration: 0.0, ..s };
+        assert!((slice_boundary_depth(&linear, 32.0, 64) - 75.0).abs() < 1e-9);
+    }
+}

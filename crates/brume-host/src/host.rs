@@ -1,0 +1,334 @@
+//! The host renderer's resources and frame.
+use brume_fog::{Executor, FogConstants, FogError, FogScene, HostInputs, ShadowCascades};
+use brume_scene::Geometry;
+use brume_vk::{
+    barrier, vk, Binding, BindingKind, Buffer, BufferDesc, DepthDesc, DescriptorSet, Device, GraphicsPipeline, GraphicsPipelineDesc, Image,
+    ImageDesc, MemoryLocation, Resource, VertexLayout,
+};
+use glam::Vec3;
+use std::sync::Arc;
+
+type Result<T> = std::result::Result<T, FogError>;
+
+/// How to create a [`Host`].
+pub struct HostDesc<'a> {
+    /// The device.
+    pub device: &'a Arc<Device>,
+    /// Opaque geometry to draw.
+    pub geometry: &'a Geometry,
+    /// Output size, pixels.
+    pub size: [u32; 2],
+    /// Texels per side of each sun cascade. Default 1024.
+    pub shadow_resolution: u32,
+}
+
+const DEPTH: vk::Format = vk::Format::D32_SFLOAT;
+const COLOR: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
+const DEPTH_READ: vk::ImageLayout = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
+const DEPTH_WRITE: vk::ImageLayout = vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
+const SURFACE_BINDINGS: &[Binding] = &[Binding::new(0, BindingKind::UniformBuffer), Binding::new(1, BindingKind::SampledImage)];
+
+/// Depth prepass, sun cascades and surface shading into an offscreen target.
+pub struct Host {
+    device: Arc<Device>,
+    vertices: Option<(Buffer, u32)>,
+    bounds: (Vec3, Vec3),
+    depth: Image,
+    color: Image,
+    shadow_atlas: Image,
+    shadow_resolution: u32,
+    constants: Buffer,
+    shadow: GraphicsPipeline,
+    prepass: GraphicsPipeline,
+    surface: GraphicsPipeline,
+    surface_set: DescriptorSet,
+    size: [u32; 2],
+}
+
+fn shader(name: &'static str) -> Result<Vec<u32>> {
+    brume_shaders::spirv(name).ok_or(FogError::MissingShader(name))
+}
+
+fn vertex_layout() -> VertexLayout {
+    VertexLayout {
+        stride: 36,
+        attributes: vec![(0, vk::Format::R32G32B32_SFLOAT, 0), (1, vk::Format::R32G32B32_SFLOAT, 12), (2, vk::Format::R32G32B32_SFLOAT, 24)],
+    }
+}
+
+fn rows_bytes(rows: &[[f32; 4]]) -> Vec<u8> {
+    rows.iter().flatten().flat_map(|f| f.to_le_bytes()).collect()
+}
+
+impl Host {
+    /// Uploads the geometry and creates targets and pipelines.
+    pub fn new(desc: &HostDesc) -> Result<Host> {
+        let device = desc.device;
+        let [w, h] = desc.size;
+        let n = desc.shadow_resolution.clamp(16, 4096);
+        let triangles = desc.geometry.all_triangles();
+        let vertices = if triangles.is_empty() {
+            None
+        } else {
+            let mut data = Vec::with_capacity(triangles.len() * 3 * 36);
+            for t in &triangles {
+                let normal = t.normal();
+                for v in t.v {
+                    for f in [v.x, v.y, v.z, normal.x, normal.y, normal.z, t.albedo.x, t.albedo.y, t.albedo.z] {
+                        data.extend_from_slice(&f.to_le_bytes());
+                    }
+                }
+            }
+            Some((Buffer::with_data(device, "host vertices", vk::BufferUsageFlags::VERTEX_BUFFER, &data)?, triangles.len() as u32 * 3))
+        };
+        let bounds = desc.geometry.bounds().unwrap_or((Vec3::ZERO, Vec3::ZERO));
+        let sampled = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_SRC;
+        let depth = Image::new(device, &ImageDesc::d2("host depth", w, h, DEPTH, vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | sampled))?;
+        let color = Image::new(device, &ImageDesc::d2("host colour", w, h, COLOR, vk::ImageUsageFlags::COLOR_ATTACHMENT | sampled))?;
+        let shadow_atlas = Image::new(
+            device,
+            &ImageDesc::d2("host sun cascades", n * crate::cascades::COUNT as u32, n, DEPTH, vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | sampled),
+        )?;
+        let constants = Buffer::new(
+            device,
+            &BufferDesc {
+                name: "host constants",
+                size: std::mem::size_of::<FogConstants>() as u64,
+                usage: vk::BufferUsageFlags::UNIFORM_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                location: MemoryLocation::GpuOnly,
+            },
+        )?;
+        let (shadow_vs, mesh_vs, surface_ps) = (shader("host_shadow.vs")?, shader("host_mesh.vs")?, shader("host_surface.ps")?);
+        let shadow = GraphicsPipeline::new(
+            device,
+            &GraphicsPipelineDesc {
+                name: "host shadow",
+                vertex: &shadow_vs,
+                pixel: None,
+                vertex_layout: vertex_layout(),
+                color_formats: &[],
+                depth: Some(DepthDesc { format: DEPTH, compare: vk::CompareOp::LESS, write: true }),
+                cull: vk::CullModeFlags::NONE,
+                bindings: &[],
+                push_constant_bytes: 48,
+            },
+        )?;
+        let prepass = GraphicsPipeline::new(
+            device,
+            &GraphicsPipelineDesc {
+                name: "host depth prepass",
+                vertex: &mesh_vs,
+                pixel: None,
+                vertex_layout: vertex_layout(),
+                color_formats: &[],
+                depth: Some(DepthDesc { format: DEPTH, compare: vk::CompareOp::GREATER, write: true }),
+                cull: vk::CullModeFlags::NONE,
+                bindings: &[],
+                push_constant_bytes: 64,
+            },
+        )?;
+        let surface = GraphicsPipeline::new(
+            device,
+            &GraphicsPipelineDesc {
+                name: "host surface",
+                vertex: &mesh_vs,
+                pixel: Some(&surface_ps),
+                vertex_layout: vertex_layout(),
+                color_formats: &[COLOR],
+                depth: Some(DepthDesc { format: DEPTH, compare: vk::CompareOp::GREATER_OR_EQUAL, write: false }),
+                cull: vk::CullModeFlags::NONE,
+                bindings: SURFACE_BINDINGS,
+                push_constant_bytes: 64,
+            },
+        )?;
+        let surface_set =
+            surface.descriptor_set(&[(0, Resource::Buffer(&constants)), (1, Resource::Image(&shadow_atlas, DEPTH_READ))])?;
+        Ok(Host {
+            device: device.clone(),
+            vertices,
+            bounds,
+            depth,
+            color,
+            shadow_atlas,
+            shadow_resolution: n,
+            constants,
+            shadow,
+            prepass,
+            surface,
+            surface_set,
+            size: desc.size,
+        })
+    }
+
+    /// The views the fog reads (cascades are filled in by [`Host::record`] each frame).
+    pub fn inputs(&self) -> HostInputs {
+        let [aw, ah, _] = self.shadow_atlas.extent();
+        HostInputs {
+            depth_view: self.depth.view(),
+            depth_layout: DEPTH_READ,
+            color_view: self.color.view(),
+            color_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            shadow_atlas: Some((self.shadow_atlas.view(), [aw, ah], DEPTH_READ)),
+            shadow_tiles: crate::cascades::COUNT as u32,
+            cascades: ShadowCascades::default(),
+        }
+    }
+
+    /// Camera rows of a reversed-Z, infinite-far projection (clip = rows · (p, 1)).
+    fn camera_rows(scene: &FogScene) -> [[f32; 4]; 4] {
+        let c = &scene.camera;
+        let (right, up, fwd) = c.basis();
+        let (tx, ty) = c.tan_half_fov();
+        let p = c.position;
+        [
+            (right / tx).extend(-p.dot(right) / tx).to_array(),
+            (-up / ty).extend(p.dot(up) / ty).to_array(),
+            [0.0, 0.0, 0.0, c.near],
+            fwd.extend(-p.dot(fwd)).to_array(),
+        ]
+    }
+
+    /// Records the sun cascades, the depth prepass and the surface pass; returns the
+    /// cascades for the fog. Leaves depth, colour and atlas readable by compute and
+    /// fragment shaders.
+    pub fn record(&self, exec: &mut Executor, scene: &FogScene) -> Result<ShadowCascades> {
+        let d = &self.device;
+        let sun_shadows = scene.sun.as_ref().filter(|s| s.shadows).filter(|_| self.vertices.is_some());
+        let cascades = match sun_shadows {
+            Some(sun) => crate::cascades::fit(&scene.camera, scene.settings.far, sun.direction_to_sun, self.bounds),
+            None => ShadowCascades::default(),
+        };
+        let esm = [self.shadow_atlas.extent()[0] / 2, self.shadow_atlas.extent()[1] / 2];
+        let constants = FogConstants::new(scene, self.size, &cascades, esm, 0);
+        let reads = (
+            vk::PipelineStageFlags2::COMPUTE_SHADER | vk::PipelineStageFlags2::FRAGMENT_SHADER,
+            vk::AccessFlags2::SHADER_SAMPLED_READ,
+        );
+        let depth_attach = (
+            vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
+            vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
+        );
+        let color_attach = (vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT, vk::AccessFlags2::COLOR_ATTACHMENT_WRITE);
+        let cbuf = self.constants.raw();
+        exec.scoped("host_constants", |cmd| {
+            // SAFETY: recording; 448 bytes.
+            unsafe { d.raw().cmd_update_buffer(cmd, cbuf, 0, &constants.bytes()) };
+            barrier::memory(
+                d,
+                cmd,
+                (vk::PipelineStageFlags2::COPY | vk::PipelineStageFlags2::CLEAR, vk::AccessFlags2::TRANSFER_WRITE),
+                (vk::PipelineStageFlags2::FRAGMENT_SHADER, vk::AccessFlags2::UNIFORM_READ),
+            );
+            Ok(())
+        })?;
+        exec.scoped("sun_cascades", |cmd| {
+            barrier::image(d, cmd, &self.shadow_atlas, (vk::ImageLayout::UNDEFINED, DEPTH_WRITE), reads, depth_attach);
+            let n = self.shadow_resolution;
+            let [aw, ah, _] = self.shadow_atlas.extent();
+            self.begin_rendering(cmd, None, &self.shadow_atlas, 1.0, [aw, ah]);
+            if let Some((vb, count)) = &self.vertices {
+                self.shadow.bind(cmd, None);
+                for (i, c) in cascades.cascades.iter().enumerate() {
+                    self.viewport(cmd, [i as u32 * n, 0], [n, n]);
+                    self.shadow.push(cmd, &rows_bytes(&c.rows))?;
+                    self.draw(cmd, vb, *count);
+                }
+            }
+            // SAFETY: inside the rendering scope begun above.
+            unsafe { d.raw().cmd_end_rendering(cmd) };
+            barrier::image(d, cmd, &self.shadow_atlas, (DEPTH_WRITE, DEPTH_READ), depth_attach, reads);
+            Ok(())
+        })?;
+        let camera = rows_bytes(&Self::camera_rows(scene));
+        exec.scoped("depth_prepass", |cmd| {
+            barrier::image(d, cmd, &self.depth, (vk::ImageLayout::UNDEFINED, DEPTH_WRITE), reads, depth_attach);
+            self.begin_rendering(cmd, None, &self.depth, 0.0, self.size);
+            if let Some((vb, count)) = &self.vertices {
+                self.prepass.bind(cmd, None);
+                self.viewport(cmd, [0, 0], self.size);
+                self.prepass.push(cmd, &camera)?;
+                self.draw(cmd, vb, *count);
+            }
+            // SAFETY: inside the rendering scope.
+            unsafe { d.raw().cmd_end_rendering(cmd) };
+            Ok(())
+        })?;
+        exec.scoped("surface", |cmd| {
+            barrier::memory(d, cmd, depth_attach, depth_attach);
+            barrier::image(d, cmd, &self.color, (vk::ImageLayout::UNDEFINED, vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL), reads, color_attach);
+            self.begin_rendering(cmd, Some((&self.color, scene.ambient)), &self.depth, 0.0, self.size);
+            if let Some((vb, count)) = &self.vertices {
+                self.surface.bind(cmd, Some(&self.surface_set));
+                self.viewport(cmd, [0, 0], self.size);
+                self.surface.push(cmd, &camera)?;
+                self.draw(cmd, vb, *count);
+            }
+            // SAFETY: inside the rendering scope.
+            unsafe { d.raw().cmd_end_rendering(cmd) };
+            barrier::image(d, cmd, &self.color, (vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL), color_attach, reads);
+            barrier::image(d, cmd, &self.depth, (DEPTH_WRITE, DEPTH_READ), depth_attach, reads);
+            Ok(())
+        })?;
+        Ok(cascades)
+    }
+
+    fn begin_rendering(&self, cmd: vk::CommandBuffer, color: Option<(&Image, Vec3)>, depth: &Image, clear_depth: f32, size: [u32; 2]) {
+        let depth_attachment = vk::RenderingAttachmentInfo::default()
+            .image_view(depth.view())
+            .image_layout(DEPTH_WRITE)
+            .load_op(if color.is_some() { vk::AttachmentLoadOp::LOAD } else { vk::AttachmentLoadOp::CLEAR })
+            .store_op(vk::AttachmentStoreOp::STORE)
+            .clear_value(vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: clear_depth, stencil: 0 } });
+        let colors: Vec<vk::RenderingAttachmentInfo> = color
+            .iter()
+            .map(|(image, sky)| {
+                vk::RenderingAttachmentInfo::default()
+                    .image_view(image.view())
+                    .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                    .load_op(vk::AttachmentLoadOp::CLEAR)
+                    .store_op(vk::AttachmentStoreOp::STORE)
+                    .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: [sky.x, sky.y, sky.z, 1.0] } })
+            })
+            .collect();
+        let info = vk::RenderingInfo::default()
+            .render_area(vk::Rect2D { offset: vk::Offset2D::default(), extent: vk::Extent2D { width: size[0], height: size[1] } })
+            .layer_count(1)
+            .color_attachments(&colors)
+            .depth_attachment(&depth_attachment);
+        // SAFETY: cmd is recording; the attachments are in the layouts named.
+        unsafe { self.device.raw().cmd_begin_rendering(cmd, &info) };
+    }
+
+    fn viewport(&self, cmd: vk::CommandBuffer, offset: [u32; 2], size: [u32; 2]) {
+        let viewport = vk::Viewport {
+            x: offset[0] as f32,
+            y: offset[1] as f32,
+            width: size[0] as f32,
+            height: size[1] as f32,
+            min_depth: 0.0,
+            max_depth: 1.0,
+        };
+        let scissor = vk::Rect2D {
+            offset: vk::Offset2D { x: offset[0] as i32, y: offset[1] as i32 },
+            extent: vk::Extent2D { width: size[0], height: size[1] },
+        };
+        // SAFETY: recording, dynamic state declared by every host pipeline.
+        unsafe {
+            self.device.raw().cmd_set_viewport(cmd, 0, &[viewport]);
+            self.device.raw().cmd_set_scissor(cmd, 0, &[scissor]);
+        }
+    }
+
+    fn draw(&self, cmd: vk::CommandBuffer, vb: &Buffer, count: u32) {
+        // SAFETY: recording inside a rendering scope with a bound pipeline.
+        unsafe {
+            self.device.raw().cmd_bind_vertex_buffers(cmd, 0, &[vb.raw()], &[0]);
+            self.device.raw().cmd_draw(cmd, count, 1, 0, 0);
+        }
+    }
+
+    /// The host's shaded surfaces (RGBA16F).
+    pub fn color(&self) -> &Image {
+        &self.color
+    }
+}

@@ -1,0 +1,185 @@
+//! File structs → checked plain data, with errors that name the key.
+use crate::file::*;
+use crate::{BoxShape, Geometry, Scene, SceneError, Triangle};
+use brume_fog::{Aabb, Camera, FogScene, FogSettings, LightKind, LocalLight, Medium, Sun};
+use glam::Vec3;
+use std::path::Path;
+
+struct Check<'a> {
+    path: &'a Path,
+}
+
+impl Check<'_> {
+    fn err(&self, key: impl Into<String>, problem: impl Into<String>) -> SceneError {
+        SceneError::new(self.path, key, problem)
+    }
+    fn finite(&self, key: &str, v: f32) -> Result<f32, SceneError> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("{v} is not a finite number")))
+        }
+    }
+    fn vec(&self, key: &str, v: [f32; 3]) -> Result<Vec3, SceneError> {
+        for x in v {
+            self.finite(key, x)?;
+        }
+        Ok(Vec3::from(v))
+    }
+    fn non_negative(&self, key: &str, v: [f32; 3]) -> Result<Vec3, SceneError> {
+        let v = self.vec(key, v)?;
+        if v.min_element() < 0.0 {
+            return Err(self.err(key, format!("{v:?} has a negative component")));
+        }
+        Ok(v)
+    }
+    fn direction(&self, key: &str, v: [f32; 3]) -> Result<Vec3, SceneError> {
+        let v = self.vec(key, v)?;
+        if v.length() < 1e-6 {
+            return Err(self.err(key, "is a zero-length direction"));
+        }
+        Ok(v.normalize())
+    }
+    fn positive(&self, key: &str, v: f32) -> Result<f32, SceneError> {
+        if self.finite(key, v)? > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("{v} must be > 0")))
+        }
+    }
+}
+
+pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
+    let ck = Check { path };
+    if f.format != 1 {
+        return Err(ck.err("format", format!("{} is not a known format (this build reads format 1)", f.format)));
+    }
+    let c = &f.camera;
+    if c.width == 0 || c.height == 0 || c.width > 16384 || c.height > 16384 {
+        return Err(ck.err("camera.width", format!("{}x{} is outside 1..=16384", c.width, c.height)));
+    }
+    let camera = Camera {
+        position: ck.vec("camera.position", c.position)?,
+        look_at: ck.vec("camera.look_at", c.look_at)?,
+        up: ck.direction("camera.up", c.up)?,
+        fov_y_deg: ck.positive("camera.fov_y_deg", c.fov_y_deg)?,
+        near: ck.positive("camera.near", c.near)?,
+        aspect: c.width as f32 / c.height as f32,
+    };
+    let d = FogSettings::default();
+    let settings = FogSettings {
+        resolution: f.fog.resolution.unwrap_or(d.resolution),
+        far: f.fog.far.map(|v| ck.positive("fog.far", v)).transpose()?.unwrap_or(d.far),
+        depth_concentration: f.fog.depth_concentration.map(|v| ck.finite("fog.depth_concentration", v)).transpose()?.unwrap_or(d.depth_concentration),
+        esm_exponent: f.fog.esm_exponent.map(|v| ck.positive("fog.esm_exponent", v)).transpose()?.unwrap_or(d.esm_exponent),
+    };
+    let m = &f.medium;
+    if let Some(n) = &m.noise {
+        ck.finite("medium.noise.amplitude", n.amplitude)?;
+        ck.finite("medium.noise.frequency", n.frequency)?;
+        ck.vec("medium.noise.wind", n.wind)?;
+        if n.amplitude != 0.0 {
+            return Err(ck.err("medium.noise.amplitude", "noise is not implemented in this build yet; use 0"));
+        }
+    }
+    let bounds = match &m.bounds {
+        Some(b) => {
+            let (min, max) = (ck.vec("medium.bounds.min", b.min)?, ck.vec("medium.bounds.max", b.max)?);
+            if min.cmpge(max).any() {
+                return Err(ck.err("medium.bounds", format!("min {min:?} is not below max {max:?} on every axis")));
+            }
+            Some(Aabb { min, max })
+        }
+        None => None,
+    };
+    let medium = Medium {
+        scattering: ck.non_negative("medium.scattering", m.scattering)?,
+        absorption: ck.non_negative("medium.absorption", m.absorption)?,
+        anisotropy: ck.finite("medium.anisotropy", m.anisotropy)?,
+        bounds,
+        height_falloff: ck.finite("medium.height_falloff", m.height_falloff)?,
+        base_height: ck.finite("medium.base_height", m.base_height)?,
+    };
+    let sun = match &f.sun {
+        Some(s) => Some(Sun {
+            direction_to_sun: ck.direction("sun.direction_to_sun", s.direction_to_sun)?,
+            illuminance: ck.non_negative("sun.illuminance", s.illuminance)?,
+            shadows: s.shadows,
+            dimmed_by_medium: s.dimmed_by_medium,
+        }),
+        None => None,
+    };
+    let mut lights = Vec::new();
+    for (i, l) in f.light.iter().enumerate() {
+        let k = |s: &str| format!("light[{i}].{s}");
+        let kind = match l.kind.as_str() {
+            "point" => LightKind::Point,
+            "spot" => LightKind::Spot {
+                direction: ck.direction(&k("direction"), l.direction.ok_or_else(|| ck.err(k("direction"), "a spot light needs a direction"))?)?,
+                inner_angle_deg: ck.finite(&k("inner_angle_deg"), l.inner_angle_deg.unwrap_or(20.0))?,
+                outer_angle_deg: ck.finite(&k("outer_angle_deg"), l.outer_angle_deg.unwrap_or(30.0))?,
+            },
+            other => return Err(ck.err(k("kind"), format!("{other:?} is not \"point\" or \"spot\""))),
+        };
+        lights.push(LocalLight {
+            kind,
+            position: ck.vec(&k("position"), l.position)?,
+            intensity: ck.non_negative(&k("intensity"), l.intensity)?,
+            range: l.range.map(|r| ck.positive(&k("range"), r)).transpose()?,
+            volumetric_scale: ck.finite(&k("volumetric_scale"), l.volumetric_scale)?,
+            atmosphere: l.atmosphere,
+            shadows: l.shadows,
+        });
+    }
+    let mut geometry = Geometry::default();
+    for (i, b) in f.boxes.iter().enumerate() {
+        let k = |s: &str| format!("box[{i}].{s}");
+        let (min, max) = (ck.vec(&k("min"), b.min)?, ck.vec(&k("max"), b.max)?);
+        if min.cmpge(max).any() {
+            return Err(ck.err(k("max"), format!("min {min:?} is not below max {max:?} on every axis")));
+        }
+        geometry.boxes.push(BoxShape { min, max, albedo: ck.non_negative(&k("albedo"), b.albedo)? });
+    }
+    for (i, mesh) in f.mesh.iter().enumerate() {
+        let albedo = ck.non_negative(&format!("mesh[{i}].albedo"), mesh.albedo)?;
+        let file = path.parent().unwrap_or(Path::new(".")).join(&mesh.path);
+        geometry.triangles.extend(load_mesh(&file, albedo, path, i)?);
+    }
+    let fog = FogScene { camera, medium, sun, ambient: ck.non_negative("ambient.radiance", f.ambient.radiance)?, lights, settings };
+    // The plugin's own checks (ranges, angles, camera degeneracy) with the file named.
+    fog.validate().map_err(|e| match e {
+        brume_fog::FogError::Invalid { field, problem } => ck.err(field, problem),
+        other => ck.err("", other.to_string()),
+    })?;
+    Ok(Scene { path: path.to_owned(), fog, geometry, width: c.width, height: c.height })
+}
+
+fn load_mesh(file: &Path, albedo: Vec3, scene: &Path, index: usize) -> Result<Vec<Triangle>, SceneError> {
+    let key = format!("mesh[{index}].path");
+    let ext = file.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if ext != "obj" {
+        return Err(SceneError::new(scene, key, format!("{}: only .obj meshes are read by this build (glTF comes later)", file.display())));
+    }
+    if !file.exists() {
+        return Err(SceneError::new(scene, key, format!("{} does not exist", file.display())));
+    }
+    let options = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
+    let (models, _) = tobj::load_obj(file, &options).map_err(|e| SceneError::new(file, "", format!("not a readable OBJ file: {e}")))?;
+    let mut out = Vec::new();
+    for model in models {
+        let m = &model.mesh;
+        for (t, idx) in m.indices.chunks_exact(3).enumerate() {
+            let mut v = [Vec3::ZERO; 3];
+            for (k, &i) in idx.iter().enumerate() {
+                let i = i as usize * 3;
+                let p = m.positions.get(i..i + 3).ok_or_else(|| SceneError::new(file, "", format!("face {t} indexes a missing vertex")))?;
+                v[k] = Vec3::new(p[0], p[1], p[2]);
+                if !v[k].is_finite() {
+                    return Err(SceneError::new(file, "", format!("vertex of face {t} is not finite")));
+                }
+            }
+            out.push(Triangle { v, albedo });
+        }
+    }
+    Ok(out)
+}

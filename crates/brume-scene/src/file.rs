@@ -1,0 +1,161 @@
+//! The file as serde sees it: every key optional unless the format requires it, unknown
+//! keys rejected.
+use serde::Deserialize;
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    pub format: u32,
+    pub camera: CameraFile,
+    #[serde(default)]
+    pub fog: FogFile,
+    #[serde(default)]
+    pub medium: MediumFile,
+    pub sun: Option<SunFile>,
+    #[serde(default)]
+    pub ambient: AmbientFile,
+    #[serde(default)]
+    pub light: Vec<LightFile>,
+    #[serde(default, rename = "box")]
+    pub boxes: Vec<BoxFile>,
+    #[serde(default)]
+    pub mesh: Vec<MeshFile>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct CameraFile {
+    pub position: [f32; 3],
+    pub look_at: [f32; 3],
+    #[serde(default = "up")]
+    pub up: [f32; 3],
+    #[serde(default = "fov")]
+    pub fov_y_deg: f32,
+    #[serde(default = "near")]
+    pub near: f32,
+    #[serde(default = "width")]
+    pub width: u32,
+    #[serde(default = "height")]
+    pub height: u32,
+}
+fn up() -> [f32; 3] {
+    [0.0, 1.0, 0.0]
+}
+fn fov() -> f32 {
+    60.0
+}
+fn near() -> f32 {
+    0.05
+}
+fn width() -> u32 {
+    320
+}
+fn height() -> u32 {
+    180
+}
+
+#[derive(Deserialize, Debug, Default)]
+#[serde(deny_unknown_fields)]
+pub struct FogFile {
+    pub resolution: Option<[u32; 3]>,
+    pub far: Option<f32>,
+    pub depth_concentration: Option<f32>,
+    pub esm_exponent: Option<f32>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct BoundsFile {
+    pub min: [f32; 3],
+    pub max: [f32; 3],
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseFile {
+    #[serde(default)]
+    pub amplitude: f32,
+    #[serde(default)]
+    pub frequency: f32,
+    #[serde(default)]
+    pub wind: [f32; 3],
+}
+
+#[derive(Deserialize, Debug, Default)]
+#[serde(deny_unknown_fields)]
+pub struct MediumFile {
+    #[serde(default)]
+    pub scattering: [f32; 3],
+    #[serde(default)]
+    pub absorption: [f32; 3],
+    #[serde(default)]
+    pub anisotropy: f32,
+    pub bounds: Option<BoundsFile>,
+    #[serde(default)]
+    pub height_falloff: f32,
+    #[serde(default)]
+    pub base_height: f32,
+    pub noise: Option<NoiseFile>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct SunFile {
+    pub direction_to_sun: [f32; 3],
+    pub illuminance: [f32; 3],
+    #[serde(default = "yes")]
+    pub shadows: bool,
+    #[serde(default)]
+    pub dimmed_by_medium: bool,
+}
+fn yes() -> bool {
+    true
+}
+
+#[derive(Deserialize, Debug, Default)]
+#[serde(deny_unknown_fields)]
+pub struct AmbientFile {
+    #[serde(default)]
+    pub radiance: [f32; 3],
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct LightFile {
+    pub kind: String,
+    pub position: [f32; 3],
+    pub intensity: [f32; 3],
+    pub range: Option<f32>,
+    #[serde(default = "yes")]
+    pub atmosphere: bool,
+    #[serde(default)]
+    pub shadows: bool,
+    #[serde(default = "one")]
+    pub volumetric_scale: f32,
+    pub direction: Option<[f32; 3]>,
+    pub inner_angle_deg: Option<f32>,
+    pub outer_angle_deg: Option<f32>,
+}
+fn one() -> f32 {
+    1.0
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct BoxFile {
+    pub min: [f32; 3],
+    pub max: [f32; 3],
+    #[serde(default = "grey")]
+    pub albedo: [f32; 3],
+}
+fn grey() -> [f32; 3] {
+    [0.5, 0.5, 0.5]
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct MeshFile {
+    pub path: String,
+    #[serde(default = "grey")]
+    pub albedo: [f32; 3],
+}

@@ -1,0 +1,93 @@
+// Density + lighting: one thread per froxel. Writes the in-scattered source J (radiance
+// per metre, before extinction along the view ray) and the extinction sigma_t of the cell.
+#include "fog_common.hlsli"
+
+[[vk::binding(1, 0)]] StructuredBuffer<LocalLight> lights;
+[[vk::binding(2, 0)]] Texture2D<float> esm_atlas;       // filtered light depth, log space
+[[vk::binding(3, 0)]] SamplerState linear_clamp;
+[[vk::binding(4, 0)]] RWTexture3D<float4> out_source;   // rgb J (W/(m^3 sr)), a unused
+[[vk::binding(5, 0)]] RWTexture3D<float4> out_extinction; // rgb sigma_t (1/m)
+
+// ESM visibility of the sun at p (view depth z); 1 outside every cascade.
+float sun_visibility(float3 p, float z)
+{
+    if ((fog.screen.z & FLAG_SUN_SHADOWS) == 0u) return 1.0;
+    for (uint i = 0; i < fog.screen.w; ++i)
+    {
+        if (z > fog.cascade_far[i]) continue;
+        float4 p1 = float4(p, 1.0);
+        float3 s = float3(dot(fog.cascade_rows[3 * i], p1), dot(fog.cascade_rows[3 * i + 1], p1),
+                          dot(fog.cascade_rows[3 * i + 2], p1));
+        if (any(s.xy < 0.0) || any(s.xy > 1.0)) continue;
+        float tiles = float(fog.screen.w);
+        // Keep the bilinear footprint inside this cascade's tile.
+        float u = clamp(s.x, 0.5 * tiles * fog.shadow_atlas.z, 1.0 - 0.5 * tiles * fog.shadow_atlas.z);
+        float v = clamp(s.y, 0.5 * fog.shadow_atlas.w, 1.0 - 0.5 * fog.shadow_atlas.w);
+        float occluder = esm_atlas.SampleLevel(linear_clamp, float2((float(i) + u) / tiles, v), 0);
+        float receiver = min(s.z, 1.0);
+        return saturate(exp(fog.ambient.w * (occluder - receiver)));
+    }
+    return 1.0;
+}
+
+// Transmittance of the medium along the sun's path from p, per channel.
+float3 sun_transmittance(float3 p)
+{
+    if ((fog.screen.z & FLAG_SUN_DIMMED) == 0u) return 1.0;
+    float3 l = fog.sun_dir.xyz;
+    float falloff = fog.extinction.w;
+    float path;  // metres of medium toward the sun
+    if ((fog.screen.z & FLAG_BOUNDED) != 0u)
+        path = max(ray_box(p, l, fog.bounds_min.xyz, fog.bounds_max.xyz).y, 0.0);
+    else
+        path = 1e30;
+    float rel = density_at(p);
+    float b_dy = falloff * l.y * path;  // exponent change along the path
+    float3 tau;
+    if (path >= 1e29)
+        tau = (falloff * l.y > 0.0) ? fog.extinction.rgb * rel / (falloff * l.y) : (any(fog.extinction.rgb > 0.0) ? 1e30 : 0.0);
+    else
+        tau = fog.extinction.rgb * rel * path * one_minus_exp_over_x(b_dy).x;
+    return exp(-tau);
+}
+
+[numthreads(8, 8, 1)]
+void main(uint3 id : SV_DispatchThreadID)
+{
+    if (any(id >= fog.volume.xyz)) return;
+    float2 uv = (float2(id.xy) + 0.5) / float2(fog.volume.xy);
+    float3 dir = ray_dir(uv);
+    float3 view = normalize(dir);
+    float z = slice_boundary_depth(float(id.z) + 0.5);
+    float3 p = fog.cam_pos.xyz + dir * z;
+    float rel = density_at(p);
+    float3 sigma_s = fog.scattering.rgb * rel;
+    float3 sigma_t = fog.extinction.rgb * rel;
+    float g = fog.scattering.w;
+    float3 radiance = fog.ambient.rgb;  // uniform sky: the phase integrates to 1
+    if ((fog.screen.z & FLAG_SUN) != 0u && rel > 0.0)
+    {
+        // light travels along -sun_dir; toward the camera is -view
+        float cos_theta = dot(fog.sun_dir.xyz, view);
+        radiance += fog.sun_illum.rgb * phase_hg(g, cos_theta) * sun_visibility(p, z) * sun_transmittance(p);
+    }
+    for (uint i = 0; i < fog.volume.w && rel > 0.0; ++i)
+    {
+        LocalLight light = lights[i];
+        float3 to_light = light.pos_range.xyz - p;
+        float r2 = max(dot(to_light, to_light), 1e-4);
+        float3 l = to_light * rsqrt(r2);
+        float atten = 1.0 / r2;
+        if (light.pos_range.w > 0.0)
+        {
+            float x = r2 / (light.pos_range.w * light.pos_range.w);
+            float window = saturate(1.0 - x * x);
+            atten *= window * window;
+        }
+        if (light.intensity.w > 0.5)
+            atten *= smoothstep(light.spot_dir.w, light.spot_extra.x, dot(light.spot_dir.xyz, -l));
+        radiance += light.intensity.rgb * atten * phase_hg(g, dot(l, view));
+    }
+    out_source[id] = float4(sigma_s * radiance, 0.0);
+    out_extinction[id] = float4(sigma_t, 0.0);
+}

@@ -1,0 +1,41 @@
+// Scatter: one thread per froxel column, marching front to back with the energy-conserving
+// slice integral (exact for a homogeneous slice; safe as sigma_t -> 0). For each slice
+// boundary it stores what the apply pass needs to interpolate exactly in a homogeneous
+// medium:
+//   out_tau.rgb = optical depth per unit secant up to the boundary (sum sigma_t * dz),
+//                 linear in view depth for a homogeneous medium;
+//   out_q.rgb   = S / (1 - T) along the column's ray, constant in a homogeneous medium.
+// The pixel then takes T = e^(-tau * sec) and S = q * (1 - T) with its own secant.
+#include "fog_common.hlsli"
+
+[[vk::binding(1, 0)]] Texture3D<float4> in_source;
+[[vk::binding(2, 0)]] Texture3D<float4> in_extinction;
+[[vk::binding(3, 0)]] RWTexture3D<float4> out_q;
+[[vk::binding(4, 0)]] RWTexture3D<float4> out_tau;
+
+[numthreads(8, 8, 1)]
+void main(uint3 id : SV_DispatchThreadID)
+{
+    if (any(id.xy >= fog.volume.xy)) return;
+    float2 uv = (float2(id.xy) + 0.5) / float2(fog.volume.xy);
+    float sec = length(ray_dir(uv));
+    float3 tau = 0.0;       // per unit secant
+    float3 scattered = 0.0; // S along this column's ray
+    float z0 = 0.0;
+    for (uint k = 0; k < fog.volume.z; ++k)
+    {
+        float z1 = slice_boundary_depth(float(k + 1));
+        float dz = z1 - z0;
+        float3 source = in_source.Load(int4(id.xy, k, 0)).rgb;
+        float3 sigma_t = in_extinction.Load(int4(id.xy, k, 0)).rgb;
+        float3 transmittance = exp(-tau * sec);
+        float3 x = sigma_t * dz * sec;
+        scattered += transmittance * source * (dz * sec) * one_minus_exp_over_x(x);
+        tau += sigma_t * dz;
+        float3 absorbed = one_minus_exp(tau * sec);
+        float3 q = choose3(absorbed > 1e-30, scattered / max(absorbed, 1e-30), 0.0);
+        out_q[uint3(id.xy, k)] = float4(q, 0.0);
+        out_tau[uint3(id.xy, k)] = float4(tau, 0.0);
+        z0 = z1;
+    }
+}

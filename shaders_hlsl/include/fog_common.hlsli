@@ -1,0 +1,134 @@
+// Shared by every fog pass: the frame constants, the froxel <-> world mapping, the depth
+// slicing, the phase function and the numerically safe helpers. The Rust side that fills
+// FogConstants is crates/brume-fog/src/constants.rs; keep the two in the same order.
+#ifndef BRUME_FOG_COMMON
+#define BRUME_FOG_COMMON
+
+#define FLAG_SUN            1u
+#define FLAG_SUN_SHADOWS    2u
+#define FLAG_SUN_DIMMED     4u
+#define FLAG_BOUNDED        8u
+
+struct FogConstants
+{
+    float4 cam_pos;        // xyz camera position (m), w = near plane (m)
+    float4 cam_right;      // xyz camera right * tan(fov_x / 2)
+    float4 cam_up;         // xyz camera up * tan(fov_y / 2)
+    float4 cam_fwd;        // xyz camera forward (unit), w = fog range: view depth (m) the volume covers
+    uint4  volume;         // xyz froxel counts, w = number of local lights
+    uint4  screen;         // xy output size (px), z = flags (FLAG_*), w = cascade count
+    float4 slicing;        // x = concentration c, y = expm1(c), z = 1 / c (0 for linear)
+    float4 scattering;     // rgb sigma_s (1/m), w = Henyey-Greenstein g
+    float4 extinction;     // rgb sigma_t (1/m), w = height falloff (1/m)
+    float4 bounds_min;     // xyz medium bounds (m), w = base height (m)
+    float4 bounds_max;     // xyz medium bounds (m)
+    float4 sun_dir;        // xyz unit vector toward the sun
+    float4 sun_illum;      // rgb illuminance (W/m^2)
+    float4 ambient;        // rgb uniform sky radiance (W/(m^2 sr)), w = ESM exponent
+    float4 cascade_rows[12]; // per cascade, 3 rows: world -> (u, v, light depth) in [0,1]
+    float4 cascade_far;    // view depth where each cascade ends (m)
+    float4 shadow_atlas;   // xy ESM atlas size (texels), zw = 1 / size
+};
+
+struct LocalLight
+{
+    float4 pos_range;      // xyz position (m), w = range (m, 0 = unlimited)
+    float4 intensity;      // rgb intensity (W/sr) times the volumetric scale, w = 1 for spot
+    float4 spot_dir;       // xyz unit spot direction, w = cos(outer angle)
+    float4 spot_extra;     // x = cos(inner angle)
+};
+
+// Binding 0 of set 0 in every pass that includes this file.
+[[vk::binding(0, 0)]] ConstantBuffer<FogConstants> fog;
+
+static const float PI = 3.14159265358979;
+
+// Per-component choice that never mixes the two sides arithmetically (so an inf or NaN on
+// the side not taken cannot leak in, as it would through lerp).
+float3 choose3(bool3 c, float3 a, float3 b)
+{
+    return float3(c.x ? a.x : b.x, c.y ? a.y : b.y, c.z ? a.z : b.z);
+}
+
+// e^x - 1 without cancellation for small |x|.
+float3 expm1_safe(float3 x)
+{
+    float3 series = x * (1.0 + x * (0.5 + x * (1.0 / 6.0)));
+    return choose3(abs(x) < 1e-3, series, exp(x) - 1.0);
+}
+float expm1_safe1(float x)
+{
+    return abs(x) < 1e-3 ? x * (1.0 + x * (0.5 + x * (1.0 / 6.0))) : exp(x) - 1.0;
+}
+float log1p_safe(float x)
+{
+    return abs(x) < 1e-3 ? x * (1.0 - x * (0.5 - x * (1.0 / 3.0))) : log(1.0 + x);
+}
+
+// (1 - e^-x) / x, -> 1 as x -> 0: the energy-conserving slice integral without the division.
+float3 one_minus_exp_over_x(float3 x)
+{
+    float3 series = 1.0 - x * (0.5 - x * (1.0 / 6.0));
+    return choose3(x < 1e-3, series, (1.0 - exp(-x)) / max(x, 1e-30));
+}
+// 1 - e^-x, accurate for small x.
+float3 one_minus_exp(float3 x) { return x * one_minus_exp_over_x(x); }
+
+// View depth of slice boundary b (0 = the camera, volume.z = the fog range).
+float slice_boundary_depth(float b)
+{
+    float w = b / float(fog.volume.z);
+    if (fog.slicing.z == 0.0) return fog.cam_fwd.w * w;
+    return fog.cam_fwd.w * expm1_safe1(fog.slicing.x * w) / fog.slicing.y;
+}
+
+// Continuous slice coordinate of view depth z (inverse of slice_boundary_depth).
+float slice_of_depth(float z)
+{
+    float w = z / fog.cam_fwd.w;
+    if (fog.slicing.z != 0.0) w = log1p_safe(w * fog.slicing.y) * fog.slicing.z;
+    return w * float(fog.volume.z);
+}
+
+// Unnormalised ray direction through screen point uv in [0,1]^2 (v down); its forward
+// component is 1, so its length is the secant of the angle to the view axis.
+float3 ray_dir(float2 uv)
+{
+    float2 ndc = float2(uv.x * 2.0 - 1.0, 1.0 - uv.y * 2.0);
+    return fog.cam_fwd.xyz + ndc.x * fog.cam_right.xyz + ndc.y * fog.cam_up.xyz;
+}
+
+// Henyey-Greenstein, normalised to 1 over the sphere; cos_theta between the direction the
+// light travels and the direction toward the camera.
+float phase_hg(float g, float cos_theta)
+{
+    float g2 = g * g;
+    float denom = max(1.0 + g2 - 2.0 * g * cos_theta, 1e-8);
+    return (1.0 - g2) / (4.0 * PI * denom * sqrt(denom));
+}
+
+// Ray / box: (t_enter, t_exit) along origin + t * dir; t_exit < t_enter when missed.
+float2 ray_box(float3 origin, float3 dir, float3 bmin, float3 bmax)
+{
+    float3 inv = 1.0 / dir;  // +-inf for zero components works with IEEE min/max
+    float3 t0 = (bmin - origin) * inv;
+    float3 t1 = (bmax - origin) * inv;
+    float3 lo = min(t0, t1);
+    float3 hi = max(t0, t1);
+    return float2(max(max(lo.x, lo.y), lo.z), min(min(hi.x, hi.y), hi.z));
+}
+
+bool inside_bounds(float3 p)
+{
+    if ((fog.screen.z & FLAG_BOUNDED) == 0u) return true;
+    return all(p >= fog.bounds_min.xyz) && all(p <= fog.bounds_max.xyz);
+}
+
+// Relative density at p: 0 outside the bounds, e^(-falloff (y - base)) inside.
+float density_at(float3 p)
+{
+    if (!inside_bounds(p)) return 0.0;
+    return exp(-fog.extinction.w * (p.y - fog.bounds_min.w));
+}
+
+#endif

@@ -1,0 +1,41 @@
+//! The `brume` command line as a library, so tests drive exactly what the CLI runs.
+//!
+//! Data flow for `brume render`: scene file → [`brume_scene::Scene`] → [`render::render`]
+//! (device, host, fog plugin, N frames through a frames-in-flight ring, GPU timestamps per
+//! pass, read-back of S, T and the composite) → [`output::write_render`] (EXR, PNG,
+//! timings.json).
+
+pub mod image_io;
+pub mod output;
+pub mod render;
+
+/// Errors of the command line, each naming what failed.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// The scene file.
+    #[error(transparent)]
+    Scene(#[from] brume_scene::SceneError),
+    /// The fog or host.
+    #[error(transparent)]
+    Fog(#[from] brume_fog::FogError),
+    /// Vulkan.
+    #[error(transparent)]
+    Vk(#[from] brume_vk::Error),
+    /// The profiler.
+    #[error(transparent)]
+    Profiler(#[from] brume_profiler::ProfilerError),
+    /// Files.
+    #[error("{path}: {problem}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        problem: String,
+    },
+    /// Bad arguments.
+    #[error("{0}")]
+    Usage(String),
+}
+
+/// The command line's result type.
+pub type Result<T> = std::result::Result<T, CliError>;

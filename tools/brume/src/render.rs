@@ -1,0 +1,192 @@
+//! `brume render`: the host, the fog plugin and N timed frames on a real device.
+use crate::image_io::RgbImage;
+use crate::Result;
+use brume_fog::{Executor, FogPlugin, FogPluginDesc};
+use brume_host::{Host, HostDesc};
+use brume_profiler::{GpuProfiler, PassStats, Summary};
+use brume_scene::Scene;
+use brume_vk::{vk, Device, DeviceDesc, FramesInFlight, Image, InstanceDesc};
+use std::sync::Arc;
+
+/// Passes the host records (the rest are the fog's).
+pub const HOST_PASSES: &[&str] = &["host_constants", "sun_cascades", "depth_prepass", "surface"];
+
+/// How to render.
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    /// Output width; default the scene's.
+    pub width: Option<u32>,
+    /// Output height; default the scene's.
+    pub height: Option<u32>,
+    /// Frames to render (≥ 1); timings are taken over the frames after the first.
+    pub frames: u32,
+    /// Validation and synchronization validation on (also on with `BRUME_VALIDATION=1`).
+    pub validation: bool,
+    /// Print a progress line on stderr.
+    pub progress: bool,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions { width: None, height: None, frames: 1, validation: false, progress: false }
+    }
+}
+
+/// One timed pass.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct PassTiming {
+    /// Pass name.
+    pub name: String,
+    /// Queue it ran on.
+    pub queue: String,
+    /// `"host"` or `"fog"`.
+    pub owner: String,
+    /// Milliseconds over the timed frames.
+    pub gpu_ms: Summary,
+}
+
+/// What a render produced.
+#[derive(Clone, Debug)]
+pub struct RenderResult {
+    /// Device name.
+    pub device: String,
+    /// In-scattered radiance S per pixel.
+    pub inscatter: RgbImage,
+    /// Transmittance T per pixel.
+    pub transmittance: RgbImage,
+    /// The composite surface·T + S.
+    pub final_color: RgbImage,
+    /// Per-pass GPU times.
+    pub passes: Vec<PassTiming>,
+    /// Per-frame sum of the fog's passes.
+    pub total_gpu_ms: Option<Summary>,
+    /// Per-frame sum of the host's passes.
+    pub host_gpu_ms: Option<Summary>,
+    /// Frames the timings cover.
+    pub timed_frames: usize,
+    /// Validation errors reported (0 without validation).
+    pub validation_errors: u32,
+    /// Whether validation was on.
+    pub validation: bool,
+}
+
+fn rgb(image: &Image, device: &Arc<Device>) -> Result<RgbImage> {
+    let bytes = image.read_back(device, vk::ImageLayout::GENERAL)?;
+    let [w, h, _] = image.extent();
+    let pixels = bytes
+        .chunks_exact(16)
+        .map(|c| {
+            let f = |i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
+            [f(0), f(4), f(8)]
+        })
+        .collect();
+    Ok(RgbImage { width: w, height: h, pixels })
+}
+
+/// Renders `scene` and reads back the outputs. The device is created and destroyed here,
+/// so the validation count includes the leak report.
+pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderResult> {
+    let width = opts.width.unwrap_or(scene.width);
+    let height = opts.height.unwrap_or(scene.height);
+    if width == 0 || height == 0 || width > 16384 || height > 16384 {
+        return Err(crate::CliError::Usage(format!("output size {width}x{height} is outside 1..=16384")));
+    }
+    let scene = scene.clone().with_size(width, height);
+    scene.fog.validate()?;
+    let mut instance = InstanceDesc::default();
+    if opts.validation {
+        instance.validation = true;
+        instance.sync_validation = true;
+    }
+    let validation = instance.validation;
+    let device = Device::new(&DeviceDesc { instance, device_name: None })?;
+    let log = device.validation_log();
+    let result = render_on(&device, &scene, opts.frames.max(1), opts.progress);
+    let name = device.name().to_string();
+    drop(device);
+    let mut r = result?;
+    r.device = name;
+    r.validation = validation;
+    r.validation_errors = log.error_count();
+    Ok(r)
+}
+
+fn render_on(device: &Arc<Device>, scene: &Scene, frames: u32, progress: bool) -> Result<RenderResult> {
+    let size = [scene.width, scene.height];
+    let host = Host::new(&HostDesc { device, geometry: &scene.geometry, size, shadow_resolution: 1024 })?;
+    let mut fog = FogPlugin::new(&FogPluginDesc { device, settings: &scene.fog.settings, output_size: size })?;
+    fog.set_host_inputs(&host.inputs())?;
+    const IN_FLIGHT: usize = 2;
+    let mut profiler = GpuProfiler::new(device, 32, IN_FLIGHT)?;
+    let mut ring = FramesInFlight::new(device, device.graphics_queue().family, IN_FLIGHT)?;
+    let mut stats = PassStats::default();
+    let mut resolved = 0u64;
+    let mut resolve_until = |profiler: &GpuProfiler, ring: &FramesInFlight, end: u64, stats: &mut PassStats| -> Result<()> {
+        while resolved < end {
+            ring.wait_frame(resolved)?;
+            let timings = profiler.resolve(resolved)?;
+            if resolved > 0 || frames == 1 {
+                stats.add_frame(&timings);
+            }
+            resolved += 1;
+            if progress {
+                eprint!("\rframe {resolved}/{frames}");
+            }
+        }
+        Ok(())
+    };
+    for f in 0..frames as u64 {
+        let cmd = ring.begin()?;
+        // The profiler slot this frame reuses belonged to frame f - IN_FLIGHT: read it first.
+        resolve_until(&profiler, &ring, (f + 1).saturating_sub(IN_FLIGHT as u64), &mut stats)?;
+        profiler.begin_frame(cmd);
+        {
+            let mut exec = Executor::new(device, cmd, Some(&mut profiler), "graphics");
+            let cascades = host.record(&mut exec, &scene.fog)?;
+            fog.record(&mut exec, &scene.fog, &cascades)?;
+        }
+        profiler.end_frame()?;
+        ring.submit(device.graphics_queue())?;
+    }
+    resolve_until(&profiler, &ring, frames as u64, &mut stats)?;
+    if progress {
+        eprintln!();
+    }
+    ring.wait_all()?;
+    let (final_image, s_image, t_image) = fog.outputs();
+    let passes: Vec<PassTiming> = stats
+        .passes()
+        .into_iter()
+        .map(|(name, queue, gpu_ms)| {
+            let owner = if HOST_PASSES.contains(&name.as_str()) { "host" } else { "fog" }.to_string();
+            PassTiming { name, queue, owner, gpu_ms }
+        })
+        .collect();
+    let (host_series, fog_series) = per_frame_sums(&stats, &passes);
+    Ok(RenderResult {
+        device: String::new(),
+        inscatter: rgb(s_image, device)?,
+        transmittance: rgb(t_image, device)?,
+        final_color: rgb(final_image, device)?,
+        passes,
+        total_gpu_ms: Summary::of(&fog_series),
+        host_gpu_ms: Summary::of(&host_series),
+        timed_frames: stats.frames(),
+        validation_errors: 0,
+        validation: false,
+    })
+}
+
+/// Per-frame sums of host and fog passes.
+fn per_frame_sums(stats: &PassStats, passes: &[PassTiming]) -> (Vec<f64>, Vec<f64>) {
+    let mut host = vec![0.0; stats.frames()];
+    let mut fog = vec![0.0; stats.frames()];
+    for p in passes {
+        let series = stats.series(&p.name, &p.queue);
+        let target = if p.owner == "host" { &mut host } else { &mut fog };
+        for (i, v) in series.iter().enumerate().take(target.len()) {
+            target[i] += v;
+        }
+    }
+    (host, fog)
+}
