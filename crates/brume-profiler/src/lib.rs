@@ -117,6 +117,7 @@ impl GpuProfiler {
         unsafe {
             self.device.raw().cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, slot.pool, 2 * id as u32)
         };
+        latch(&self.device, cmd);
         Ok(id)
     }
 
@@ -135,6 +136,7 @@ impl GpuProfiler {
                     2 * id as u32 + 1,
                 )
             };
+            latch(&self.device, cmd);
         }
     }
 
@@ -178,6 +180,20 @@ impl GpuProfiler {
             })
             .collect())
     }
+}
+
+/// An execution dependency right after a timestamp. Some drivers latch a timestamp only
+/// when the queue next flushes: lavapipe bins it and records the time at the next barrier,
+/// so without this a scope's start would be taken after the dispatch it brackets and every
+/// compute pass would read ~0 ms (measured: 0.03 ms for a dispatch that takes 1 s). On a
+/// GPU it costs a pipeline drain at a pass boundary, where the passes are dependent anyway.
+fn latch(device: &Device, cmd: vk::CommandBuffer) {
+    brume_vk::barrier::memory(
+        device,
+        cmd,
+        (vk::PipelineStageFlags2::ALL_COMMANDS, vk::AccessFlags2::NONE),
+        (vk::PipelineStageFlags2::ALL_COMMANDS, vk::AccessFlags2::NONE),
+    );
 }
 
 impl Drop for GpuProfiler {
