@@ -24,7 +24,13 @@ fn u4(v: [u32; 4]) -> [f32; 4] {
 
 impl FogConstants {
     /// Packs `scene` for an output of `output_size` pixels, with the host's cascades.
-    pub fn new(scene: &FogScene, output_size: [u32; 2], cascades: &ShadowCascades, esm_size: [u32; 2], light_count: u32) -> FogConstants {
+    pub fn new(
+        scene: &FogScene,
+        output_size: [u32; 2],
+        cascades: &ShadowCascades,
+        esm_size: [u32; 2],
+        light_count: u32,
+    ) -> FogConstants {
         let cam = &scene.camera;
         let (right, up, fwd) = cam.basis();
         let (tx, ty) = cam.tan_half_fov();
@@ -45,8 +51,10 @@ impl FogConstants {
         }
         let c = s.depth_concentration;
         let slicing = if c > 0.0 { [c, c.exp_m1(), 1.0 / c, 0.0] } else { [0.0; 4] };
-        let bounds = m.bounds.unwrap_or(crate::Aabb { min: glam::Vec3::splat(-1e30), max: glam::Vec3::splat(1e30) });
-        let (sun_dir, sun_illum) = scene.sun.as_ref().map(|s| (s.direction_to_sun, s.illuminance)).unwrap_or_default();
+        let bounds =
+            m.bounds.unwrap_or(crate::Aabb { min: glam::Vec3::splat(-1e30), max: glam::Vec3::splat(1e30) });
+        let (sun_dir, sun_illum) =
+            scene.sun.as_ref().map(|s| (s.direction_to_sun, s.illuminance)).unwrap_or_default();
         let mut d = [[0.0f32; 4]; 28];
         d[0] = v4(cam.position, cam.near);
         d[1] = v4(right * tx, 0.0);
@@ -95,9 +103,12 @@ impl GpuLight {
             .map(|l| {
                 let (spot, dir, cos_outer, cos_inner) = match &l.kind {
                     LightKind::Point => (0.0, glam::Vec3::Z, -1.0, -1.0),
-                    LightKind::Spot { direction, inner_angle_deg, outer_angle_deg } => {
-                        (1.0, *direction, outer_angle_deg.to_radians().cos(), inner_angle_deg.to_radians().cos())
-                    }
+                    LightKind::Spot { direction, inner_angle_deg, outer_angle_deg } => (
+                        1.0,
+                        *direction,
+                        outer_angle_deg.to_radians().cos(),
+                        inner_angle_deg.to_radians().cos(),
+                    ),
                 };
                 GpuLight {
                     data: [

@@ -31,7 +31,12 @@ pub struct PassBuilder<'e, 'a> {
 
 impl<'a> Executor<'a> {
     /// An executor recording into `cmd`, timing into `profiler`, labelling scopes with `queue`.
-    pub fn new(device: &'a Arc<Device>, cmd: vk::CommandBuffer, profiler: Option<&'a mut GpuProfiler>, queue: &'static str) -> Self {
+    pub fn new(
+        device: &'a Arc<Device>,
+        cmd: vk::CommandBuffer,
+        profiler: Option<&'a mut GpuProfiler>,
+        queue: &'static str,
+    ) -> Self {
         Executor { device, cmd, profiler, queue }
     }
 
@@ -51,7 +56,11 @@ impl<'a> Executor<'a> {
     }
 
     /// Runs arbitrary recording (e.g. a host's raster pass) inside a label and a scope.
-    pub fn scoped<R>(&mut self, name: &str, record: impl FnOnce(vk::CommandBuffer) -> Result<R>) -> Result<R> {
+    pub fn scoped<R>(
+        &mut self,
+        name: &str,
+        record: impl FnOnce(vk::CommandBuffer) -> Result<R>,
+    ) -> Result<R> {
         self.device.begin_label(self.cmd, name);
         let scope = match self.profiler.as_deref_mut() {
             Some(p) => Some(p.begin_scope(self.cmd, name, self.queue)?),
@@ -92,13 +101,22 @@ impl ComputePass<'_, '_> {
             pipeline.dispatch(cmd, set, groups);
             Ok(())
         })?;
-        let read = vk::AccessFlags2::SHADER_SAMPLED_READ | vk::AccessFlags2::SHADER_STORAGE_READ | vk::AccessFlags2::SHADER_STORAGE_WRITE;
+        let read = vk::AccessFlags2::SHADER_SAMPLED_READ
+            | vk::AccessFlags2::SHADER_STORAGE_READ
+            | vk::AccessFlags2::SHADER_STORAGE_WRITE;
         barrier::memory(
             &device,
             exec.cmd,
-            (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE | vk::AccessFlags2::SHADER_SAMPLED_READ | vk::AccessFlags2::SHADER_STORAGE_READ),
             (
-                vk::PipelineStageFlags2::COMPUTE_SHADER | vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COPY,
+                vk::PipelineStageFlags2::COMPUTE_SHADER,
+                vk::AccessFlags2::SHADER_STORAGE_WRITE
+                    | vk::AccessFlags2::SHADER_SAMPLED_READ
+                    | vk::AccessFlags2::SHADER_STORAGE_READ,
+            ),
+            (
+                vk::PipelineStageFlags2::COMPUTE_SHADER
+                    | vk::PipelineStageFlags2::FRAGMENT_SHADER
+                    | vk::PipelineStageFlags2::COPY,
                 read | vk::AccessFlags2::TRANSFER_READ,
             ),
         );

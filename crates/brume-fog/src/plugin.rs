@@ -1,8 +1,8 @@
 //! The fog plugin: its resources, pipelines and the frame it records.
 use crate::{Executor, FogConstants, FogError, FogScene, FogSettings, GpuLight, Result};
 use brume_vk::{
-    barrier, vk, Binding, BindingKind as K, Buffer, BufferDesc, ComputePipeline, ComputePipelineDesc, DescriptorSet, Device, Image,
-    ImageDesc, MemoryLocation, Resource, Sampler, SamplerDesc,
+    barrier, vk, Binding, BindingKind as K, Buffer, BufferDesc, ComputePipeline, ComputePipelineDesc,
+    DescriptorSet, Device, Image, ImageDesc, MemoryLocation, Resource, Sampler, SamplerDesc,
 };
 use std::sync::Arc;
 
@@ -56,7 +56,8 @@ pub struct FogPluginDesc<'a> {
     pub output_size: [u32; 2],
 }
 
-const DOWNSAMPLE: &[Binding] = &[Binding::new(0, K::UniformBuffer), Binding::new(1, K::SampledImage), Binding::new(2, K::StorageImage)];
+const DOWNSAMPLE: &[Binding] =
+    &[Binding::new(0, K::UniformBuffer), Binding::new(1, K::SampledImage), Binding::new(2, K::StorageImage)];
 const BLUR: &[Binding] = DOWNSAMPLE;
 const INJECT: &[Binding] = &[
     Binding::new(0, K::UniformBuffer),
@@ -85,9 +86,23 @@ const APPLY: &[Binding] = &[
     Binding::new(8, K::StorageImage),
 ];
 
-fn pipeline(device: &Arc<Device>, shader: &'static str, bindings: &[Binding], push: u32) -> Result<ComputePipeline> {
+fn pipeline(
+    device: &Arc<Device>,
+    shader: &'static str,
+    bindings: &[Binding],
+    push: u32,
+) -> Result<ComputePipeline> {
     let spirv = brume_shaders::spirv(shader).ok_or(FogError::MissingShader(shader))?;
-    Ok(ComputePipeline::new(device, &ComputePipelineDesc { name: shader, spirv: &spirv, bindings, push_constant_bytes: push, specialization: &[] })?)
+    Ok(ComputePipeline::new(
+        device,
+        &ComputePipelineDesc {
+            name: shader,
+            spirv: &spirv,
+            bindings,
+            push_constant_bytes: push,
+            specialization: &[],
+        },
+    )?)
 }
 
 struct Pipelines {
@@ -146,7 +161,8 @@ pub struct FogPlugin {
 }
 
 fn storage_image(device: &Arc<Device>, name: &str, extent: [u32; 3], format: vk::Format) -> Result<Image> {
-    let usage = vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_SRC;
+    let usage =
+        vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_SRC;
     Ok(Image::new(device, &ImageDesc { name, extent, format, usage })?)
 }
 
@@ -159,7 +175,10 @@ fn to_general(device: &Arc<Device>, images: &[&Image]) -> Result<()> {
                 image,
                 (vk::ImageLayout::UNDEFINED, vk::ImageLayout::GENERAL),
                 (vk::PipelineStageFlags2::NONE, vk::AccessFlags2::NONE),
-                (vk::PipelineStageFlags2::ALL_COMMANDS, vk::AccessFlags2::MEMORY_READ | vk::AccessFlags2::MEMORY_WRITE),
+                (
+                    vk::PipelineStageFlags2::ALL_COMMANDS,
+                    vk::AccessFlags2::MEMORY_READ | vk::AccessFlags2::MEMORY_WRITE,
+                ),
             );
         }
         Ok(())
@@ -201,7 +220,14 @@ impl FogPlugin {
                 location: MemoryLocation::GpuOnly,
             },
         )?;
-        let sampler = Sampler::new(device, &SamplerDesc { name: "fog linear clamp", linear: true, address: vk::SamplerAddressMode::CLAMP_TO_EDGE })?;
+        let sampler = Sampler::new(
+            device,
+            &SamplerDesc {
+                name: "fog linear clamp",
+                linear: true,
+                address: vk::SamplerAddressMode::CLAMP_TO_EDGE,
+            },
+        )?;
         let r = desc.settings.resolution;
         let f32x4 = vk::Format::R32G32B32A32_SFLOAT;
         let volumes = Volumes {
@@ -253,7 +279,10 @@ impl FogPlugin {
             Some((view, [aw, ah], layout)) => {
                 let tiles = inputs.shadow_tiles;
                 if !(1..=4).contains(&tiles) || aw < 2 * tiles || ah < 2 || aw % tiles != 0 {
-                    return Err(FogError::invalid("host.shadow_atlas", format!("{aw}x{ah} does not hold {tiles} square tiles")));
+                    return Err(FogError::invalid(
+                        "host.shadow_atlas",
+                        format!("{aw}x{ah} does not hold {tiles} square tiles"),
+                    ));
                 }
                 let extent = [aw / 2, ah / 2, 1];
                 let esm_a = storage_image(d, "fog ESM atlas", extent, vk::Format::R32_SFLOAT)?;
@@ -275,7 +304,14 @@ impl FogPlugin {
                     (1, Resource::Image(&esm_b, general)),
                     (2, Resource::Image(&esm_a, general)),
                 ])?;
-                Some(Shadow { esm_a, _esm_b: esm_b, downsample, blur_x, blur_y, tile_width: extent[0] / tiles })
+                Some(Shadow {
+                    esm_a,
+                    _esm_b: esm_b,
+                    downsample,
+                    blur_x,
+                    blur_y,
+                    tile_width: extent[0] / tiles,
+                })
             }
             _ => None,
         };
@@ -316,21 +352,40 @@ impl FogPlugin {
     /// downsample + blur (when the host has sun cascades and the sun casts shadows),
     /// density + lighting, scatter, apply. The host's depth, colour and cascades must be
     /// written and made visible to compute and fragment reads before this.
-    pub fn record(&mut self, exec: &mut Executor, scene: &FogScene, cascades: &crate::ShadowCascades) -> Result<()> {
+    pub fn record(
+        &mut self,
+        exec: &mut Executor,
+        scene: &FogScene,
+        cascades: &crate::ShadowCascades,
+    ) -> Result<()> {
         scene.validate()?;
         if scene.settings.resolution != self.settings.resolution {
-            return Err(FogError::invalid("settings.resolution", "differs from the plugin's; create a new plugin"));
+            return Err(FogError::invalid(
+                "settings.resolution",
+                "differs from the plugin's; create a new plugin",
+            ));
         }
-        let sets = self.sets.as_ref().ok_or_else(|| FogError::invalid("host inputs", "set_host_inputs was not called"))?;
+        let sets = self
+            .sets
+            .as_ref()
+            .ok_or_else(|| FogError::invalid("host inputs", "set_host_inputs was not called"))?;
         let lights = GpuLight::gather(scene);
         if lights.len() > MAX_LIGHTS {
-            return Err(FogError::invalid("lights", format!("{} atmosphere lights, at most {MAX_LIGHTS}", lights.len())));
+            return Err(FogError::invalid(
+                "lights",
+                format!("{} atmosphere lights, at most {MAX_LIGHTS}", lights.len()),
+            ));
         }
         let use_shadows = sets.shadow.is_some() && scene.sun.as_ref().map(|s| s.shadows).unwrap_or(false);
         let no_cascades = crate::ShadowCascades::default();
         let esm_size = sets.shadow.as_ref().map(|s| s.esm_a.extent()).map(|e| [e[0], e[1]]).unwrap_or([1, 1]);
-        let constants =
-            FogConstants::new(scene, self.output_size, if use_shadows { cascades } else { &no_cascades }, esm_size, lights.len() as u32);
+        let constants = FogConstants::new(
+            scene,
+            self.output_size,
+            if use_shadows { cascades } else { &no_cascades },
+            esm_size,
+            lights.len() as u32,
+        );
         let device = self.device.clone();
         let (cbuf, lbuf) = (self.constants.raw(), self.lights.raw());
         exec.scoped("fog_constants", |cmd| {
@@ -345,8 +400,14 @@ impl FogPlugin {
             barrier::memory(
                 &device,
                 cmd,
-                (vk::PipelineStageFlags2::COPY | vk::PipelineStageFlags2::CLEAR, vk::AccessFlags2::TRANSFER_WRITE),
-                (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::UNIFORM_READ | vk::AccessFlags2::SHADER_STORAGE_READ),
+                (
+                    vk::PipelineStageFlags2::COPY | vk::PipelineStageFlags2::CLEAR,
+                    vk::AccessFlags2::TRANSFER_WRITE,
+                ),
+                (
+                    vk::PipelineStageFlags2::COMPUTE_SHADER,
+                    vk::AccessFlags2::UNIFORM_READ | vk::AccessFlags2::SHADER_STORAGE_READ,
+                ),
             );
             Ok(())
         })?;
@@ -358,14 +419,32 @@ impl FogPlugin {
                 [dx.to_le_bytes(), dy.to_le_bytes(), s.tile_width.to_le_bytes(), 0u32.to_le_bytes()].concat()
             };
             exec.pass("shadow_downsample").compute(&self.pipelines.downsample, &s.downsample).dispatch(g)?;
-            exec.pass("shadow_blur_x").compute(&self.pipelines.blur, &s.blur_x).push(&blur(1, 0)).dispatch(g)?;
-            exec.pass("shadow_blur_y").compute(&self.pipelines.blur, &s.blur_y).push(&blur(0, 1)).dispatch(g)?;
+            exec.pass("shadow_blur_x")
+                .compute(&self.pipelines.blur, &s.blur_x)
+                .push(&blur(1, 0))
+                .dispatch(g)?;
+            exec.pass("shadow_blur_y")
+                .compute(&self.pipelines.blur, &s.blur_y)
+                .push(&blur(0, 1))
+                .dispatch(g)?;
         }
         let [x, y, z] = self.settings.resolution;
         let [w, h] = self.output_size;
-        exec.pass("density_lighting").compute(&self.pipelines.inject, &sets.inject).dispatch([groups(x, 8), groups(y, 8), z])?;
-        exec.pass("scatter").compute(&self.pipelines.scatter, &sets.scatter).dispatch([groups(x, 8), groups(y, 8), 1])?;
-        exec.pass("apply").compute(&self.pipelines.apply, &sets.apply).dispatch([groups(w, 8), groups(h, 8), 1])?;
+        exec.pass("density_lighting").compute(&self.pipelines.inject, &sets.inject).dispatch([
+            groups(x, 8),
+            groups(y, 8),
+            z,
+        ])?;
+        exec.pass("scatter").compute(&self.pipelines.scatter, &sets.scatter).dispatch([
+            groups(x, 8),
+            groups(y, 8),
+            1,
+        ])?;
+        exec.pass("apply").compute(&self.pipelines.apply, &sets.apply).dispatch([
+            groups(w, 8),
+            groups(h, 8),
+            1,
+        ])?;
         Ok(())
     }
 

@@ -164,7 +164,10 @@ impl FogScene {
             return Err(FogError::invalid("camera.up", "is zero or parallel to the view direction"));
         }
         if !(c.fov_y_deg.is_finite() && c.fov_y_deg > 0.1 && c.fov_y_deg < 179.0) {
-            return Err(FogError::invalid("camera.fov_y_deg", format!("{} is not in (0.1, 179)", c.fov_y_deg)));
+            return Err(FogError::invalid(
+                "camera.fov_y_deg",
+                format!("{} is not in (0.1, 179)", c.fov_y_deg),
+            ));
         }
         if !(c.near.is_finite() && c.near > 0.0 && c.near < self.settings.far) {
             return Err(FogError::invalid("camera.near", format!("{} is not in (0, fog.far)", c.near)));
@@ -179,14 +182,20 @@ impl FogScene {
             }
         }
         if !(m.anisotropy.is_finite() && m.anisotropy.abs() < 1.0) {
-            return Err(FogError::invalid("medium.anisotropy", format!("{} is not in (-1, 1)", m.anisotropy)));
+            return Err(FogError::invalid(
+                "medium.anisotropy",
+                format!("{} is not in (-1, 1)", m.anisotropy),
+            ));
         }
         if !m.height_falloff.is_finite() || !m.base_height.is_finite() {
             return Err(FogError::invalid("medium.height_falloff", "must be finite"));
         }
         if let Some(b) = &m.bounds {
             if !(finite3(b.min) && finite3(b.max)) || b.min.cmpge(b.max).any() {
-                return Err(FogError::invalid("medium.bounds", "min must be below max on every axis, all finite"));
+                return Err(FogError::invalid(
+                    "medium.bounds",
+                    "min must be below max on every axis, all finite",
+                ));
             }
         }
         if let Some(s) = &self.sun {
@@ -220,8 +229,12 @@ impl FogScene {
                 if !finite3(*direction) || (direction.length() - 1.0).abs() > 1e-3 {
                     return Err(FogError::invalid(f("direction"), "must be a finite unit vector"));
                 }
-                if !(0.0 <= *inner_angle_deg && inner_angle_deg < outer_angle_deg && *outer_angle_deg < 90.0) {
-                    return Err(FogError::invalid(f("outer_angle_deg"), "need 0 <= inner < outer < 90 degrees"));
+                if !(0.0 <= *inner_angle_deg && inner_angle_deg < outer_angle_deg && *outer_angle_deg < 90.0)
+                {
+                    return Err(FogError::invalid(
+                        f("outer_angle_deg"),
+                        "need 0 <= inner < outer < 90 degrees",
+                    ));
                 }
             }
         }

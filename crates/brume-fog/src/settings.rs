@@ -28,21 +28,33 @@ impl FogSettings {
     pub fn validate(&self) -> Result<()> {
         for (axis, &n) in ["x", "y", "z"].iter().zip(&self.resolution) {
             if n == 0 || n > 1024 {
-                return Err(FogError::invalid(format!("fog.resolution.{axis}"), format!("{n} is outside 1..=1024")));
+                return Err(FogError::invalid(
+                    format!("fog.resolution.{axis}"),
+                    format!("{n} is outside 1..=1024"),
+                ));
             }
         }
         let cells: u64 = self.resolution.iter().map(|&n| n as u64).product();
         if cells > 32 << 20 {
-            return Err(FogError::invalid("fog.resolution", format!("{cells} froxels is more than 33554432")));
+            return Err(FogError::invalid(
+                "fog.resolution",
+                format!("{cells} froxels is more than 33554432"),
+            ));
         }
         if !(self.far.is_finite() && self.far > 0.0 && self.far <= 1.0e5) {
             return Err(FogError::invalid("fog.far", format!("{} is not in (0, 100000] m", self.far)));
         }
         if !(self.depth_concentration.is_finite() && (0.0..=40.0).contains(&self.depth_concentration)) {
-            return Err(FogError::invalid("fog.depth_concentration", format!("{} is not in [0, 40]", self.depth_concentration)));
+            return Err(FogError::invalid(
+                "fog.depth_concentration",
+                format!("{} is not in [0, 40]", self.depth_concentration),
+            ));
         }
         if !(self.esm_exponent.is_finite() && self.esm_exponent > 0.0 && self.esm_exponent <= 500.0) {
-            return Err(FogError::invalid("fog.esm_exponent", format!("{} is not in (0, 500]", self.esm_exponent)));
+            return Err(FogError::invalid(
+                "fog.esm_exponent",
+                format!("{} is not in (0, 500]", self.esm_exponent),
+            ));
         }
         Ok(())
     }

@@ -23,8 +23,15 @@ pub fn fit(camera: &Camera, far: f32, to_sun: Vec3, scene_bounds: (Vec3, Vec3)) 
     let u_axis = helper.cross(w).normalize();
     let v_axis = w.cross(u_axis);
     let (lo, hi) = scene_bounds;
-    let box_corners: Vec<Vec3> =
-        (0..8).map(|k| Vec3::new(if k & 1 == 0 { lo.x } else { hi.x }, if k & 2 == 0 { lo.y } else { hi.y }, if k & 4 == 0 { lo.z } else { hi.z })).collect();
+    let box_corners: Vec<Vec3> = (0..8)
+        .map(|k| {
+            Vec3::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            )
+        })
+        .collect();
     let mut cascades = Vec::new();
     for i in 0..COUNT {
         let z0 = if i == 0 { 0.0 } else { split(i) };
@@ -46,10 +53,15 @@ pub fn fit(camera: &Camera, far: f32, to_sun: Vec3, scene_bounds: (Vec3, Vec3)) 
         }
         let (dmin, dmax) = (dmin - 1.0, dmax + 1.0);
         let s = 0.5 / radius;
-        let row = |axis: Vec3| Vec4::new(axis.x * s, axis.y * s, axis.z * s, 0.5 - centre.dot(axis) * s).to_array();
+        let row =
+            |axis: Vec3| Vec4::new(axis.x * s, axis.y * s, axis.z * s, 0.5 - centre.dot(axis) * s).to_array();
         let depth = 1.0 / (dmax - dmin);
         cascades.push(Cascade {
-            rows: [row(u_axis), row(v_axis), Vec4::new(w.x * depth, w.y * depth, w.z * depth, -dmin * depth).to_array()],
+            rows: [
+                row(u_axis),
+                row(v_axis),
+                Vec4::new(w.x * depth, w.y * depth, w.z * depth, -dmin * depth).to_array(),
+            ],
             far: z1,
         });
     }
@@ -67,7 +79,14 @@ mod tests {
 
     #[test]
     fn every_fog_point_lands_inside_its_cascade_and_occluders_are_nearer_the_sun() {
-        let cam = Camera { position: Vec3::new(0.0, 2.0, 0.0), look_at: Vec3::new(0.0, 2.0, -10.0), up: Vec3::Y, fov_y_deg: 60.0, near: 0.05, aspect: 16.0 / 9.0 };
+        let cam = Camera {
+            position: Vec3::new(0.0, 2.0, 0.0),
+            look_at: Vec3::new(0.0, 2.0, -10.0),
+            up: Vec3::Y,
+            fov_y_deg: 60.0,
+            near: 0.05,
+            aspect: 16.0 / 9.0,
+        };
         let to_sun = Vec3::new(0.3, 0.8, -0.5).normalize();
         let cs = fit(&cam, 100.0, to_sun, (Vec3::new(-50.0, 0.0, -80.0), Vec3::new(50.0, 20.0, 0.0)));
         assert_eq!(cs.cascades.len(), COUNT);
@@ -77,7 +96,10 @@ mod tests {
             let p = cam.position + ray * z;
             let c = cs.cascades.iter().find(|c| z <= c.far).unwrap();
             let s = apply(c, p);
-            assert!((0.0..=1.0).contains(&s.x) && (0.0..=1.0).contains(&s.y) && (0.0..=1.0).contains(&s.z), "{z}: {s:?}");
+            assert!(
+                (0.0..=1.0).contains(&s.x) && (0.0..=1.0).contains(&s.y) && (0.0..=1.0).contains(&s.z),
+                "{z}: {s:?}"
+            );
             // A point between p and the sun is nearer the sun: smaller depth.
             assert!(apply(c, p + to_sun * 2.0).z < s.z);
         }

@@ -2,8 +2,8 @@
 use brume_fog::{Executor, FogConstants, FogError, FogScene, HostInputs, ShadowCascades};
 use brume_scene::Geometry;
 use brume_vk::{
-    barrier, vk, Binding, BindingKind, Buffer, BufferDesc, DepthDesc, DescriptorSet, Device, GraphicsPipeline, GraphicsPipelineDesc, Image,
-    ImageDesc, MemoryLocation, Resource, VertexLayout,
+    barrier, vk, Binding, BindingKind, Buffer, BufferDesc, DepthDesc, DescriptorSet, Device,
+    GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc, MemoryLocation, Resource, VertexLayout,
 };
 use glam::Vec3;
 use std::sync::Arc;
@@ -26,7 +26,8 @@ const DEPTH: vk::Format = vk::Format::D32_SFLOAT;
 const COLOR: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 const DEPTH_READ: vk::ImageLayout = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
 const DEPTH_WRITE: vk::ImageLayout = vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
-const SURFACE_BINDINGS: &[Binding] = &[Binding::new(0, BindingKind::UniformBuffer), Binding::new(1, BindingKind::SampledImage)];
+const SURFACE_BINDINGS: &[Binding] =
+    &[Binding::new(0, BindingKind::UniformBuffer), Binding::new(1, BindingKind::SampledImage)];
 
 /// Depth prepass, sun cascades and surface shading into an offscreen target.
 pub struct Host {
@@ -52,7 +53,11 @@ fn shader(name: &'static str) -> Result<Vec<u32>> {
 fn vertex_layout() -> VertexLayout {
     VertexLayout {
         stride: 36,
-        attributes: vec![(0, vk::Format::R32G32B32_SFLOAT, 0), (1, vk::Format::R32G32B32_SFLOAT, 12), (2, vk::Format::R32G32B32_SFLOAT, 24)],
+        attributes: vec![
+            (0, vk::Format::R32G32B32_SFLOAT, 0),
+            (1, vk::Format::R32G32B32_SFLOAT, 12),
+            (2, vk::Format::R32G32B32_SFLOAT, 24),
+        ],
     }
 }
 
@@ -74,20 +79,42 @@ impl Host {
             for t in &triangles {
                 let normal = t.normal();
                 for v in t.v {
-                    for f in [v.x, v.y, v.z, normal.x, normal.y, normal.z, t.albedo.x, t.albedo.y, t.albedo.z] {
+                    for f in [v.x, v.y, v.z, normal.x, normal.y, normal.z, t.albedo.x, t.albedo.y, t.albedo.z]
+                    {
                         data.extend_from_slice(&f.to_le_bytes());
                     }
                 }
             }
-            Some((Buffer::with_data(device, "host vertices", vk::BufferUsageFlags::VERTEX_BUFFER, &data)?, triangles.len() as u32 * 3))
+            Some((
+                Buffer::with_data(device, "host vertices", vk::BufferUsageFlags::VERTEX_BUFFER, &data)?,
+                triangles.len() as u32 * 3,
+            ))
         };
         let bounds = desc.geometry.bounds().unwrap_or((Vec3::ZERO, Vec3::ZERO));
         let sampled = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_SRC;
-        let depth = Image::new(device, &ImageDesc::d2("host depth", w, h, DEPTH, vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | sampled))?;
-        let color = Image::new(device, &ImageDesc::d2("host colour", w, h, COLOR, vk::ImageUsageFlags::COLOR_ATTACHMENT | sampled))?;
+        let depth = Image::new(
+            device,
+            &ImageDesc::d2(
+                "host depth",
+                w,
+                h,
+                DEPTH,
+                vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | sampled,
+            ),
+        )?;
+        let color = Image::new(
+            device,
+            &ImageDesc::d2("host colour", w, h, COLOR, vk::ImageUsageFlags::COLOR_ATTACHMENT | sampled),
+        )?;
         let shadow_atlas = Image::new(
             device,
-            &ImageDesc::d2("host sun cascades", n * crate::cascades::COUNT as u32, n, DEPTH, vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | sampled),
+            &ImageDesc::d2(
+                "host sun cascades",
+                n * crate::cascades::COUNT as u32,
+                n,
+                DEPTH,
+                vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | sampled,
+            ),
         )?;
         let constants = Buffer::new(
             device,
@@ -98,7 +125,8 @@ impl Host {
                 location: MemoryLocation::GpuOnly,
             },
         )?;
-        let (shadow_vs, mesh_vs, surface_ps) = (shader("host_shadow.vs")?, shader("host_mesh.vs")?, shader("host_surface.ps")?);
+        let (shadow_vs, mesh_vs, surface_ps) =
+            (shader("host_shadow.vs")?, shader("host_mesh.vs")?, shader("host_surface.ps")?);
         let shadow = GraphicsPipeline::new(
             device,
             &GraphicsPipelineDesc {
@@ -135,14 +163,20 @@ impl Host {
                 pixel: Some(&surface_ps),
                 vertex_layout: vertex_layout(),
                 color_formats: &[COLOR],
-                depth: Some(DepthDesc { format: DEPTH, compare: vk::CompareOp::GREATER_OR_EQUAL, write: false }),
+                depth: Some(DepthDesc {
+                    format: DEPTH,
+                    compare: vk::CompareOp::GREATER_OR_EQUAL,
+                    write: false,
+                }),
                 cull: vk::CullModeFlags::NONE,
                 bindings: SURFACE_BINDINGS,
                 push_constant_bytes: 64,
             },
         )?;
-        let surface_set =
-            surface.descriptor_set(&[(0, Resource::Buffer(&constants)), (1, Resource::Image(&shadow_atlas, DEPTH_READ))])?;
+        let surface_set = surface.descriptor_set(&[
+            (0, Resource::Buffer(&constants)),
+            (1, Resource::Image(&shadow_atlas, DEPTH_READ)),
+        ])?;
         Ok(Host {
             device: device.clone(),
             vertices,
@@ -195,7 +229,9 @@ impl Host {
         let d = &self.device;
         let sun_shadows = scene.sun.as_ref().filter(|s| s.shadows).filter(|_| self.vertices.is_some());
         let cascades = match sun_shadows {
-            Some(sun) => crate::cascades::fit(&scene.camera, scene.settings.far, sun.direction_to_sun, self.bounds),
+            Some(sun) => {
+                crate::cascades::fit(&scene.camera, scene.settings.far, sun.direction_to_sun, self.bounds)
+            }
             None => ShadowCascades::default(),
         };
         let esm = [self.shadow_atlas.extent()[0] / 2, self.shadow_atlas.extent()[1] / 2];
@@ -206,9 +242,11 @@ impl Host {
         );
         let depth_attach = (
             vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
-            vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
+            vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ
+                | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
         );
-        let color_attach = (vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT, vk::AccessFlags2::COLOR_ATTACHMENT_WRITE);
+        let color_attach =
+            (vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT, vk::AccessFlags2::COLOR_ATTACHMENT_WRITE);
         let cbuf = self.constants.raw();
         exec.scoped("host_constants", |cmd| {
             // SAFETY: recording; 448 bytes.
@@ -216,13 +254,23 @@ impl Host {
             barrier::memory(
                 d,
                 cmd,
-                (vk::PipelineStageFlags2::COPY | vk::PipelineStageFlags2::CLEAR, vk::AccessFlags2::TRANSFER_WRITE),
+                (
+                    vk::PipelineStageFlags2::COPY | vk::PipelineStageFlags2::CLEAR,
+                    vk::AccessFlags2::TRANSFER_WRITE,
+                ),
                 (vk::PipelineStageFlags2::FRAGMENT_SHADER, vk::AccessFlags2::UNIFORM_READ),
             );
             Ok(())
         })?;
         exec.scoped("sun_cascades", |cmd| {
-            barrier::image(d, cmd, &self.shadow_atlas, (vk::ImageLayout::UNDEFINED, DEPTH_WRITE), reads, depth_attach);
+            barrier::image(
+                d,
+                cmd,
+                &self.shadow_atlas,
+                (vk::ImageLayout::UNDEFINED, DEPTH_WRITE),
+                reads,
+                depth_attach,
+            );
             let n = self.shadow_resolution;
             let [aw, ah, _] = self.shadow_atlas.extent();
             self.begin_rendering(cmd, None, &self.shadow_atlas, 1.0, [aw, ah]);
@@ -241,7 +289,14 @@ impl Host {
         })?;
         let camera = rows_bytes(&Self::camera_rows(scene));
         exec.scoped("depth_prepass", |cmd| {
-            barrier::image(d, cmd, &self.depth, (vk::ImageLayout::UNDEFINED, DEPTH_WRITE), reads, depth_attach);
+            barrier::image(
+                d,
+                cmd,
+                &self.depth,
+                (vk::ImageLayout::UNDEFINED, DEPTH_WRITE),
+                reads,
+                depth_attach,
+            );
             self.begin_rendering(cmd, None, &self.depth, 0.0, self.size);
             if let Some((vb, count)) = &self.vertices {
                 self.prepass.bind(cmd, None);
@@ -255,7 +310,14 @@ impl Host {
         })?;
         exec.scoped("surface", |cmd| {
             barrier::memory(d, cmd, depth_attach, depth_attach);
-            barrier::image(d, cmd, &self.color, (vk::ImageLayout::UNDEFINED, vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL), reads, color_attach);
+            barrier::image(
+                d,
+                cmd,
+                &self.color,
+                (vk::ImageLayout::UNDEFINED, vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL),
+                reads,
+                color_attach,
+            );
             self.begin_rendering(cmd, Some((&self.color, scene.ambient)), &self.depth, 0.0, self.size);
             if let Some((vb, count)) = &self.vertices {
                 self.surface.bind(cmd, Some(&self.surface_set));
@@ -265,20 +327,36 @@ impl Host {
             }
             // SAFETY: inside the rendering scope.
             unsafe { d.raw().cmd_end_rendering(cmd) };
-            barrier::image(d, cmd, &self.color, (vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL), color_attach, reads);
+            barrier::image(
+                d,
+                cmd,
+                &self.color,
+                (vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL),
+                color_attach,
+                reads,
+            );
             barrier::image(d, cmd, &self.depth, (DEPTH_WRITE, DEPTH_READ), depth_attach, reads);
             Ok(())
         })?;
         Ok(cascades)
     }
 
-    fn begin_rendering(&self, cmd: vk::CommandBuffer, color: Option<(&Image, Vec3)>, depth: &Image, clear_depth: f32, size: [u32; 2]) {
+    fn begin_rendering(
+        &self,
+        cmd: vk::CommandBuffer,
+        color: Option<(&Image, Vec3)>,
+        depth: &Image,
+        clear_depth: f32,
+        size: [u32; 2],
+    ) {
         let depth_attachment = vk::RenderingAttachmentInfo::default()
             .image_view(depth.view())
             .image_layout(DEPTH_WRITE)
             .load_op(if color.is_some() { vk::AttachmentLoadOp::LOAD } else { vk::AttachmentLoadOp::CLEAR })
             .store_op(vk::AttachmentStoreOp::STORE)
-            .clear_value(vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: clear_depth, stencil: 0 } });
+            .clear_value(vk::ClearValue {
+                depth_stencil: vk::ClearDepthStencilValue { depth: clear_depth, stencil: 0 },
+            });
         let colors: Vec<vk::RenderingAttachmentInfo> = color
             .iter()
             .map(|(image, sky)| {
@@ -287,11 +365,16 @@ impl Host {
                     .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
                     .load_op(vk::AttachmentLoadOp::CLEAR)
                     .store_op(vk::AttachmentStoreOp::STORE)
-                    .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: [sky.x, sky.y, sky.z, 1.0] } })
+                    .clear_value(vk::ClearValue {
+                        color: vk::ClearColorValue { float32: [sky.x, sky.y, sky.z, 1.0] },
+                    })
             })
             .collect();
         let info = vk::RenderingInfo::default()
-            .render_area(vk::Rect2D { offset: vk::Offset2D::default(), extent: vk::Extent2D { width: size[0], height: size[1] } })
+            .render_area(vk::Rect2D {
+                offset: vk::Offset2D::default(),
+                extent: vk::Extent2D { width: size[0], height: size[1] },
+            })
             .layer_count(1)
             .color_attachments(&colors)
             .depth_attachment(&depth_attachment);

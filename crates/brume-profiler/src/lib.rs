@@ -79,7 +79,9 @@ impl GpuProfiler {
     pub fn new(device: &Arc<Device>, max_scopes: u32, frames_in_flight: usize) -> Result<GpuProfiler> {
         let mut slots = Vec::new();
         for _ in 0..frames_in_flight.max(1) {
-            let info = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2 * max_scopes);
+            let info = vk::QueryPoolCreateInfo::default()
+                .query_type(vk::QueryType::TIMESTAMP)
+                .query_count(2 * max_scopes);
             // SAFETY: valid device.
             let pool = unsafe { device.raw().create_query_pool(&info, None) }?;
             device.set_name(pool, "brume-profiler timestamps");
@@ -115,7 +117,12 @@ impl GpuProfiler {
         slot.scopes.push(Scope { name: name.to_string(), queue: queue.to_string(), open: true });
         // SAFETY: query index within the pool, reset this frame.
         unsafe {
-            self.device.raw().cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, slot.pool, 2 * id as u32)
+            self.device.raw().cmd_write_timestamp2(
+                cmd,
+                vk::PipelineStageFlags2::ALL_COMMANDS,
+                slot.pool,
+                2 * id as u32,
+            )
         };
         latch(&self.device, cmd);
         Ok(id)
@@ -164,7 +171,12 @@ impl GpuProfiler {
         let mut ticks = vec![0u64; 2 * slot.scopes.len()];
         // SAFETY: the queries were written by a finished submission.
         unsafe {
-            self.device.raw().get_query_pool_results(slot.pool, 0, &mut ticks, vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT)
+            self.device.raw().get_query_pool_results(
+                slot.pool,
+                0,
+                &mut ticks,
+                vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+            )
         }?;
         let ns = self.device.timestamp_period_ns() as f64;
         let first = ticks.iter().step_by(2).copied().min().unwrap_or(0);

@@ -57,7 +57,11 @@ impl PassStats {
 
     /// The raw per-frame series of one pass (empty when unknown).
     pub fn series(&self, name: &str, queue: &str) -> &[f64] {
-        self.passes.iter().find(|(n, q, _)| n == name && q == queue).map(|(_, _, v)| v.as_slice()).unwrap_or(&[])
+        self.passes
+            .iter()
+            .find(|(n, q, _)| n == name && q == queue)
+            .map(|(_, _, v)| v.as_slice())
+            .unwrap_or(&[])
     }
 
     /// Frames added.

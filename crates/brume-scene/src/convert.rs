@@ -52,7 +52,9 @@ impl Check<'_> {
 pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
     let ck = Check { path };
     if f.format != 1 {
-        return Err(ck.err("format", format!("{} is not a known format (this build reads format 1)", f.format)));
+        return Err(
+            ck.err("format", format!("{} is not a known format (this build reads format 1)", f.format))
+        );
     }
     let c = &f.camera;
     if c.width == 0 || c.height == 0 || c.width > 16384 || c.height > 16384 {
@@ -70,8 +72,18 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
     let settings = FogSettings {
         resolution: f.fog.resolution.unwrap_or(d.resolution),
         far: f.fog.far.map(|v| ck.positive("fog.far", v)).transpose()?.unwrap_or(d.far),
-        depth_concentration: f.fog.depth_concentration.map(|v| ck.finite("fog.depth_concentration", v)).transpose()?.unwrap_or(d.depth_concentration),
-        esm_exponent: f.fog.esm_exponent.map(|v| ck.positive("fog.esm_exponent", v)).transpose()?.unwrap_or(d.esm_exponent),
+        depth_concentration: f
+            .fog
+            .depth_concentration
+            .map(|v| ck.finite("fog.depth_concentration", v))
+            .transpose()?
+            .unwrap_or(d.depth_concentration),
+        esm_exponent: f
+            .fog
+            .esm_exponent
+            .map(|v| ck.positive("fog.esm_exponent", v))
+            .transpose()?
+            .unwrap_or(d.esm_exponent),
     };
     let m = &f.medium;
     if let Some(n) = &m.noise {
@@ -86,7 +98,9 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         Some(b) => {
             let (min, max) = (ck.vec("medium.bounds.min", b.min)?, ck.vec("medium.bounds.max", b.max)?);
             if min.cmpge(max).any() {
-                return Err(ck.err("medium.bounds", format!("min {min:?} is not below max {max:?} on every axis")));
+                return Err(
+                    ck.err("medium.bounds", format!("min {min:?} is not below max {max:?} on every axis"))
+                );
             }
             Some(Aabb { min, max })
         }
@@ -115,7 +129,10 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         let kind = match l.kind.as_str() {
             "point" => LightKind::Point,
             "spot" => LightKind::Spot {
-                direction: ck.direction(&k("direction"), l.direction.ok_or_else(|| ck.err(k("direction"), "a spot light needs a direction"))?)?,
+                direction: ck.direction(
+                    &k("direction"),
+                    l.direction.ok_or_else(|| ck.err(k("direction"), "a spot light needs a direction"))?,
+                )?,
                 inner_angle_deg: ck.finite(&k("inner_angle_deg"), l.inner_angle_deg.unwrap_or(20.0))?,
                 outer_angle_deg: ck.finite(&k("outer_angle_deg"), l.outer_angle_deg.unwrap_or(30.0))?,
             },
@@ -145,7 +162,14 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         let file = path.parent().unwrap_or(Path::new(".")).join(&mesh.path);
         geometry.triangles.extend(load_mesh(&file, albedo, path, i)?);
     }
-    let fog = FogScene { camera, medium, sun, ambient: ck.non_negative("ambient.radiance", f.ambient.radiance)?, lights, settings };
+    let fog = FogScene {
+        camera,
+        medium,
+        sun,
+        ambient: ck.non_negative("ambient.radiance", f.ambient.radiance)?,
+        lights,
+        settings,
+    };
     // The plugin's own checks (ranges, angles, camera degeneracy) with the file named.
     fog.validate().map_err(|e| match e {
         brume_fog::FogError::Invalid { field, problem } => ck.err(field, problem),
@@ -158,13 +182,18 @@ fn load_mesh(file: &Path, albedo: Vec3, scene: &Path, index: usize) -> Result<Ve
     let key = format!("mesh[{index}].path");
     let ext = file.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     if ext != "obj" {
-        return Err(SceneError::new(scene, key, format!("{}: only .obj meshes are read by this build (glTF comes later)", file.display())));
+        return Err(SceneError::new(
+            scene,
+            key,
+            format!("{}: only .obj meshes are read by this build (glTF comes later)", file.display()),
+        ));
     }
     if !file.exists() {
         return Err(SceneError::new(scene, key, format!("{} does not exist", file.display())));
     }
     let options = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
-    let (models, _) = tobj::load_obj(file, &options).map_err(|e| SceneError::new(file, "", format!("not a readable OBJ file: {e}")))?;
+    let (models, _) = tobj::load_obj(file, &options)
+        .map_err(|e| SceneError::new(file, "", format!("not a readable OBJ file: {e}")))?;
     let mut out = Vec::new();
     for model in models {
         let m = &model.mesh;
@@ -172,7 +201,10 @@ fn load_mesh(file: &Path, albedo: Vec3, scene: &Path, index: usize) -> Result<Ve
             let mut v = [Vec3::ZERO; 3];
             for (k, &i) in idx.iter().enumerate() {
                 let i = i as usize * 3;
-                let p = m.positions.get(i..i + 3).ok_or_else(|| SceneError::new(file, "", format!("face {t} indexes a missing vertex")))?;
+                let p = m
+                    .positions
+                    .get(i..i + 3)
+                    .ok_or_else(|| SceneError::new(file, "", format!("face {t} indexes a missing vertex")))?;
                 v[k] = Vec3::new(p[0], p[1], p[2]);
                 if !v[k].is_finite() {
                     return Err(SceneError::new(file, "", format!("vertex of face {t} is not finite")));

@@ -23,7 +23,8 @@ impl SceneError {
         let Some(span) = e.span() else { return SceneError::new(file, "", message) };
         let line_no = text[..span.start.min(text.len())].matches('\n').count() + 1;
         let line = text.lines().nth(line_no - 1).unwrap_or("").trim();
-        let key = line.split('=').next().unwrap_or("").trim().trim_matches(|c| c == '[' || c == ']').to_string();
+        let key =
+            line.split('=').next().unwrap_or("").trim().trim_matches(|c| c == '[' || c == ']').to_string();
         SceneError::new(file, key, format!("{message} (line {line_no}: `{line}`)"))
     }
 }

@@ -41,7 +41,9 @@ impl BoxShape {
     /// The 12 outward-facing triangles of the box.
     pub fn triangles(&self) -> Vec<Triangle> {
         let (a, b) = (self.min, self.max);
-        let c = |x: bool, y: bool, z: bool| Vec3::new(if x { b.x } else { a.x }, if y { b.y } else { a.y }, if z { b.z } else { a.z });
+        let c = |x: bool, y: bool, z: bool| {
+            Vec3::new(if x { b.x } else { a.x }, if y { b.y } else { a.y }, if z { b.z } else { a.z })
+        };
         // Each face as 4 corners counter-clockwise seen from outside.
         let faces = [
             [c(true, false, false), c(true, true, false), c(true, true, true), c(true, false, true)], // +x
@@ -54,7 +56,10 @@ impl BoxShape {
         faces
             .iter()
             .flat_map(|f| {
-                [Triangle { v: [f[0], f[1], f[2]], albedo: self.albedo }, Triangle { v: [f[0], f[2], f[3]], albedo: self.albedo }]
+                [
+                    Triangle { v: [f[0], f[1], f[2]], albedo: self.albedo },
+                    Triangle { v: [f[0], f[2], f[3]], albedo: self.albedo },
+                ]
             })
             .collect()
     }
@@ -70,7 +75,8 @@ impl Geometry {
 
     /// Bounds of everything, or `None` when there is no geometry.
     pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
-        let points = self.boxes.iter().flat_map(|b| [b.min, b.max]).chain(self.triangles.iter().flat_map(|t| t.v));
+        let points =
+            self.boxes.iter().flat_map(|b| [b.min, b.max]).chain(self.triangles.iter().flat_map(|t| t.v));
         points.fold(None, |acc, p| match acc {
             None => Some((p, p)),
             Some((lo, hi)) => Some((lo.min(p), hi.max(p))),

@@ -34,13 +34,15 @@ pub struct Scene {
 impl Scene {
     /// Loads and checks a scene file.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError::new(path, "", format!("cannot read the file: {e}")))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| SceneError::new(path, "", format!("cannot read the file: {e}")))?;
         Self::parse(&text, path)
     }
 
     /// Parses scene text; `path` names it in errors and anchors relative mesh paths.
     pub fn parse(text: &str, path: &Path) -> Result<Scene, SceneError> {
-        let file: file::SceneFile = toml::from_str(text).map_err(|e| SceneError::from_toml(path, text, &e))?;
+        let file: file::SceneFile =
+            toml::from_str(text).map_err(|e| SceneError::from_toml(path, text, &e))?;
         convert::scene(file, path)
     }
 

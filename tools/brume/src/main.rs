@@ -45,10 +45,16 @@ fn run() -> Result<bool, CliError> {
             output::write_render(&out, &r, scene.fog.settings.resolution)?;
             let [x, y, z] = scene.fog.settings.resolution;
             println!("device: {}", r.device);
-            println!("volume {x}x{y}x{z}, output {}x{}, {} timed frame(s)", r.final_color.width, r.final_color.height, r.timed_frames);
+            println!(
+                "volume {x}x{y}x{z}, output {}x{}, {} timed frame(s)",
+                r.final_color.width, r.final_color.height, r.timed_frames
+            );
             println!("{:<20} {:<9} {:>10} {:>10} {:>10}", "pass", "queue", "median ms", "min ms", "max ms");
             for p in &r.passes {
-                println!("{:<20} {:<9} {:>10.3} {:>10.3} {:>10.3}", p.name, p.queue, p.gpu_ms.median, p.gpu_ms.min, p.gpu_ms.max);
+                println!(
+                    "{:<20} {:<9} {:>10.3} {:>10.3} {:>10.3}",
+                    p.name, p.queue, p.gpu_ms.median, p.gpu_ms.min, p.gpu_ms.max
+                );
             }
             if let Some(t) = r.total_gpu_ms {
                 println!("{:<20} {:<9} {:>10.3} {:>10.3} {:>10.3}", "fog total", "", t.median, t.min, t.max);

@@ -22,13 +22,16 @@ pub fn timings_json(r: &RenderResult, resolution: [u32; 3], size: [u32; 2]) -> s
 
 /// Writes every output of a render into `dir` (created if missing).
 pub fn write_render(dir: &Path, r: &RenderResult, resolution: [u32; 3]) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| CliError::Io { path: dir.display().to_string(), problem: e.to_string() })?;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| CliError::Io { path: dir.display().to_string(), problem: e.to_string() })?;
     write_exr(&dir.join("inscatter.exr"), &r.inscatter)?;
     write_exr(&dir.join("transmittance.exr"), &r.transmittance)?;
     write_exr(&dir.join("final.exr"), &r.final_color)?;
     write_png(&dir.join("final.png"), &r.final_color, tonemap)?;
     let json = timings_json(r, resolution, [r.final_color.width, r.final_color.height]);
     let path = dir.join("timings.json");
-    let text = serde_json::to_string_pretty(&json).map_err(|e| CliError::Io { path: path.display().to_string(), problem: e.to_string() })?;
-    std::fs::write(&path, text).map_err(|e| CliError::Io { path: path.display().to_string(), problem: e.to_string() })
+    let text = serde_json::to_string_pretty(&json)
+        .map_err(|e| CliError::Io { path: path.display().to_string(), problem: e.to_string() })?;
+    std::fs::write(&path, text)
+        .map_err(|e| CliError::Io { path: path.display().to_string(), problem: e.to_string() })
 }

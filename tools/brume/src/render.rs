@@ -114,27 +114,29 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderResult> {
 fn render_on(device: &Arc<Device>, scene: &Scene, frames: u32, progress: bool) -> Result<RenderResult> {
     let size = [scene.width, scene.height];
     let host = Host::new(&HostDesc { device, geometry: &scene.geometry, size, shadow_resolution: 1024 })?;
-    let mut fog = FogPlugin::new(&FogPluginDesc { device, settings: &scene.fog.settings, output_size: size })?;
+    let mut fog =
+        FogPlugin::new(&FogPluginDesc { device, settings: &scene.fog.settings, output_size: size })?;
     fog.set_host_inputs(&host.inputs())?;
     const IN_FLIGHT: usize = 2;
     let mut profiler = GpuProfiler::new(device, 32, IN_FLIGHT)?;
     let mut ring = FramesInFlight::new(device, device.graphics_queue().family, IN_FLIGHT)?;
     let mut stats = PassStats::default();
     let mut resolved = 0u64;
-    let mut resolve_until = |profiler: &GpuProfiler, ring: &FramesInFlight, end: u64, stats: &mut PassStats| -> Result<()> {
-        while resolved < end {
-            ring.wait_frame(resolved)?;
-            let timings = profiler.resolve(resolved)?;
-            if resolved > 0 || frames == 1 {
-                stats.add_frame(&timings);
+    let mut resolve_until =
+        |profiler: &GpuProfiler, ring: &FramesInFlight, end: u64, stats: &mut PassStats| -> Result<()> {
+            while resolved < end {
+                ring.wait_frame(resolved)?;
+                let timings = profiler.resolve(resolved)?;
+                if resolved > 0 || frames == 1 {
+                    stats.add_frame(&timings);
+                }
+                resolved += 1;
+                if progress {
+                    eprint!("\rframe {resolved}/{frames}");
+                }
             }
-            resolved += 1;
-            if progress {
-                eprint!("\rframe {resolved}/{frames}");
-            }
-        }
-        Ok(())
-    };
+            Ok(())
+        };
     for f in 0..frames as u64 {
         let cmd = ring.begin()?;
         // The profiler slot this frame reuses belonged to frame f - IN_FLIGHT: read it first.
