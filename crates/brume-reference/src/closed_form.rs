@@ -57,6 +57,64 @@ pub fn point_light_no_extinction(
     sigma_s * intensity / (4.0 * PI * h) * (((t1 - tc) / h).atan() - ((t0 - tc) / h).atan())
 }
 
+/// In-scatter of a sun that the medium dims on its way in, for a homogeneous medium
+/// filling the box [lo, hi], along the camera ray o + t·d (d unit) from `t0` to `t1`
+/// (both inside the box), no occluder, for one channel: radiance `e_phase` = E·p(θ).
+///
+/// The sun's path from p(t) to the box is s(t) = min over the exit faces of a linear
+/// function of t, so the integrand e^(−σt (t − t0)) · e^(−σt s(t)) is a single
+/// exponential between the breakpoints where the exit face changes; each piece integrates
+/// exactly.
+#[allow(clippy::too_many_arguments)]
+pub fn bounded_dimmed_sun(
+    e_phase: f64,
+    sigma_s: f64,
+    sigma_t: f64,
+    lo: [f64; 3],
+    hi: [f64; 3],
+    o: [f64; 3],
+    d: [f64; 3],
+    l: [f64; 3],
+    t0: f64,
+    t1: f64,
+) -> f64 {
+    // Exit distance through face k: (face_k − o_k − t d_k) / l_k = a_k + b_k t.
+    let lines: Vec<(f64, f64)> = (0..3)
+        .filter(|&k| l[k] != 0.0)
+        .map(|k| {
+            let face = if l[k] > 0.0 { hi[k] } else { lo[k] };
+            ((face - o[k]) / l[k], -d[k] / l[k])
+        })
+        .collect();
+    let mut cuts = vec![t0, t1];
+    for i in 0..lines.len() {
+        for j in i + 1..lines.len() {
+            let (a1, b1) = lines[i];
+            let (a2, b2) = lines[j];
+            if b1 != b2 {
+                let t = (a2 - a1) / (b1 - b2);
+                if t > t0 && t < t1 {
+                    cuts.push(t);
+                }
+            }
+        }
+    }
+    cuts.sort_by(f64::total_cmp);
+    let mut total = 0.0;
+    for w in cuts.windows(2) {
+        let (p, q) = (w[0], w[1]);
+        let mid = 0.5 * (p + q);
+        let &(a, b) = lines
+            .iter()
+            .min_by(|x, y| (x.0 + x.1 * mid).total_cmp(&(y.0 + y.1 * mid)))
+            .expect("sun direction is non-zero");
+        // ∫_p^q e^(−σt (t − t0 + a + b t)) dt = e^(−σt (p − t0 + a + b p)) (q − p) f(σt (1 + b)(q − p))
+        let k = sigma_t * (1.0 + b);
+        total += (-sigma_t * (p - t0 + a + b * p)).exp() * (q - p) * one_minus_exp_over_x(k * (q - p));
+    }
+    sigma_s * e_phase * total
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -102,6 +160,33 @@ mod tests {
         assert!((c - q).abs() / q < 1e-9, "{c} {q}");
         let flat = height_fog_optical_depth(a, b, h, y0, len, 0.0);
         assert!((flat - a * (-b * (y0 - h)).exp() * len).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bounded_dimmed_sun_matches_quadrature() {
+        let (lo, hi) = ([-60.0, -1.0, -45.0], [60.0, 39.0, 15.0]);
+        let l = {
+            let v = [0.136f64, 0.208, -0.969];
+            let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            [v[0] / n, v[1] / n, v[2] / n]
+        };
+        let o = [0.0, 2.0, 0.0];
+        let d = {
+            let v = [0.3f64, 0.25, -1.0];
+            let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            [v[0] / n, v[1] / n, v[2] / n]
+        };
+        let st = 0.05;
+        let path = |t: f64| {
+            let p = [o[0] + d[0] * t, o[1] + d[1] * t, o[2] + d[2] * t];
+            (0..3)
+                .map(|k| ((if l[k] > 0.0 { hi[k] } else { lo[k] }) - p[k]) / l[k])
+                .fold(f64::INFINITY, f64::min)
+        };
+        let t1 = 45.0 / 0.95; // stays inside the box
+        let q = integrate(|t| 0.04 * 2.0 * (-st * t).exp() * (-st * path(t)).exp(), 0.0, t1, 400_000);
+        let c = bounded_dimmed_sun(2.0, 0.04, st, lo, hi, o, d, l, 0.0, t1);
+        assert!((c - q).abs() / q < 1e-9, "{c} {q}");
     }
 
     #[test]
