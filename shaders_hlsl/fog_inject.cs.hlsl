@@ -25,7 +25,7 @@ float sun_visibility(float3 p, float z)
         float v = clamp(s.y, 0.5 * fog.shadow_atlas.w, 1.0 - 0.5 * fog.shadow_atlas.w);
         float occluder = esm_atlas.SampleLevel(linear_clamp, float2((float(i) + u) / tiles, v), 0);
         float receiver = min(s.z, 1.0);
-        return saturate(exp(fog.ambient.w * (occluder - receiver)));
+        return saturate(exp(esm_exponent(i) * (occluder - receiver)));
     }
     return 1.0;
 }

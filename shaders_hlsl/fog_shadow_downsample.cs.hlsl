@@ -1,6 +1,7 @@
 // Shadow downsample: the host's sun cascades (light depth in [0,1], one tile per cascade
 // side by side) -> half-resolution exponential shadow map. Filtering happens in log space
-// (log of the mean of e^(c d)), so nothing overflows whatever the exponent c.
+// (log of the mean of e^(c d)), so nothing overflows whatever the exponent c; c is the
+// sharpness (1/m) times the cascade's depth range.
 #include "fog_common.hlsli"
 
 [[vk::binding(1, 0)]] Texture2D<float> cascades;     // D32 atlas
@@ -10,7 +11,7 @@
 void main(uint3 id : SV_DispatchThreadID)
 {
     if (any(float2(id.xy) >= fog.shadow_atlas.xy)) return;
-    float c = fog.ambient.w;
+    float c = esm_exponent(esm_tile(id.x));
     int2 src = int2(id.xy) * 2;
     float d00 = cascades.Load(int3(src, 0));
     float d10 = cascades.Load(int3(src + int2(1, 0), 0));

@@ -118,6 +118,20 @@ float2 ray_box(float3 origin, float3 dir, float3 bmin, float3 bmax)
     return float2(max(max(lo.x, lo.y), lo.z), min(min(hi.x, hi.y), hi.z));
 }
 
+// ESM exponent of cascade i in its [0,1] light-depth units: sharpness (1/m) times the
+// cascade's depth range (m); the depth row is direction / range.
+float esm_exponent(uint i)
+{
+    return fog.ambient.w / length(fog.cascade_rows[3 * i + 2].xyz);
+}
+
+// Cascade tile holding ESM texel x.
+uint esm_tile(uint x)
+{
+    uint tile_width = max(uint(fog.shadow_atlas.x) / max(fog.screen.w, 1u), 1u);
+    return min(x / tile_width, max(fog.screen.w, 1u) - 1u);
+}
+
 bool inside_bounds(float3 p)
 {
     if ((fog.screen.z & FLAG_BOUNDED) == 0u) return true;

@@ -22,7 +22,7 @@ pub fn render_validated(scene: &Scene, width: u32, height: u32, frames: u32) -> 
             height: Some(height),
             frames,
             validation: true,
-            progress: false,
+            ..Default::default()
         },
     )
     .expect("render succeeds");

@@ -69,7 +69,7 @@ impl FogConstants {
         d[10] = v4(bounds.max, 0.0);
         d[11] = v4(sun_dir, 0.0);
         d[12] = v4(sun_illum, 0.0);
-        d[13] = v4(scene.ambient, s.esm_exponent);
+        d[13] = v4(scene.ambient, s.esm_sharpness);
         for (i, cascade) in cascades.cascades.iter().take(4).enumerate() {
             for r in 0..3 {
                 d[14 + 3 * i + r] = cascade.rows[r];

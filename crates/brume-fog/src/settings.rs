@@ -12,14 +12,16 @@ pub struct FogSettings {
     /// Concentration `c` of the exponential slice distribution: boundary `k` of `D` sits at
     /// view depth `far · (e^(c·k/D) − 1) / (e^c − 1)`; 0 gives linear slices. Default 4.
     pub depth_concentration: f32,
-    /// Exponent of the exponential shadow map (visibility = e^(c·(occluder − receiver))
-    /// with light depth in [0, 1]). Default 60.
-    pub esm_exponent: f32,
+    /// Sharpness k of the exponential shadow map, 1/m: visibility = e^(k·(occluder −
+    /// receiver)) with depths in metres along the sun, so a receiver 1/k metres behind its
+    /// occluder still gets e^−1 of the light. Per metre rather than per unit of the
+    /// cascade's depth range, so it means the same in every cascade. Default 4.
+    pub esm_sharpness: f32,
 }
 
 impl Default for FogSettings {
     fn default() -> Self {
-        FogSettings { resolution: [160, 90, 64], far: 150.0, depth_concentration: 4.0, esm_exponent: 60.0 }
+        FogSettings { resolution: [160, 90, 64], far: 150.0, depth_concentration: 4.0, esm_sharpness: 4.0 }
     }
 }
 
@@ -50,10 +52,10 @@ impl FogSettings {
                 format!("{} is not in [0, 40]", self.depth_concentration),
             ));
         }
-        if !(self.esm_exponent.is_finite() && self.esm_exponent > 0.0 && self.esm_exponent <= 500.0) {
+        if !(self.esm_sharpness.is_finite() && self.esm_sharpness > 0.0 && self.esm_sharpness <= 1000.0) {
             return Err(FogError::invalid(
-                "fog.esm_exponent",
-                format!("{} is not in (0, 500]", self.esm_exponent),
+                "fog.esm_sharpness",
+                format!("{} is not in (0, 1000] 1/m", self.esm_sharpness),
             ));
         }
         Ok(())

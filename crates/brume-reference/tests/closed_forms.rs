@@ -154,9 +154,9 @@ fn point_light_without_extinction() {
         for i in 0..W {
             let (d, sec) = pixel_ray(&s.fog, i, j, W, H);
             let k = (j * W + i) as usize;
-            for c in 0..3 {
+            for (c, &i_c) in intensity.iter().enumerate() {
                 let s_cf = point_light_no_extinction(
-                    intensity[c],
+                    i_c,
                     sigma_s,
                     [0.0, 2.0, 0.0],
                     d.into(),

@@ -78,12 +78,12 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
             .map(|v| ck.finite("fog.depth_concentration", v))
             .transpose()?
             .unwrap_or(d.depth_concentration),
-        esm_exponent: f
+        esm_sharpness: f
             .fog
-            .esm_exponent
-            .map(|v| ck.positive("fog.esm_exponent", v))
+            .esm_sharpness
+            .map(|v| ck.positive("fog.esm_sharpness", v))
             .transpose()?
-            .unwrap_or(d.esm_exponent),
+            .unwrap_or(d.esm_sharpness),
     };
     let m = &f.medium;
     if let Some(n) = &m.noise {

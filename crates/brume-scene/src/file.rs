@@ -60,7 +60,7 @@ pub struct FogFile {
     pub resolution: Option<[u32; 3]>,
     pub far: Option<f32>,
     pub depth_concentration: Option<f32>,
-    pub esm_exponent: Option<f32>,
+    pub esm_sharpness: Option<f32>,
 }
 
 #[derive(Deserialize, Debug)]

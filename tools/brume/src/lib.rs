@@ -3,10 +3,13 @@
 //! Data flow for `brume render`: scene file → [`brume_scene::Scene`] → [`render::render`]
 //! (device, host, fog plugin, N frames through a frames-in-flight ring, GPU timestamps per
 //! pass, read-back of S, T and the composite) → [`output::write_render`] (EXR, PNG,
-//! timings.json).
+//! timings.json). `brume reference` runs [`reference::run`] (the CPU float64 reference and
+//! its half-node error estimate) and `brume compare` runs [`compare::compare_dirs`].
 
+pub mod compare;
 pub mod image_io;
 pub mod output;
+pub mod reference;
 pub mod render;
 
 /// Errors of the command line, each naming what failed.

@@ -33,14 +33,51 @@ enum Command {
         /// Validation and synchronization validation on; any error fails the command.
         #[arg(long)]
         validation: bool,
+        /// Texels per side of each of the host's four sun cascades.
+        #[arg(long, default_value_t = 1024)]
+        shadow_resolution: u32,
+    },
+    /// Render the CPU float64 reference of a scene (S and T, with an error estimate).
+    Reference {
+        /// The scene file.
+        scene: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Output width (default: the scene's).
+        #[arg(long)]
+        width: Option<u32>,
+        /// Output height (default: the scene's).
+        #[arg(long)]
+        height: Option<u32>,
+    },
+    /// Compare two output folders (A against the reference B): S and T statistics.
+    Compare {
+        /// Folder under test (inscatter.exr, transmittance.exr).
+        a: PathBuf,
+        /// Reference folder.
+        b: PathBuf,
+        /// Write a false-colour PNG of |S_A − S_B| here.
+        #[arg(long)]
+        diff_png: Option<PathBuf>,
+    },
+    /// Convert an EXR (R, G, B) to a tone-mapped PNG for viewing.
+    Png {
+        /// Input EXR.
+        input: PathBuf,
+        /// Output PNG.
+        output: PathBuf,
+        /// Linear scale applied before tone mapping.
+        #[arg(long, default_value_t = 1.0)]
+        exposure: f32,
     },
 }
 
 fn run() -> Result<bool, CliError> {
     match Cli::parse().command {
-        Command::Render { scene, out, width, height, frames, validation } => {
+        Command::Render { scene, out, width, height, frames, validation, shadow_resolution } => {
             let scene = brume_scene::Scene::load(&scene)?;
-            let opts = RenderOptions { width, height, frames, validation, progress: true };
+            let opts = RenderOptions { width, height, frames, validation, progress: true, shadow_resolution };
             let r = render(&scene, &opts)?;
             output::write_render(&out, &r, scene.fog.settings.resolution)?;
             let [x, y, z] = scene.fog.settings.resolution;
@@ -67,6 +104,49 @@ fn run() -> Result<bool, CliError> {
                 println!("validation errors: {}", r.validation_errors);
             }
             Ok(r.validation_errors == 0)
+        }
+        Command::Reference { scene, out, width, height } => {
+            let scene = brume_scene::Scene::load(&scene)?;
+            let (w, h) = (width.unwrap_or(scene.width), height.unwrap_or(scene.height));
+            if w == 0 || h == 0 || w > 16384 || h > 16384 {
+                return Err(CliError::Usage(format!("output size {w}x{h} is outside 1..=16384")));
+            }
+            let scene = scene.with_size(w, h);
+            let run = brume_cli::reference::run(&scene, w, h, &Default::default(), true);
+            brume_cli::reference::write(&out, &scene, &run)?;
+            println!(
+                "reference {w}x{h} in {:.2} s (half-node re-run {:.2} s)",
+                run.seconds, run.half_seconds
+            );
+            println!(
+                "error estimate: S relative RMS {:.2e}, S relative max {:.2e}, T max abs {:.2e}",
+                run.error.inscatter_relative_rms,
+                run.error.inscatter_relative_max,
+                run.error.transmittance_max_abs
+            );
+            println!("wrote {}", out.display());
+            Ok(true)
+        }
+        Command::Png { input, output, exposure } => {
+            let image = brume_cli::image_io::read_exr(&input)?;
+            brume_cli::image_io::write_png(&output, &image, |p| {
+                brume_cli::image_io::tonemap(p.map(|v| v * exposure))
+            })?;
+            Ok(true)
+        }
+        Command::Compare { a, b, diff_png } => {
+            let (s, t) = brume_cli::compare::compare_dirs(&a, &b, diff_png.as_deref())?;
+            println!(
+                "{:<14} {:>14} {:>12} {:>12} {:>12}",
+                "", "relative RMSE", "mean ratio", "p99 |diff|", "max |diff|"
+            );
+            for (name, x) in [("inscatter S", s), ("transmittance", t)] {
+                println!(
+                    "{name:<14} {:>14.4e} {:>12.6} {:>12.4e} {:>12.4e}",
+                    x.relative_rmse, x.mean_ratio, x.p99_abs, x.max_abs
+                );
+            }
+            Ok(true)
         }
     }
 }

@@ -24,11 +24,20 @@ pub struct RenderOptions {
     pub validation: bool,
     /// Print a progress line on stderr.
     pub progress: bool,
+    /// Texels per side of each of the host's sun cascades. Default 1024.
+    pub shadow_resolution: u32,
 }
 
 impl Default for RenderOptions {
     fn default() -> Self {
-        RenderOptions { width: None, height: None, frames: 1, validation: false, progress: false }
+        RenderOptions {
+            width: None,
+            height: None,
+            frames: 1,
+            validation: false,
+            progress: false,
+            shadow_resolution: 1024,
+        }
     }
 }
 
@@ -101,7 +110,7 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderResult> {
     let validation = instance.validation;
     let device = Device::new(&DeviceDesc { instance, device_name: None })?;
     let log = device.validation_log();
-    let result = render_on(&device, &scene, opts.frames.max(1), opts.progress);
+    let result = render_on(&device, &scene, opts);
     let name = device.name().to_string();
     drop(device);
     let mut r = result?;
@@ -111,9 +120,15 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderResult> {
     Ok(r)
 }
 
-fn render_on(device: &Arc<Device>, scene: &Scene, frames: u32, progress: bool) -> Result<RenderResult> {
+fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Result<RenderResult> {
+    let (frames, progress) = (opts.frames.max(1), opts.progress);
     let size = [scene.width, scene.height];
-    let host = Host::new(&HostDesc { device, geometry: &scene.geometry, size, shadow_resolution: 1024 })?;
+    let host = Host::new(&HostDesc {
+        device,
+        geometry: &scene.geometry,
+        size,
+        shadow_resolution: opts.shadow_resolution,
+    })?;
     let mut fog =
         FogPlugin::new(&FogPluginDesc { device, settings: &scene.fog.settings, output_size: size })?;
     fog.set_host_inputs(&host.inputs())?;
