@@ -86,6 +86,9 @@ pub fn bounded_dimmed_sun(
             ((face - o[k]) / l[k], -d[k] / l[k])
         })
         .collect();
+    if lines.is_empty() {
+        return 0.0; // no direction toward the sun: nothing arrives
+    }
     let mut cuts = vec![t0, t1];
     for i in 0..lines.len() {
         for j in i + 1..lines.len() {

@@ -31,7 +31,12 @@ pub fn run(
 ) -> ReferenceRun {
     let progress_for = |label: &'static str, start: Instant| {
         move |rows: usize| {
-            if show_progress && start.elapsed().as_secs_f64() > 1.0 {
+            // After the first second, about every 5% of the rows.
+            let step = (height as usize / 20).max(1);
+            if show_progress
+                && start.elapsed().as_secs_f64() > 1.0
+                && (rows % step == 0 || rows == height as usize)
+            {
                 eprint!("\r{label}: {rows}/{height} rows");
             }
         }
