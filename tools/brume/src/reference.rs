@@ -35,7 +35,7 @@ pub fn run(
             let step = (height as usize / 20).max(1);
             if show_progress
                 && start.elapsed().as_secs_f64() > 1.0
-                && (rows % step == 0 || rows == height as usize)
+                && (rows.is_multiple_of(step) || rows == height as usize)
             {
                 eprint!("\r{label}: {rows}/{height} rows");
             }
