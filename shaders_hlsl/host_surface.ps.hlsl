@@ -1,4 +1,4 @@
-// Host: plain surface shading, radiance = albedo/pi * E_sun * cos * shadow + albedo * L_ambient
+// Host: plain surface shading, radiance = albedo/pi * E_sun * T_sun * cos * shadow + albedo * L_ambient
 // (Lambertian under a sun and a uniform sky). Shadows from the cascade depth atlas.
 #include "fog_common.hlsli"
 
@@ -39,7 +39,8 @@ float4 main(PsIn i) : SV_Target0
     if ((fog.screen.z & FLAG_SUN) != 0u)
     {
         float cos_sun = saturate(dot(n, fog.sun_dir.xyz));
-        radiance += i.albedo / PI * fog.sun_illum.rgb * cos_sun * sun_shadow(i.world, n);
+        // The same sun the fog sees: dimmed by the medium on its way in when the scene asks.
+        radiance += i.albedo / PI * fog.sun_illum.rgb * cos_sun * sun_shadow(i.world, n) * sun_transmittance(i.world);
     }
     return float4(radiance, 1.0);
 }

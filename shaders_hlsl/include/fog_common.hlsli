@@ -145,4 +145,25 @@ float density_at(float3 p)
     return exp(-fog.extinction.w * (p.y - fog.bounds_min.w));
 }
 
+// Transmittance of the medium along the sun's path from p, per channel.
+float3 sun_transmittance(float3 p)
+{
+    if ((fog.screen.z & FLAG_SUN_DIMMED) == 0u) return 1.0;
+    float3 l = fog.sun_dir.xyz;
+    float falloff = fog.extinction.w;
+    float path;  // metres of medium toward the sun
+    if ((fog.screen.z & FLAG_BOUNDED) != 0u)
+        path = max(ray_box(p, l, fog.bounds_min.xyz, fog.bounds_max.xyz).y, 0.0);
+    else
+        path = 1e30;
+    float rel = density_at(p);
+    float b_dy = falloff * l.y * path;  // exponent change along the path
+    float3 tau;
+    if (path >= 1e29)
+        tau = (falloff * l.y > 0.0) ? fog.extinction.rgb * rel / (falloff * l.y) : (any(fog.extinction.rgb > 0.0) ? 1e30 : 0.0);
+    else
+        tau = fog.extinction.rgb * rel * path * one_minus_exp_over_x(b_dy).x;
+    return exp(-tau);
+}
+
 #endif

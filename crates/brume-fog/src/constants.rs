@@ -80,6 +80,24 @@ impl FogConstants {
         FogConstants { data: d }
     }
 
+    /// A device-local uniform buffer sized for the constants, written with
+    /// `vkCmdUpdateBuffer` in the command stream.
+    pub fn create_buffer(
+        device: &std::sync::Arc<brume_vk::Device>,
+        name: &str,
+    ) -> brume_vk::Result<brume_vk::Buffer> {
+        use brume_vk::vk;
+        brume_vk::Buffer::new(
+            device,
+            &brume_vk::BufferDesc {
+                name,
+                size: std::mem::size_of::<FogConstants>() as u64,
+                usage: vk::BufferUsageFlags::UNIFORM_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                location: brume_vk::MemoryLocation::GpuOnly,
+            },
+        )
+    }
+
     /// The bytes to upload.
     pub fn bytes(&self) -> Vec<u8> {
         self.data.iter().flatten().flat_map(|f| f.to_le_bytes()).collect()

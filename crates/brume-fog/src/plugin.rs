@@ -202,15 +202,7 @@ impl FogPlugin {
             scatter: pipeline(device, "fog_scatter.cs", SCATTER, 0)?,
             apply: pipeline(device, "fog_apply.cs", APPLY, 0)?,
         };
-        let constants = Buffer::new(
-            device,
-            &BufferDesc {
-                name: "fog constants",
-                size: std::mem::size_of::<FogConstants>() as u64,
-                usage: vk::BufferUsageFlags::UNIFORM_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
-                location: MemoryLocation::GpuOnly,
-            },
-        )?;
+        let constants = FogConstants::create_buffer(device, "fog constants")?;
         let lights = Buffer::new(
             device,
             &BufferDesc {

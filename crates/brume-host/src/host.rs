@@ -2,8 +2,8 @@
 use brume_fog::{Executor, FogConstants, FogError, FogScene, HostInputs, ShadowCascades};
 use brume_scene::Geometry;
 use brume_vk::{
-    barrier, vk, Binding, BindingKind, Buffer, BufferDesc, DepthDesc, DescriptorSet, Device,
-    GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc, MemoryLocation, Resource, VertexLayout,
+    barrier, vk, Binding, BindingKind, Buffer, DepthDesc, DescriptorSet, Device, GraphicsPipeline,
+    GraphicsPipelineDesc, Image, ImageDesc, Resource, VertexLayout,
 };
 use glam::Vec3;
 use std::sync::Arc;
@@ -116,15 +116,7 @@ impl Host {
                 vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | sampled,
             ),
         )?;
-        let constants = Buffer::new(
-            device,
-            &BufferDesc {
-                name: "host constants",
-                size: std::mem::size_of::<FogConstants>() as u64,
-                usage: vk::BufferUsageFlags::UNIFORM_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
-                location: MemoryLocation::GpuOnly,
-            },
-        )?;
+        let constants = FogConstants::create_buffer(device, "host constants")?;
         let (shadow_vs, mesh_vs, surface_ps) =
             (shader("host_shadow.vs")?, shader("host_mesh.vs")?, shader("host_surface.ps")?);
         let shadow = GraphicsPipeline::new(

@@ -214,3 +214,55 @@ fn every_spirv_module_passes_spirv_val() {
         assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));
     }
 }
+
+#[test]
+fn specialization_constants_reach_the_shader() {
+    let device = Device::new_validated().expect("device");
+    let log = device.validation_log();
+    {
+        let spirv = brume_shaders::spirv("smoke_spec.cs").expect("built");
+        let pipeline = ComputePipeline::new(
+            &device,
+            &ComputePipelineDesc {
+                name: "smoke_spec",
+                spirv: &spirv,
+                bindings: &[Binding::new(0, BindingKind::StorageBuffer)],
+                push_constant_bytes: 0,
+                specialization: &[(0, 3), (1, 11)],
+            },
+        )
+        .expect("pipeline");
+        let out = storage_buffer(&device, 256);
+        let set = pipeline.descriptor_set(&[(0, Resource::Buffer(&out))]).expect("set");
+        device
+            .submit_and_wait(|cmd| {
+                pipeline.dispatch(cmd, &set, [4, 1, 1]);
+                Ok(())
+            })
+            .expect("submit");
+        let bytes = out.read_back(&device).expect("read");
+        for i in [0usize, 1, 100, 255] {
+            let v = u32::from_le_bytes([bytes[4 * i], bytes[4 * i + 1], bytes[4 * i + 2], bytes[4 * i + 3]]);
+            assert_eq!(v, i as u32 * 3 + 11);
+        }
+    }
+    drop(device);
+    log.assert_clean();
+}
+
+#[test]
+fn a_leaked_object_shows_up_in_the_leak_report() {
+    std::env::set_var("BRUME_VALIDATION_QUIET", "1");
+    let device = Device::new_validated().expect("device");
+    let log = device.validation_log();
+    let info = vk::BufferCreateInfo::default().size(64).usage(vk::BufferUsageFlags::STORAGE_BUFFER);
+    // SAFETY: a valid device; the buffer is deliberately never destroyed.
+    let _leaked = unsafe { device.raw().create_buffer(&info, None) }.expect("buffer");
+    drop(device);
+    assert!(log.error_count() > 0, "the validation layer's leak report did not reach the log");
+    assert!(
+        log.messages().iter().any(|m| m.contains("VkBuffer") || m.contains("BUFFER")),
+        "{:?}",
+        log.messages()
+    );
+}
