@@ -26,6 +26,8 @@
 //! # let _ = (q, tau); Ok(()) }
 //! ```
 
+#![warn(missing_docs)]
+
 mod constants;
 mod error;
 mod executor;

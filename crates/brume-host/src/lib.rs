@@ -7,6 +7,8 @@
 //! leaves depth, colour and atlas readable → [`Host::inputs`] hands their views to
 //! `brume_fog::FogPlugin::set_host_inputs`.
 
+#![warn(missing_docs)]
+
 pub mod cascades;
 mod host;
 

@@ -8,6 +8,8 @@
 //! timestamps into [`ScopeTiming`]s → [`PassStats`] aggregates frames into
 //! median/min/max.
 
+#![warn(missing_docs)]
+
 mod stats;
 pub use stats::{PassStats, Summary};
 

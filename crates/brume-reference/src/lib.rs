@@ -9,6 +9,8 @@
 //! [`estimate`] re-runs at half the nodes to state the error. [`closed_form`] holds the
 //! analytic oracles the integrator is tested against.
 
+#![warn(missing_docs)]
+
 pub mod closed_form;
 pub mod geometry;
 pub mod integrator;

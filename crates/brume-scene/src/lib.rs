@@ -6,6 +6,8 @@
 //! opaque [`Geometry`] (boxes, and triangles loaded from OBJ files with tobj) and the
 //! default output size.
 
+#![warn(missing_docs)]
+
 mod convert;
 mod error;
 mod file;

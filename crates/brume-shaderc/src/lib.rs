@@ -5,6 +5,8 @@
 //! end, SPIR-V 1.3 for Vulkan 1.3, includes resolved against the file's folder and the
 //! include folders) → SPIR-V words. Errors name the file and line.
 
+#![warn(missing_docs)]
+
 use std::path::{Path, PathBuf};
 
 /// The pipeline stage a shader file is compiled for; taken from its name

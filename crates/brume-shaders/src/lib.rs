@@ -5,6 +5,8 @@
 //! → [`spirv`] hands a pass its words by name (the file name without `.hlsl`, e.g.
 //! `"fog_scatter.cs"`). Editing any file under `shaders_hlsl/` rebuilds this crate.
 
+#![warn(missing_docs)]
+
 include!(concat!(env!("OUT_DIR"), "/modules.rs"));
 
 /// The SPIR-V words of the entry point `name` (file name without `.hlsl`), or `None`.

@@ -11,6 +11,8 @@
 //!
 //! Every fallible call returns [`Result`]; nothing here unwraps a driver result.
 
+#![warn(missing_docs)]
+
 mod buffer;
 mod command;
 mod debug;

@@ -6,6 +6,8 @@
 //! timings.json). `brume reference` runs [`reference::run`] (the CPU float64 reference and
 //! its half-node error estimate) and `brume compare` runs [`compare::compare_dirs`].
 
+#![warn(missing_docs)]
+
 pub mod compare;
 pub mod image_io;
 pub mod output;
