@@ -19,13 +19,27 @@ float sun_visibility(float3 p, float z)
         float3 s = float3(dot(fog.cascade_rows[3 * i], p1), dot(fog.cascade_rows[3 * i + 1], p1),
                           dot(fog.cascade_rows[3 * i + 2], p1));
         if (any(s.xy < 0.0) || any(s.xy > 1.0)) continue;
-        float tiles = float(fog.screen.w);
-        // Keep the bilinear footprint inside this cascade's tile.
-        float u = clamp(s.x, 0.5 * tiles * fog.shadow_atlas.z, 1.0 - 0.5 * tiles * fog.shadow_atlas.z);
-        float v = clamp(s.y, 0.5 * fog.shadow_atlas.w, 1.0 - 0.5 * fog.shadow_atlas.w);
-        float occluder = esm_atlas.SampleLevel(linear_clamp, float2((float(i) + u) / tiles, v), 0);
+        // Bilinear filtering in the exponential domain, like the downsample and blur: the
+        // four filtered depths o are combined as visibility = sum w e^(c (o - receiver)),
+        // evaluated around their maximum so nothing overflows. (Hardware bilinear on the
+        // stored log values would be a geometric mean of visibilities: darker, harder.)
+        float c = esm_exponent(i);
+        uint tiles = fog.screen.w;
+        int tile_w = int(fog.shadow_atlas.x) / int(tiles);
+        int2 lo = int2(int(i) * tile_w, 0);
+        int2 hi = int2(int(i) * tile_w + tile_w - 1, int(fog.shadow_atlas.y) - 1);
+        float2 pos = float2((float(i) + s.x) * float(tile_w), s.y * fog.shadow_atlas.y) - 0.5;
+        int2 base = int2(floor(pos));
+        float2 f = pos - float2(base);
+        float o00 = esm_atlas.Load(int3(clamp(base, lo, hi), 0));
+        float o10 = esm_atlas.Load(int3(clamp(base + int2(1, 0), lo, hi), 0));
+        float o01 = esm_atlas.Load(int3(clamp(base + int2(0, 1), lo, hi), 0));
+        float o11 = esm_atlas.Load(int3(clamp(base + int2(1, 1), lo, hi), 0));
+        float m = max(max(o00, o10), max(o01, o11));
+        float sum = (1.0 - f.x) * (1.0 - f.y) * exp(c * (o00 - m)) + f.x * (1.0 - f.y) * exp(c * (o10 - m))
+                  + (1.0 - f.x) * f.y * exp(c * (o01 - m)) + f.x * f.y * exp(c * (o11 - m));
         float receiver = min(s.z, 1.0);
-        return saturate(exp(esm_exponent(i) * (occluder - receiver)));
+        return saturate(exp(c * (m - receiver)) * sum);
     }
     return 1.0;
 }

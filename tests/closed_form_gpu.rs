@@ -5,10 +5,13 @@ use glam::DVec3;
 
 const SIGMA_S: [f64; 3] = [0.02, 0.03, 0.045];
 const SIGMA_A: [f64; 3] = [0.01, 0.0, 0.005];
+/// A thin medium: σt·d per slice of 1e-4 to 1e-2, where 1 − e^(−x) loses digits unless
+/// evaluated carefully.
+const THIN: f64 = 0.01;
 const SUN: [f64; 3] = [6.0, 5.5, 4.8];
 const AMBIENT: [f64; 3] = [0.05, 0.1, 0.2];
 
-fn homogeneous_scene(res: [u32; 3], concentration: f32, g: f32, far: f32) -> String {
+fn homogeneous_scene(res: [u32; 3], concentration: f32, g: f32, far: f32, scale: f64) -> String {
     format!(
         r#"format = 1
 [camera]
@@ -34,12 +37,12 @@ radiance = [{}, {}, {}]
         res[0],
         res[1],
         res[2],
-        SIGMA_S[0],
-        SIGMA_S[1],
-        SIGMA_S[2],
-        SIGMA_A[0],
-        SIGMA_A[1],
-        SIGMA_A[2],
+        SIGMA_S[0] * scale,
+        SIGMA_S[1] * scale,
+        SIGMA_S[2] * scale,
+        SIGMA_A[0] * scale,
+        SIGMA_A[1] * scale,
+        SIGMA_A[2] * scale,
         SUN[0],
         SUN[1],
         SUN[2],
@@ -56,6 +59,10 @@ fn homogeneous_expected(s: &brume_scene::Scene, w: u32, h: u32) -> (Vec<[f64; 3]
     let sun = s.fog.sun.as_ref().expect("sun").direction_to_sun.as_dvec3();
     let g = s.fog.medium.anisotropy as f64;
     let far = s.fog.settings.far as f64;
+    // The scene's own (f32) values widened, so the oracle answers the same question.
+    let (ss, sa) = (s.fog.medium.scattering.as_dvec3(), s.fog.medium.absorption.as_dvec3());
+    let e = s.fog.sun.as_ref().expect("sun").illuminance.as_dvec3();
+    let amb = s.fog.ambient.as_dvec3();
     let mut sv = Vec::new();
     let mut tv = Vec::new();
     for j in 0..h {
@@ -66,10 +73,10 @@ fn homogeneous_expected(s: &brume_scene::Scene, w: u32, h: u32) -> (Vec<[f64; 3]
             let mut sp = [0.0; 3];
             let mut tp = [0.0; 3];
             for c in 0..3 {
-                let st = SIGMA_S[c] + SIGMA_A[c];
-                let l_in = SUN[c] * phase_hg(g, cos) + AMBIENT[c];
-                let (ss, tt) = homogeneous(l_in, SIGMA_S[c], st, d);
-                sp[c] = ss;
+                let st = ss[c] + sa[c];
+                let l_in = e[c] * phase_hg(g, cos) + amb[c];
+                let (s_cf, tt) = homogeneous(l_in, ss[c], st, d);
+                sp[c] = s_cf;
                 tp[c] = tt;
             }
             sv.push(sp);
@@ -79,8 +86,8 @@ fn homogeneous_expected(s: &brume_scene::Scene, w: u32, h: u32) -> (Vec<[f64; 3]
     (sv, tv)
 }
 
-fn check_homogeneous(res: [u32; 3], concentration: f32, g: f32, w: u32, h: u32) -> (f64, f64) {
-    let s = scene(&homogeneous_scene(res, concentration, g, 120.0)).with_size(w, h);
+fn check_homogeneous(res: [u32; 3], concentration: f32, g: f32, w: u32, h: u32, scale: f64) -> (f64, f64) {
+    let s = scene(&homogeneous_scene(res, concentration, g, 120.0, scale)).with_size(w, h);
     let r = render_validated(&s, w, h, 1);
     let (es, et) = homogeneous_expected(&s, w, h);
     let (_, s_max) = errors(&r.inscatter.pixels, &es, 1e-6);
@@ -91,7 +98,7 @@ fn check_homogeneous(res: [u32; 3], concentration: f32, g: f32, w: u32, h: u32) 
 // The energy-conserving march reproduces the closed form for any slice layout, and the
 // apply pass interpolates quantities that are exactly linear (optical depth) or constant
 // (S / (1 − T)) in a homogeneous medium, so the only error left is float32 rounding.
-// Measured on lavapipe: max relative error ≤ 3.2e-6 (S) and ≤ 5.7e-6 (T) over the cases
+// Measured on lavapipe: max relative error ≤ 2.8e-6 (S) and ≤ 5.3e-6 (T) over the cases
 // below; bound 2e-5.
 const FLOAT32_BOUND: f64 = 2e-5;
 
@@ -99,7 +106,7 @@ const FLOAT32_BOUND: f64 = 2e-5;
 fn homogeneous_sun_matches_closed_form_at_any_slicing_anisotropic() {
     // Volume xy equals the image, so the phase needs no interpolation across pixels.
     for (slices, c) in [(8, 0.0), (32, 4.0), (100, 12.0), (7, 1.5)] {
-        let (s_err, t_err) = check_homogeneous([48, 27, slices], c, 0.6, 48, 27);
+        let (s_err, t_err) = check_homogeneous([48, 27, slices], c, 0.6, 48, 27, 1.0);
         eprintln!("g=0.6 slices={slices} c={c}: max rel error S {s_err:.2e} T {t_err:.2e}");
         assert!(s_err < FLOAT32_BOUND && t_err < FLOAT32_BOUND, "slices={slices} c={c}: S {s_err} T {t_err}");
     }
@@ -110,9 +117,20 @@ fn homogeneous_isotropic_matches_closed_form_with_any_volume_size() {
     // Isotropic phase: S/(1−T) is the same in every froxel, so even a volume coarser than
     // the image is exact.
     for (res, c) in [([20, 11, 9], 3.0), ([33, 40, 64], 0.0)] {
-        let (s_err, t_err) = check_homogeneous(res, c, 0.0, 80, 45);
+        let (s_err, t_err) = check_homogeneous(res, c, 0.0, 80, 45, 1.0);
         eprintln!("g=0 res={res:?} c={c}: max rel error S {s_err:.2e} T {t_err:.2e}");
         assert!(s_err < FLOAT32_BOUND && t_err < FLOAT32_BOUND, "res={res:?}: S {s_err} T {t_err}");
+    }
+}
+
+#[test]
+fn homogeneous_thin_medium_keeps_float32_precision() {
+    // Per-slice optical depths of 1e-4 to 1e-2: where 1 − e^(−x) computed naively loses
+    // up to 1e-4 relative (measured with the naive form: 6.9e-5, which this test rejects).
+    for (slices, c) in [(64, 4.0), (128, 0.0)] {
+        let (s_err, t_err) = check_homogeneous([48, 27, slices], c, 0.6, 48, 27, THIN);
+        eprintln!("thin slices={slices} c={c}: max rel error S {s_err:.2e} T {t_err:.2e}");
+        assert!(s_err < FLOAT32_BOUND && t_err < FLOAT32_BOUND, "thin slices={slices}: S {s_err} T {t_err}");
     }
 }
 

@@ -12,12 +12,12 @@ fn rgb(w: u32, h: u32, v: &[[f64; 3]]) -> RgbImage {
 /// (scene, S relative RMSE bound, S mean-ratio range, T relative RMSE bound).
 ///
 /// Measured on lavapipe at 96x54, volume as in the scene, 1024² cascades:
-/// - default.toml: S relative RMSE 0.170, mean ratio 1.086, T relative RMSE 5.7e-3. The
+/// - default.toml: S relative RMSE 0.191, mean ratio 1.107, T relative RMSE 5.7e-3. The
 ///   bias is the exponential shadow map's prefilter footprint, which widens the shafts
-///   through the 1.2 m slits (0.49 / 0.26 / 0.16 RMSE at 512 / 1024 / 2048 cascades on the
-///   sun-only variant); the reference's own half-node change is 2.8e-3.
-/// - height_fog.toml: S relative RMSE 0.114 (mostly the unresolved peak where the point
-///   light is in view; p99 |diff| 0.014), mean ratio 1.0015, T relative RMSE 4.3e-4.
+///   through the 1.2 m slits (0.57 / 0.30 / 0.18 RMSE at 512 / 1024 / 2048 cascades on the
+///   sun-only variant at 160x90); the reference's own half-node change is 2.8e-3.
+/// - height_fog.toml: S relative RMSE 0.115 (mostly the unresolved peak where the point
+///   light is in view; p99 |diff| 0.019), mean ratio 1.0035, T relative RMSE 4.3e-4.
 const CASES: &[(&str, f64, (f64, f64), f64)] =
     &[("default.toml", 0.25, (0.97, 1.15), 0.01), ("height_fog.toml", 0.18, (0.97, 1.04), 1.5e-3)];
 

@@ -50,29 +50,44 @@ float3 choose3(bool3 c, float3 a, float3 b)
     return float3(c.x ? a.x : b.x, c.y ? a.y : b.y, c.z ? a.z : b.z);
 }
 
-// e^x - 1 without cancellation for small |x|.
-float3 expm1_safe(float3 x)
-{
-    float3 series = x * (1.0 + x * (0.5 + x * (1.0 / 6.0)));
-    return choose3(abs(x) < 1e-3, series, exp(x) - 1.0);
-}
+// e^x - 1 to float precision at every x, where exp(x) - 1 would lose all digits as
+// x -> 0: a Taylor series below |x| = 0.01 (truncation x^4/120 < 1e-9 relative), above it
+// Kahan's form, in which the rounding of exp(x) cancels in (u - 1) / log(u). (The series
+// is needed: lavapipe's log near 1 is not accurate enough for Kahan's form alone.)
 float expm1_safe1(float x)
 {
-    return abs(x) < 1e-3 ? x * (1.0 + x * (0.5 + x * (1.0 / 6.0))) : exp(x) - 1.0;
+    if (abs(x) < 0.01) return x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0))));
+    float u = exp(x);
+    if (u == 1.0) return x;
+    float um1 = u - 1.0;
+    if (um1 == -1.0) return -1.0;
+    if (isinf(u)) return u;
+    return um1 * x / log(u);
 }
+float3 expm1_safe(float3 x)
+{
+    return float3(expm1_safe1(x.x), expm1_safe1(x.y), expm1_safe1(x.z));
+}
+// log(1 + x) to float precision: series below |x| = 0.01, Kahan's form above.
 float log1p_safe(float x)
 {
-    return abs(x) < 1e-3 ? x * (1.0 - x * (0.5 - x * (1.0 / 3.0))) : log(1.0 + x);
+    if (abs(x) < 0.01) return x * (1.0 - x * (0.5 - x * (1.0 / 3.0 - x * 0.25)));
+    float u = 1.0 + x;
+    return u == 1.0 ? x : log(u) * x / (u - 1.0);
 }
 
-// (1 - e^-x) / x, -> 1 as x -> 0: the energy-conserving slice integral without the division.
+// (1 - e^-x) / x, -> 1 as x -> 0, for any sign of x: the energy-conserving slice integral
+// without a division by sigma_t.
+float one_minus_exp_over_x1(float x)
+{
+    return abs(x) < 1e-30 ? 1.0 : -expm1_safe1(-x) / x;
+}
 float3 one_minus_exp_over_x(float3 x)
 {
-    float3 series = 1.0 - x * (0.5 - x * (1.0 / 6.0));
-    return choose3(x < 1e-3, series, (1.0 - exp(-x)) / max(x, 1e-30));
+    return float3(one_minus_exp_over_x1(x.x), one_minus_exp_over_x1(x.y), one_minus_exp_over_x1(x.z));
 }
 // 1 - e^-x, accurate for small x.
-float3 one_minus_exp(float3 x) { return x * one_minus_exp_over_x(x); }
+float3 one_minus_exp(float3 x) { return -expm1_safe(-x); }
 
 // View depth of slice boundary b (0 = the camera, volume.z = the fog range).
 float slice_boundary_depth(float b)
@@ -110,7 +125,10 @@ float phase_hg(float g, float cos_theta)
 // Ray / box: (t_enter, t_exit) along origin + t * dir; t_exit < t_enter when missed.
 float2 ray_box(float3 origin, float3 dir, float3 bmin, float3 bmax)
 {
-    float3 inv = 1.0 / dir;  // +-inf for zero components works with IEEE min/max
+    // A zero component would give 0 * inf = NaN for an origin on a face (and min/max of
+    // NaN is undefined in SPIR-V): use a tiny positive component instead.
+    float3 safe = choose3(abs(dir) < 1e-20, 1e-20, dir);
+    float3 inv = 1.0 / safe;
     float3 t0 = (bmin - origin) * inv;
     float3 t1 = (bmax - origin) * inv;
     float3 lo = min(t0, t1);
@@ -138,31 +156,42 @@ bool inside_bounds(float3 p)
     return all(p >= fog.bounds_min.xyz) && all(p <= fog.bounds_max.xyz);
 }
 
-// Relative density at p: 0 outside the bounds, e^(-falloff (y - base)) inside.
+// Relative density at p: 0 outside the bounds, e^(-falloff (y - base)) inside. The
+// exponent is capped at 60 (density 1e26: opaque either way) so float32 never overflows
+// to inf and turns the scatter march into inf * 0 = NaN.
 float density_at(float3 p)
 {
     if (!inside_bounds(p)) return 0.0;
-    return exp(-fog.extinction.w * (p.y - fog.bounds_min.w));
+    return exp(min(-fog.extinction.w * (p.y - fog.bounds_min.w), 60.0));
 }
 
-// Transmittance of the medium along the sun's path from p, per channel.
+// Transmittance of the medium along the sun's path from p, per channel. For a point
+// outside a bounded medium (a surface below the fog box, say) the path starts where the
+// sun ray enters the box.
 float3 sun_transmittance(float3 p)
 {
     if ((fog.screen.z & FLAG_SUN_DIMMED) == 0u) return 1.0;
     float3 l = fog.sun_dir.xyz;
-    float falloff = fog.extinction.w;
+    float k = fog.extinction.w * l.y;  // density exponent change per metre toward the sun
+    float3 sigma_t = fog.extinction.rgb;
+    float3 start = p;
     float path;  // metres of medium toward the sun
     if ((fog.screen.z & FLAG_BOUNDED) != 0u)
-        path = max(ray_box(p, l, fog.bounds_min.xyz, fog.bounds_max.xyz).y, 0.0);
+    {
+        float2 t = ray_box(p, l, fog.bounds_min.xyz, fog.bounds_max.xyz);
+        float enter = max(t.x, 0.0);
+        if (t.y <= enter) return 1.0;
+        start = p + l * enter;
+        path = t.y - enter;
+    }
     else
         path = 1e30;
-    float rel = density_at(p);
-    float b_dy = falloff * l.y * path;  // exponent change along the path
+    float rel = exp(min(-fog.extinction.w * (start.y - fog.bounds_min.w), 60.0));
     float3 tau;
-    if (path >= 1e29)
-        tau = (falloff * l.y > 0.0) ? fog.extinction.rgb * rel / (falloff * l.y) : (any(fog.extinction.rgb > 0.0) ? 1e30 : 0.0);
+    if (path >= 1e29)  // unbounded: converges only when the density falls toward the sun
+        tau = k > 0.0 ? sigma_t * rel / k : choose3(sigma_t > 0.0, 1e30, 0.0);
     else
-        tau = fog.extinction.rgb * rel * path * one_minus_exp_over_x(b_dy).x;
+        tau = sigma_t * rel * path * one_minus_exp_over_x1(k * path);
     return exp(-tau);
 }
 

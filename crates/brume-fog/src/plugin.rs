@@ -134,6 +134,7 @@ struct Shadow {
     blur_x: DescriptorSet,
     blur_y: DescriptorSet,
     tile_width: u32,
+    tiles: u32,
 }
 
 struct Sets {
@@ -270,10 +271,17 @@ impl FogPlugin {
         let shadow = match inputs.shadow_atlas {
             Some((view, [aw, ah], layout)) => {
                 let tiles = inputs.shadow_tiles;
-                if !(1..=4).contains(&tiles) || aw < 2 * tiles || ah < 2 || aw % tiles != 0 {
+                // Even tile sizes: a 2x2 downsample block must never straddle two cascades.
+                if !(1..=4).contains(&tiles)
+                    || aw < 2 * tiles
+                    || ah < 2
+                    || !aw.is_multiple_of(tiles)
+                    || !(aw / tiles).is_multiple_of(2)
+                    || !ah.is_multiple_of(2)
+                {
                     return Err(FogError::invalid(
                         "host.shadow_atlas",
-                        format!("{aw}x{ah} does not hold {tiles} square tiles"),
+                        format!("{aw}x{ah} does not hold {tiles} tiles of even size (1 to 4 tiles)"),
                     ));
                 }
                 let extent = [aw / 2, ah / 2, 1];
@@ -303,6 +311,7 @@ impl FogPlugin {
                     blur_x,
                     blur_y,
                     tile_width: extent[0] / tiles,
+                    tiles,
                 })
             }
             _ => None,
@@ -369,6 +378,14 @@ impl FogPlugin {
             ));
         }
         let use_shadows = sets.shadow.is_some() && scene.sun.as_ref().map(|s| s.shadows).unwrap_or(false);
+        if let (true, Some(s)) = (use_shadows, sets.shadow.as_ref()) {
+            if cascades.cascades.len() as u32 != s.tiles {
+                return Err(FogError::invalid(
+                    "cascades",
+                    format!("{} cascades for an atlas of {} tiles", cascades.cascades.len(), s.tiles),
+                ));
+            }
+        }
         let no_cascades = crate::ShadowCascades::default();
         let esm_size = sets.shadow.as_ref().map(|s| s.esm_a.extent()).map(|e| [e[0], e[1]]).unwrap_or([1, 1]);
         let constants = FogConstants::new(

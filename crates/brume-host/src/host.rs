@@ -70,7 +70,8 @@ impl Host {
     pub fn new(desc: &HostDesc) -> Result<Host> {
         let device = desc.device;
         let [w, h] = desc.size;
-        let n = desc.shadow_resolution.clamp(16, 4096);
+        // Even, so the fog's 2x2 shadow downsample never straddles two cascades.
+        let n = desc.shadow_resolution.clamp(16, 4096) & !1;
         let triangles = desc.geometry.all_triangles();
         let vertices = if triangles.is_empty() {
             None
