@@ -23,7 +23,8 @@ pub struct HostDesc<'a> {
 }
 
 const DEPTH: vk::Format = vk::Format::D32_SFLOAT;
-const COLOR: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
+// RGBA32F: a bright sun on a white wall must not overflow RGBA16F (65504).
+const COLOR: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 const DEPTH_READ: vk::ImageLayout = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
 const DEPTH_WRITE: vk::ImageLayout = vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
 const SURFACE_BINDINGS: &[Binding] =
@@ -403,7 +404,7 @@ impl Host {
         }
     }
 
-    /// The host's shaded surfaces (RGBA16F).
+    /// The host's shaded surfaces (RGBA32F).
     pub fn color(&self) -> &Image {
         &self.color
     }
