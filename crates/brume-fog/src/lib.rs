@@ -40,4 +40,4 @@ pub use error::{FogError, Result};
 pub use executor::Executor;
 pub use plugin::{Cascade, FogPlugin, FogPluginDesc, HostInputs, ShadowCascades, MAX_LIGHTS};
 pub use scene::{Aabb, Camera, FogScene, LightKind, LocalLight, Medium, Sun};
-pub use settings::{slice_boundary_depth, FogSettings};
+pub use settings::{check_output_size, slice_boundary_depth, FogSettings, MAX_OUTPUT_SIZE};

@@ -191,10 +191,8 @@ impl FogPlugin {
     /// Creates pipelines and volumes.
     pub fn new(desc: &FogPluginDesc) -> Result<FogPlugin> {
         desc.settings.validate()?;
+        crate::check_output_size(desc.output_size)?;
         let [w, h] = desc.output_size;
-        if w == 0 || h == 0 || w > 16384 || h > 16384 {
-            return Err(FogError::invalid("output_size", format!("{w}x{h} is outside 1..=16384")));
-        }
         let device = desc.device;
         let pipelines = Pipelines {
             downsample: pipeline(device, "fog_shadow_downsample.cs", DOWNSAMPLE, 0)?,

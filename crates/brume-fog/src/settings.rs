@@ -62,6 +62,17 @@ impl FogSettings {
     }
 }
 
+/// Largest output width or height, pixels.
+pub const MAX_OUTPUT_SIZE: u32 = 16384;
+
+/// Rejects an output size outside 1..=[`MAX_OUTPUT_SIZE`] on either axis.
+pub fn check_output_size([w, h]: [u32; 2]) -> Result<()> {
+    if w == 0 || h == 0 || w > MAX_OUTPUT_SIZE || h > MAX_OUTPUT_SIZE {
+        return Err(FogError::invalid("output_size", format!("{w}x{h} is outside 1..={MAX_OUTPUT_SIZE}")));
+    }
+    Ok(())
+}
+
 /// View depth (m) of slice boundary `k` of `slices` (0 = camera plane, `slices` = `far`);
 /// the CPU twin of `slice_boundary_depth` in fog_common.hlsli.
 pub fn slice_boundary_depth(settings: &FogSettings, k: f64, slices: u32) -> f64 {

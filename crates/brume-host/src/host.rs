@@ -62,6 +62,30 @@ fn vertex_layout() -> VertexLayout {
     }
 }
 
+/// A depth-only pipeline (no pixel shader, no bindings, no culling) over the host's vertices.
+fn depth_only(
+    device: &Arc<Device>,
+    name: &str,
+    vertex: &[u32],
+    compare: vk::CompareOp,
+    push: u32,
+) -> Result<GraphicsPipeline> {
+    Ok(GraphicsPipeline::new(
+        device,
+        &GraphicsPipelineDesc {
+            name,
+            vertex,
+            pixel: None,
+            vertex_layout: vertex_layout(),
+            color_formats: &[],
+            depth: Some(DepthDesc { format: DEPTH, compare, write: true }),
+            cull: vk::CullModeFlags::NONE,
+            bindings: &[],
+            push_constant_bytes: push,
+        },
+    )?)
+}
+
 fn rows_bytes(rows: &[[f32; 4]]) -> Vec<u8> {
     rows.iter().flatten().flat_map(|f| f.to_le_bytes()).collect()
 }
@@ -121,34 +145,8 @@ impl Host {
         let constants = FogConstants::create_buffer(device, "host constants")?;
         let (shadow_vs, mesh_vs, surface_ps) =
             (shader("host_shadow.vs")?, shader("host_mesh.vs")?, shader("host_surface.ps")?);
-        let shadow = GraphicsPipeline::new(
-            device,
-            &GraphicsPipelineDesc {
-                name: "host shadow",
-                vertex: &shadow_vs,
-                pixel: None,
-                vertex_layout: vertex_layout(),
-                color_formats: &[],
-                depth: Some(DepthDesc { format: DEPTH, compare: vk::CompareOp::LESS, write: true }),
-                cull: vk::CullModeFlags::NONE,
-                bindings: &[],
-                push_constant_bytes: 48,
-            },
-        )?;
-        let prepass = GraphicsPipeline::new(
-            device,
-            &GraphicsPipelineDesc {
-                name: "host depth prepass",
-                vertex: &mesh_vs,
-                pixel: None,
-                vertex_layout: vertex_layout(),
-                color_formats: &[],
-                depth: Some(DepthDesc { format: DEPTH, compare: vk::CompareOp::GREATER, write: true }),
-                cull: vk::CullModeFlags::NONE,
-                bindings: &[],
-                push_constant_bytes: 64,
-            },
-        )?;
+        let shadow = depth_only(device, "host shadow", &shadow_vs, vk::CompareOp::LESS, 48)?;
+        let prepass = depth_only(device, "host depth prepass", &mesh_vs, vk::CompareOp::GREATER, 64)?;
         let surface = GraphicsPipeline::new(
             device,
             &GraphicsPipelineDesc {

@@ -57,8 +57,9 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         );
     }
     let c = &f.camera;
-    if c.width == 0 || c.height == 0 || c.width > 16384 || c.height > 16384 {
-        return Err(ck.err("camera.width", format!("{}x{} is outside 1..=16384", c.width, c.height)));
+    if brume_fog::check_output_size([c.width, c.height]).is_err() {
+        let max = brume_fog::MAX_OUTPUT_SIZE;
+        return Err(ck.err("camera.width", format!("{}x{} is outside 1..={max}", c.width, c.height)));
     }
     let camera = Camera {
         position: ck.vec("camera.position", c.position)?,

@@ -12,21 +12,28 @@ struct Cli {
     command: Command,
 }
 
+/// What `render` and `reference` share: the scene, where to write, and the output size.
+#[derive(clap::Args)]
+struct SceneArgs {
+    /// The scene file (TOML, format 1).
+    scene: PathBuf,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// Output width (default: the scene's camera.width).
+    #[arg(long)]
+    width: Option<u32>,
+    /// Output height (default: the scene's camera.height).
+    #[arg(long)]
+    height: Option<u32>,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene headless on the Vulkan device and write its outputs.
     Render {
-        /// The scene file (TOML, format 1).
-        scene: PathBuf,
-        /// Output folder.
-        #[arg(long)]
-        out: PathBuf,
-        /// Output width (default: the scene's camera.width).
-        #[arg(long)]
-        width: Option<u32>,
-        /// Output height (default: the scene's camera.height).
-        #[arg(long)]
-        height: Option<u32>,
+        #[command(flatten)]
+        target: SceneArgs,
         /// Frames to render; timings are over the frames after the first.
         #[arg(long, default_value_t = 10)]
         frames: u32,
@@ -39,17 +46,8 @@ enum Command {
     },
     /// Render the CPU float64 reference of a scene (S and T, with an error estimate).
     Reference {
-        /// The scene file.
-        scene: PathBuf,
-        /// Output folder.
-        #[arg(long)]
-        out: PathBuf,
-        /// Output width (default: the scene's).
-        #[arg(long)]
-        width: Option<u32>,
-        /// Output height (default: the scene's).
-        #[arg(long)]
-        height: Option<u32>,
+        #[command(flatten)]
+        target: SceneArgs,
     },
     /// Compare two output folders (A against the reference B): S and T statistics.
     Compare {
@@ -75,7 +73,12 @@ enum Command {
 
 fn run() -> Result<bool, CliError> {
     match Cli::parse().command {
-        Command::Render { scene, out, width, height, frames, validation, shadow_resolution } => {
+        Command::Render {
+            target: SceneArgs { scene, out, width, height },
+            frames,
+            validation,
+            shadow_resolution,
+        } => {
             let scene = brume_scene::Scene::load(&scene)?;
             let opts = RenderOptions { width, height, frames, validation, progress: true, shadow_resolution };
             let r = render(&scene, &opts)?;
@@ -105,12 +108,10 @@ fn run() -> Result<bool, CliError> {
             }
             Ok(r.validation_errors == 0)
         }
-        Command::Reference { scene, out, width, height } => {
+        Command::Reference { target: SceneArgs { scene, out, width, height } } => {
             let scene = brume_scene::Scene::load(&scene)?;
             let (w, h) = (width.unwrap_or(scene.width), height.unwrap_or(scene.height));
-            if w == 0 || h == 0 || w > 16384 || h > 16384 {
-                return Err(CliError::Usage(format!("output size {w}x{h} is outside 1..=16384")));
-            }
+            brume_fog::check_output_size([w, h])?;
             let scene = scene.with_size(w, h);
             let run = brume_cli::reference::run(&scene, w, h, &Default::default(), true);
             brume_cli::reference::write(&out, &scene, &run)?;

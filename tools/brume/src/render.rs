@@ -97,9 +97,7 @@ fn rgb(image: &Image, device: &Arc<Device>) -> Result<RgbImage> {
 pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderResult> {
     let width = opts.width.unwrap_or(scene.width);
     let height = opts.height.unwrap_or(scene.height);
-    if width == 0 || height == 0 || width > 16384 || height > 16384 {
-        return Err(crate::CliError::Usage(format!("output size {width}x{height} is outside 1..=16384")));
-    }
+    brume_fog::check_output_size([width, height])?;
     let scene = scene.clone().with_size(width, height);
     scene.fog.validate()?;
     let mut instance = InstanceDesc::default();
