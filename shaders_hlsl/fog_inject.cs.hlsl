@@ -1,47 +1,49 @@
-// Density + lighting: one thread per froxel. Writes the in-scattered source J (radiance
-// per metre, before extinction along the view ray) and the extinction sigma_t of the cell.
+// Density + lighting: one thread per froxel. Each cell stands for the depth segment
+// [z0, z1] of its column ray, and stores the averages over that segment of
+//   out_extinction.rgb = sigma_t (1/m): exact overlap with the medium bounds and exact
+//                        mean of the height-falloff density (closed forms);
+//   out_source.rgb     = J = sigma_s * in-scattered radiance (W/(m^3 sr)), weighted by
+//                        the cell's own transmittance (see below): the sun and its shadow
+//                        and dimming at 4 points spread over the segment, every local
+//                        light integrated over the segment in its equiangular angle (the
+//                        1/r^2 peak in closed form), dimmed by the medium between the
+//                        light and each node.
 #include "fog_common.hlsli"
+#include "fog_light_shadow.hlsli"
+#include "fog_sun_shadow.hlsli"
 
 [[vk::binding(1, 0)]] StructuredBuffer<LocalLight> lights;
-[[vk::binding(2, 0)]] Texture2D<float> esm_atlas;       // filtered light depth, log space
-[[vk::binding(3, 0)]] SamplerState linear_clamp;
-[[vk::binding(4, 0)]] RWTexture3D<float4> out_source;   // rgb J (W/(m^3 sr)), a unused
+[[vk::binding(4, 0)]] RWTexture3D<float4> out_source;     // rgb J (W/(m^3 sr)), a unused
 [[vk::binding(5, 0)]] RWTexture3D<float4> out_extinction; // rgb sigma_t (1/m)
 
-// ESM visibility of the sun at p (view depth z); 1 outside every cascade.
-float sun_visibility(float3 p, float z)
+// Gauss-Legendre on [0, 1]: 4 nodes for the sun, 3 per light.
+static const float SUN_X[4] = { 0.0694318442, 0.3300094782, 0.6699905218, 0.9305681558 };
+static const float SUN_W[4] = { 0.1739274226, 0.3260725774, 0.3260725774, 0.1739274226 };
+static const float LIGHT_X[3] = { 0.1127016654, 0.5, 0.8872983346 };
+static const float LIGHT_W[3] = { 0.2777777778, 0.4444444444, 0.2777777778 };
+
+// Radiance-per-intensity factor of light `light` at p without 1/r^2: range window, spot
+// cone, shadow, and the medium's extinction between the light and p, per channel.
+float3 light_factor(LocalLight light, float3 p)
 {
-    if ((fog.screen.z & FLAG_SUN_SHADOWS) == 0u) return 1.0;
-    for (uint i = 0; i < fog.screen.w; ++i)
+    float3 to_light = light.pos_range.xyz - p;
+    float r = length(to_light);
+    float att = 1.0;
+    if (light.pos_range.w > 0.0)
     {
-        if (z > fog.cascade_far[i]) continue;
-        float4 p1 = float4(p, 1.0);
-        float3 s = float3(dot(fog.cascade_rows[3 * i], p1), dot(fog.cascade_rows[3 * i + 1], p1),
-                          dot(fog.cascade_rows[3 * i + 2], p1));
-        if (any(s.xy < 0.0) || any(s.xy > 1.0)) continue;
-        // Bilinear filtering in the exponential domain, like the downsample and blur: the
-        // four filtered depths o are combined as visibility = sum w e^(c (o - receiver)),
-        // evaluated around their maximum so nothing overflows. (Hardware bilinear on the
-        // stored log values would be a geometric mean of visibilities: darker, harder.)
-        float c = esm_exponent(i);
-        uint tiles = fog.screen.w;
-        int tile_w = int(fog.shadow_atlas.x) / int(tiles);
-        int2 lo = int2(int(i) * tile_w, 0);
-        int2 hi = int2(int(i) * tile_w + tile_w - 1, int(fog.shadow_atlas.y) - 1);
-        float2 pos = float2((float(i) + s.x) * float(tile_w), s.y * fog.shadow_atlas.y) - 0.5;
-        int2 base = int2(floor(pos));
-        float2 f = pos - float2(base);
-        float o00 = esm_atlas.Load(int3(clamp(base, lo, hi), 0));
-        float o10 = esm_atlas.Load(int3(clamp(base + int2(1, 0), lo, hi), 0));
-        float o01 = esm_atlas.Load(int3(clamp(base + int2(0, 1), lo, hi), 0));
-        float o11 = esm_atlas.Load(int3(clamp(base + int2(1, 1), lo, hi), 0));
-        float m = max(max(o00, o10), max(o01, o11));
-        float sum = (1.0 - f.x) * (1.0 - f.y) * exp(c * (o00 - m)) + f.x * (1.0 - f.y) * exp(c * (o10 - m))
-                  + (1.0 - f.x) * f.y * exp(c * (o01 - m)) + f.x * f.y * exp(c * (o11 - m));
-        float receiver = min(s.z, 1.0);
-        return saturate(exp(c * (m - receiver)) * sum);
+        float x = r * r / (light.pos_range.w * light.pos_range.w);
+        float window = saturate(1.0 - x * x);
+        att *= window * window;
     }
-    return 1.0;
+    float3 l = to_light / max(r, 1e-20);
+    if (light.intensity.w > 0.5)
+        att *= smoothstep(light.spot_dir.w, light.spot_extra.x, dot(light.spot_dir.xyz, -l));
+    if (att <= 0.0) return 0.0;
+    att *= light_visibility(light, p);
+    float3 transmittance = 1.0;
+    if (light.spot_extra.z > 0.5)
+        transmittance = exp(-optical_depth_between(light.pos_range.xyz, p));
+    return att * transmittance;
 }
 
 [numthreads(8, 8, 1)]
@@ -49,38 +51,112 @@ void main(uint3 id : SV_DispatchThreadID)
 {
     if (any(id >= fog.volume.xyz)) return;
     float2 uv = (float2(id.xy) + 0.5) / float2(fog.volume.xy);
-    float3 dir = ray_dir(uv);
-    float3 view = normalize(dir);
-    float z = slice_boundary_depth(float(id.z) + 0.5);
-    float3 p = fog.cam_pos.xyz + dir * z;
-    float rel = density_at(p);
-    float3 sigma_s = fog.scattering.rgb * rel;
-    float3 sigma_t = fog.extinction.rgb * rel;
-    float g = fog.scattering.w;
-    float3 radiance = fog.ambient.rgb;  // uniform sky: the phase integrates to 1
-    if ((fog.screen.z & FLAG_SUN) != 0u && rel > 0.0)
+    float3 dir = ray_dir(uv);  // forward component 1: the ray parameter is view depth
+    float sec = length(dir);
+    float3 view = dir / sec;
+    float z0 = slice_boundary_depth(float(id.z));
+    float z1 = slice_boundary_depth(float(id.z) + 1.0);
+    float dz = max(z1 - z0, 1e-30);
+    // The part of the segment inside the medium.
+    float a = z0, b = z1;
+    if ((fog.screen.z & FLAG_BOUNDED) != 0u)
     {
-        // light travels along -sun_dir; toward the camera is -view
-        float cos_theta = dot(fog.sun_dir.xyz, view);
-        radiance += fog.sun_illum.rgb * phase_hg(g, cos_theta) * sun_visibility(p, z) * sun_transmittance(p);
+        float2 t = ray_box(fog.cam_pos.xyz, dir, fog.bounds_min.xyz, fog.bounds_max.xyz);
+        a = max(a, t.x);
+        b = min(b, t.y);
     }
-    for (uint i = 0; i < fog.volume.w && rel > 0.0; ++i)
+    if (!(b > a) || all(fog.extinction.rgb == 0.0))
+    {
+        out_source[id] = 0.0;
+        out_extinction[id] = 0.0;
+        return;
+    }
+    float3 pa = fog.cam_pos.xyz + dir * a;
+    // Mean relative density over [z0, z1]: the overlap fraction times the exact mean of
+    // e^(-b (y - base)) over [a, b] (the exponent changes by falloff * dir.y per unit z).
+    // Capped like density_unbounded: a cell of density 1e26 is opaque either way.
+    float rho_mean = min((b - a) / dz * density_unbounded(pa.y)
+                         * one_minus_exp_over_x1(fog.extinction.w * dir.y * (b - a)), 1.1e26);
+    float3 sigma_t = fog.extinction.rgb * rho_mean;
+    float g = fog.scattering.w;
+    // The scatter pass takes each cell as homogeneous (sigma_t) with a uniform source J.
+    // The true cell has the medium on [a, b] only, with optical depth tau(z) from z0, so
+    // the camera sees a source at z weighted by e^(-tau(z)). The stored J is the source
+    // weighted that way and divided by the mean weight the scatter pass will apply,
+    // w_mean = (1 - e^(-tau_cell)) / tau_cell: then the cell's contribution is exact along
+    // the column ray for any source shape and any stiffness. For a source proportional to
+    // the density (ambient), the weighted mean is exactly the plain mean.
+    float3 ext_sec = sigma_t * sec;
+    float3 w_mean = max(one_minus_exp_over_x(ext_sec * dz), 1e-30);
+    float k_rho = fog.extinction.w * dir.y;   // density exponent change per unit z
+    float rho_a = density_unbounded(pa.y);
+    float3 ext_a = fog.extinction.rgb * sec * rho_a;  // d tau / dz at a
+    // Ambient: uniform sky, the phase integrates to 1.
+    float3 radiance_rho = fog.ambient.rgb * rho_mean;  // radiance x mean density
+    if ((fog.screen.z & FLAG_SUN) != 0u)
+    {
+        // Nodes at equal steps of the channel-mean camera transmittance across [a, b]
+        // (importance sampling of rho e^(-tau)); per-channel weights correct the rest.
+        float e_avg = (ext_a.x + ext_a.y + ext_a.z) / 3.0;
+        float tau_cell = (ext_sec.x + ext_sec.y + ext_sec.z) / 3.0 * dz;
+        float absorbed = -expm1_safe1(-tau_cell);
+        float3 sum = 0.0;
+        float3 wsum = 0.0;
+        [unroll] for (int k = 0; k < 4; ++k)
+        {
+            float x;  // metres of z past a
+            if (tau_cell > 1e-4)
+            {
+                float tau = -log1p_safe(-SUN_X[k] * absorbed);          // channel mean
+                float r = tau * k_rho / e_avg;
+                x = abs(r) < 1e-4 ? tau / e_avg * (1.0 + 0.5 * r) : -log1p_safe(-r) / k_rho;
+                x = clamp(x, 0.0, b - a);
+            }
+            else
+                x = (b - a) * SUN_X[k];
+            float z = a + x;
+            float3 p = fog.cam_pos.xyz + dir * z;
+            float tau_mean = (ext_a.x + ext_a.y + ext_a.z) / 3.0 * x * one_minus_exp_over_x1(k_rho * x);
+            float3 tau_c = ext_a * x * one_minus_exp_over_x1(k_rho * x);
+            float3 w = SUN_W[k] * exp(tau_mean - tau_c);
+            sum += w * sun_visibility(p, z) * sun_transmittance(p);
+            wsum += w;
+        }
+        float3 mean = sum / max(wsum, 1e-37);
+        // light travels along -sun_dir; toward the camera is -view
+        radiance_rho += fog.sun_illum.rgb * phase_hg(g, dot(fog.sun_dir.xyz, view)) * mean * rho_mean;
+    }
+    float3 lights_rho = 0.0;  // weighted by e^(-tau(z)), divided by w_mean at the end
+    // Local lights over [a, b] in ray distance t = z * sec. With t = tc + h tan(theta),
+    // dt / r^2 = dtheta / h, so the 1/r^2 peak is integrated exactly; h is softened by
+    // the froxel's lateral half-size s so a light on the column ray stays finite (the
+    // cell's mean source is then at most sigma_s I pi / (s dz sec)).
+    float ta = a * sec, tb = b * sec;
+    for (uint i = 0; i < fog.volume.w; ++i)
     {
         LocalLight light = lights[i];
-        float3 to_light = light.pos_range.xyz - p;
-        float r2 = max(dot(to_light, to_light), 1e-4);
-        float3 l = to_light * rsqrt(r2);
-        float atten = 1.0 / r2;
-        if (light.pos_range.w > 0.0)
+        float3 lp = light.pos_range.xyz;
+        float tc = dot(lp - fog.cam_pos.xyz, view);
+        float h_geo = length(fog.cam_pos.xyz + view * tc - lp);
+        float s = 0.5 * max(abs(tc), 1e-3) * length(fog.cam_right.xyz) / float(fog.volume.x);
+        float h = sqrt(h_geo * h_geo + s * s);
+        // The segment's angle, as one atan2 so a far segment keeps its digits.
+        float th_a = atan((ta - tc) / h);
+        float width = atan2((tb - ta) * h, h * h + (ta - tc) * (tb - tc));
+        float3 sum = 0.0;
+        [unroll] for (int k = 0; k < 3; ++k)
         {
-            float x = r2 / (light.pos_range.w * light.pos_range.w);
-            float window = saturate(1.0 - x * x);
-            atten *= window * window;
+            float th = th_a + width * LIGHT_X[k];
+            float t = tc + h * tan(th);
+            float3 p = fog.cam_pos.xyz + view * t;
+            float3 l = normalize(lp - p);
+            float x = clamp(t / sec, a, b) - a;
+            float3 w = LIGHT_W[k] * density_unbounded(p.y) * exp(-ext_a * x * one_minus_exp_over_x1(k_rho * x));
+            sum += w * phase_hg(g, dot(l, view)) * light_factor(light, p);
         }
-        if (light.intensity.w > 0.5)
-            atten *= smoothstep(light.spot_dir.w, light.spot_extra.x, dot(light.spot_dir.xyz, -l));
-        radiance += light.intensity.rgb * atten * phase_hg(g, dot(l, view));
+        // (1/dz) * integral over z = (1 / (dz sec)) * integral over t = width / (h dz sec) * mean.
+        lights_rho += light.intensity.rgb * sum * (width / (h * dz * sec));
     }
-    out_source[id] = float4(sigma_s * radiance, 0.0);
+    out_source[id] = float4(fog.scattering.rgb * (radiance_rho + lights_rho / w_mean), 0.0);
     out_extinction[id] = float4(sigma_t, 0.0);
 }

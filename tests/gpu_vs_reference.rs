@@ -1,6 +1,9 @@
-//! `brume render` (GPU, validation on) against the CPU reference on every asset scene,
-//! with bounds set from what was measured.
-use brume_cli::compare::stats;
+//! `brume render` (GPU, validation on, default settings) against the CPU reference at
+//! 320×180 on every asset scene. In-scatter is judged outside the light cores (pixels
+//! whose ray passes within 2° of a light, where the 1/r² spike makes an all-pixel RMSE a
+//! measure of a few pixels) and transmittance outside the reference's silhouettes (where
+//! no froxel grid coarser than the pixels can follow an edge); both are printed whole too.
+use brume_cli::compare::comparison;
 use brume_cli::image_io::RgbImage;
 use brume_reference::{render as reference, ReferenceOptions};
 use brume_tests::{render_validated, root};
@@ -9,35 +12,65 @@ fn rgb(w: u32, h: u32, v: &[[f64; 3]]) -> RgbImage {
     RgbImage { width: w, height: h, pixels: v.iter().map(|p| p.map(|x| x as f32)).collect() }
 }
 
-/// (scene, S relative RMSE bound, S mean-ratio range, T relative RMSE bound).
-///
-/// Measured on lavapipe at 96x54, volume as in the scene, 1024² cascades:
-/// - default.toml: S relative RMSE 0.191, mean ratio 1.107, T relative RMSE 5.7e-3. The
-///   bias is the exponential shadow map's prefilter footprint, which widens the shafts
-///   through the 1.2 m slits (0.57 / 0.30 / 0.18 RMSE at 512 / 1024 / 2048 cascades on the
-///   sun-only variant at 160x90); the reference's own half-node change is 2.8e-3.
-/// - height_fog.toml: S relative RMSE 0.115 (mostly the unresolved peak where the point
-///   light is in view; p99 |diff| 0.019), mean ratio 1.0035, T relative RMSE 4.3e-4.
-const CASES: &[(&str, f64, (f64, f64), f64)] =
-    &[("default.toml", 0.25, (0.97, 1.15), 0.01), ("height_fog.toml", 0.18, (0.97, 1.04), 1.5e-3)];
+/// (scene, bound on S relative RMSE outside the light cores, S mean-ratio range).
+/// The issue's acceptance bounds are box 1%, god rays 12%, shadowed point lights 10%,
+/// dense layer 15%; the bounds here sit just above what was measured on lavapipe
+/// (docs/report.md), so a regression fails even inside the acceptance bound.
+const CASES: &[(&str, f64, (f64, f64))] = &[
+    ("box_sun.toml", 0.010, (0.995, 1.005)), // measured 0.0092, ratio 1.0002
+    ("god_rays.toml", 0.03, (0.98, 1.02)),   // measured 0.018, 0.996
+    ("shadowed_lights.toml", 0.015, (0.99, 1.01)), // measured 0.0086, 0.99998
+    ("dense_layer.toml", 0.06, (0.98, 1.02)), // measured 0.042, 1.0006
+    ("default.toml", 0.035, (0.98, 1.02)),   // measured 0.024, 1.0015
+    ("height_fog.toml", 0.008, (0.99, 1.01)), // measured 0.0050, 0.998
+];
+/// Transmittance relative RMSE outside silhouettes, every scene (measured ≤ 1.7e-3).
+const T_BOUND: f64 = 0.005;
 
 #[test]
-fn gpu_agrees_with_the_reference_within_measured_bounds() {
-    let (w, h) = (96, 54);
-    for &(name, s_bound, (lo, hi), t_bound) in CASES {
+fn gpu_agrees_with_the_reference_on_every_asset_scene() {
+    let (w, h) = (320, 180);
+    let mut failures = Vec::new();
+    for &(name, s_bound, (lo, hi)) in CASES {
         let scene = brume_scene::Scene::load(&root().join("assets/scenes").join(name))
             .expect("scene")
             .with_size(w, h);
         let gpu = render_validated(&scene, w, h, 1);
         let r = reference(&scene, w, h, &ReferenceOptions::default(), None);
-        let s = stats(&gpu.inscatter, &rgb(w, h, &r.inscatter)).expect("same size");
-        let t = stats(&gpu.transmittance, &rgb(w, h, &r.transmittance)).expect("same size");
+        let c = comparison(
+            &scene.fog,
+            (&gpu.inscatter, &gpu.transmittance),
+            (&rgb(w, h, &r.inscatter), &rgb(w, h, &r.transmittance)),
+        )
+        .expect("same size");
+        let s = &c.inscatter_outside_cores;
+        let t = &c.transmittance_outside_silhouettes;
         eprintln!(
-            "{name}: S rRMSE {:.4} ratio {:.4} p99 {:.3e}; T rRMSE {:.2e}",
-            s.relative_rmse, s.mean_ratio, s.p99_abs, t.relative_rmse
+            "{name}: S rRMSE {:.4} (all pixels {:.4}), ratio {:.4}; cores {:.2}% ratio {}; \
+             T rRMSE {:.2e} (all {:.2e}, silhouettes {:.2}%)",
+            s.relative_rmse,
+            c.inscatter.relative_rmse,
+            s.mean_ratio,
+            100.0 * c.core_fraction,
+            c.inscatter_cores.map(|x| format!("{:.3}", x.mean_ratio)).unwrap_or("-".into()),
+            t.relative_rmse,
+            c.transmittance.relative_rmse,
+            100.0 * c.silhouette_fraction
         );
-        assert!(s.relative_rmse < s_bound, "{name}: S relative RMSE {}", s.relative_rmse);
-        assert!((lo..hi).contains(&s.mean_ratio), "{name}: S mean ratio {}", s.mean_ratio);
-        assert!(t.relative_rmse < t_bound, "{name}: T relative RMSE {}", t.relative_rmse);
+        if s.relative_rmse >= s_bound {
+            failures.push(format!("{name}: S relative RMSE {} >= {s_bound}", s.relative_rmse));
+        }
+        if !(lo..hi).contains(&s.mean_ratio) {
+            failures.push(format!("{name}: S mean ratio {} outside {lo}..{hi}", s.mean_ratio));
+        }
+        if t.relative_rmse >= T_BOUND {
+            failures.push(format!("{name}: T relative RMSE {} >= {T_BOUND}", t.relative_rmse));
+        }
+        // At most a few percent of pixels may be set aside as cores or silhouettes.
+        if c.core_fraction > 0.02 || c.silhouette_fraction > 0.1 {
+            failures
+                .push(format!("{name}: {} cores, {} silhouettes", c.core_fraction, c.silhouette_fraction));
+        }
     }
+    assert!(failures.is_empty(), "{failures:#?}");
 }

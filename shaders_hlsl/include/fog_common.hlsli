@@ -8,6 +8,7 @@
 #define FLAG_SUN_SHADOWS    2u
 #define FLAG_SUN_DIMMED     4u
 #define FLAG_BOUNDED        8u
+#define FLAG_SUN_PCF        16u   // sun shadows: PCF of the raw cascades, not the ESM
 
 struct FogConstants
 {
@@ -35,7 +36,8 @@ struct LocalLight
     float4 pos_range;      // xyz position (m), w = range (m, 0 = unlimited)
     float4 intensity;      // rgb intensity (W/sr) times the volumetric scale, w = 1 for spot
     float4 spot_dir;       // xyz unit spot direction, w = cos(outer angle)
-    float4 spot_extra;     // x = cos(inner angle)
+    float4 spot_extra;     // x = cos(inner angle), y = first shadow face (-1: none),
+                           // z = 1 when dimmed by the medium
 };
 
 // Binding 0 of set 0 in every pass that includes this file.
@@ -156,13 +158,41 @@ bool inside_bounds(float3 p)
     return all(p >= fog.bounds_min.xyz) && all(p <= fog.bounds_max.xyz);
 }
 
-// Relative density at p: 0 outside the bounds, e^(-falloff (y - base)) inside. The
+// Relative density at height y ignoring the bounds: e^(-falloff (y - base)). The
 // exponent is capped at 60 (density 1e26: opaque either way) so float32 never overflows
 // to inf and turns the scatter march into inf * 0 = NaN.
+float density_unbounded(float y)
+{
+    return exp(min(-fog.extinction.w * (y - fog.bounds_min.w), 60.0));
+}
+
+// Relative density at p: 0 outside the bounds.
 float density_at(float3 p)
 {
     if (!inside_bounds(p)) return 0.0;
-    return exp(min(-fog.extinction.w * (p.y - fog.bounds_min.w), 60.0));
+    return density_unbounded(p.y);
+}
+
+// Optical depth per channel of the straight segment from a to b (either end may lie
+// outside the bounds), in closed form: the part inside the bounds, and the exact
+// integral of the height falloff along it.
+float3 optical_depth_between(float3 a, float3 b)
+{
+    float len = length(b - a);
+    if (!(len > 0.0)) return 0.0;
+    float3 d = (b - a) / len;
+    float t0 = 0.0, t1 = len;
+    if ((fog.screen.z & FLAG_BOUNDED) != 0u)
+    {
+        float2 t = ray_box(a, d, fog.bounds_min.xyz, fog.bounds_max.xyz);
+        t0 = max(t.x, 0.0);
+        t1 = min(t.y, len);
+        if (!(t1 > t0)) return 0.0;
+    }
+    float x = t1 - t0;
+    float rho = density_unbounded(a.y + d.y * t0);
+    float depth = min(rho * x * one_minus_exp_over_x1(fog.extinction.w * d.y * x), 1e30);
+    return choose3(fog.extinction.rgb > 0.0, fog.extinction.rgb * depth, 0.0);
 }
 
 // Transmittance of the medium along the sun's path from p, per channel. For a point

@@ -1,5 +1,5 @@
 //! The frame constants and light records exactly as `fog_common.hlsli` declares them.
-use crate::{FogScene, LightKind, ShadowCascades};
+use crate::{FogScene, LightKind, LightShadows, ShadowCascades, SunShadowFilter};
 
 /// `FogConstants` of fog_common.hlsli: 28 float4s.
 #[repr(C)]
@@ -13,6 +13,7 @@ const FLAG_SUN: u32 = 1;
 const FLAG_SUN_SHADOWS: u32 = 2;
 const FLAG_SUN_DIMMED: u32 = 4;
 const FLAG_BOUNDED: u32 = 8;
+const FLAG_SUN_PCF: u32 = 16;
 
 fn v4(v: glam::Vec3, w: f32) -> [f32; 4] {
     [v.x, v.y, v.z, w]
@@ -41,6 +42,9 @@ impl FogConstants {
             flags |= FLAG_SUN;
             if sun.shadows && !cascades.cascades.is_empty() {
                 flags |= FLAG_SUN_SHADOWS;
+                if s.sun_shadow_filter == SunShadowFilter::Pcf {
+                    flags |= FLAG_SUN_PCF;
+                }
             }
             if sun.dimmed_by_medium {
                 flags |= FLAG_SUN_DIMMED;
@@ -112,13 +116,14 @@ pub struct GpuLight {
 }
 
 impl GpuLight {
-    /// The atmosphere-flagged lights of `scene`, packed.
-    pub fn gather(scene: &FogScene) -> Vec<GpuLight> {
+    /// The atmosphere-flagged lights of `scene`, packed, with their shadow faces.
+    pub fn gather(scene: &FogScene, shadows: &LightShadows) -> Vec<GpuLight> {
         scene
             .lights
             .iter()
-            .filter(|l| l.atmosphere && l.volumetric_scale > 0.0 && l.intensity.max_element() > 0.0)
-            .map(|l| {
+            .enumerate()
+            .filter(|(_, l)| l.atmosphere && l.volumetric_scale > 0.0 && l.intensity.max_element() > 0.0)
+            .map(|(i, l)| {
                 let (spot, dir, cos_outer, cos_inner) = match &l.kind {
                     LightKind::Point => (0.0, glam::Vec3::Z, -1.0, -1.0),
                     LightKind::Spot { direction, inner_angle_deg, outer_angle_deg } => (
@@ -128,12 +133,17 @@ impl GpuLight {
                         inner_angle_deg.to_radians().cos(),
                     ),
                 };
+                let first_face = match shadows.first_face.get(i) {
+                    Some(Some(f)) if l.shadows => *f as f32,
+                    _ => -1.0,
+                };
+                let dimmed = if l.dimmed_by_medium { 1.0 } else { 0.0 };
                 GpuLight {
                     data: [
                         v4(l.position, l.range.unwrap_or(0.0)),
                         v4(l.intensity * l.volumetric_scale, spot),
                         v4(dir, cos_outer),
-                        [cos_inner, 0.0, 0.0, 0.0],
+                        [cos_inner, first_face, dimmed, 0.0],
                     ],
                 }
             })

@@ -21,7 +21,8 @@ pub enum FogError {
 }
 
 impl FogError {
-    pub(crate) fn invalid(field: impl Into<String>, problem: impl Into<String>) -> FogError {
+    /// An [`FogError::Invalid`] naming `field`.
+    pub fn invalid(field: impl Into<String>, problem: impl Into<String>) -> FogError {
         FogError::Invalid { field: field.into(), problem: problem.into() }
     }
 }

@@ -1,5 +1,8 @@
 //! The fog plugin: its resources, pipelines and the frame it records.
-use crate::{Executor, FogConstants, FogError, FogScene, FogSettings, GpuLight, Result};
+use crate::{
+    Executor, FogConstants, FogError, FogScene, FogSettings, FrameShadows, GpuLight, Result, ShadowCascades,
+    SunShadowFilter, MAX_LIGHT_SHADOW_FACES,
+};
 use brume_vk::{
     barrier, vk, Binding, BindingKind as K, Buffer, BufferDesc, ComputePipeline, ComputePipelineDesc,
     DescriptorSet, Device, Image, ImageDesc, MemoryLocation, Resource, Sampler, SamplerDesc,
@@ -9,23 +12,6 @@ use std::sync::Arc;
 /// Most atmosphere-flagged local lights per frame (the light buffer is written with
 /// vkCmdUpdateBuffer, which takes at most 64 KiB).
 pub const MAX_LIGHTS: usize = 1024;
-
-/// One sun cascade as the host rendered it.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Cascade {
-    /// Rows of the affine map world → (u, v, light depth), each in [0, 1] inside the
-    /// cascade (u across its tile, v down, depth 0 nearest the sun).
-    pub rows: [[f32; 4]; 3],
-    /// View depth (m) where this cascade stops being used.
-    pub far: f32,
-}
-
-/// The host's sun cascades for this frame (up to 4; empty: no sun shadows).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct ShadowCascades {
-    /// Nearest first.
-    pub cascades: Vec<Cascade>,
-}
 
 /// What the plugin reads from the host.
 #[derive(Clone, Debug)]
@@ -42,8 +28,8 @@ pub struct HostInputs {
     pub shadow_atlas: Option<(vk::ImageView, [u32; 2], vk::ImageLayout)>,
     /// How many square cascade tiles the atlas holds side by side (1..=4).
     pub shadow_tiles: u32,
-    /// The cascades' transforms.
-    pub cascades: ShadowCascades,
+    /// The local lights' shadow atlas (D32, reversed-Z tiles), its size and layout.
+    pub light_shadow_atlas: Option<(vk::ImageView, [u32; 2], vk::ImageLayout)>,
 }
 
 /// How to create a [`FogPlugin`].
@@ -66,6 +52,9 @@ const INJECT: &[Binding] = &[
     Binding::new(3, K::Sampler),
     Binding::new(4, K::StorageImage),
     Binding::new(5, K::StorageImage),
+    Binding::new(6, K::StorageBuffer),
+    Binding::new(7, K::SampledImage),
+    Binding::new(8, K::SampledImage),
 ];
 const SCATTER: &[Binding] = &[
     Binding::new(0, K::UniformBuffer),
@@ -153,6 +142,8 @@ pub struct FogPlugin {
     pipelines: Pipelines,
     constants: Buffer,
     lights: Buffer,
+    light_faces: Buffer,
+    light_atlas_size: [u32; 2],
     sampler: Sampler,
     volumes: Volumes,
     outputs: Outputs,
@@ -211,6 +202,15 @@ impl FogPlugin {
                 location: MemoryLocation::GpuOnly,
             },
         )?;
+        let light_faces = Buffer::new(
+            device,
+            &BufferDesc {
+                name: "fog light shadow faces",
+                size: (MAX_LIGHT_SHADOW_FACES * 80) as u64,
+                usage: vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                location: MemoryLocation::GpuOnly,
+            },
+        )?;
         let sampler = Sampler::new(
             device,
             &SamplerDesc {
@@ -253,6 +253,8 @@ impl FogPlugin {
             pipelines,
             constants,
             lights,
+            light_faces,
+            light_atlas_size: [0, 0],
             sampler,
             volumes,
             outputs,
@@ -317,6 +319,13 @@ impl FogPlugin {
         let esm = shadow.as_ref().map(|s| &s.esm_a).unwrap_or(&self.no_shadow);
         let v = &self.volumes;
         let o = &self.outputs;
+        let stand_in = Resource::Image(&self.no_shadow, general);
+        let sun_raw =
+            inputs.shadow_atlas.map(|(view, _, layout)| Resource::View(view, layout)).unwrap_or(stand_in);
+        let light_atlas = inputs
+            .light_shadow_atlas
+            .map(|(view, _, layout)| Resource::View(view, layout))
+            .unwrap_or(stand_in);
         let inject = self.pipelines.inject.descriptor_set(&[
             (0, Resource::Buffer(&self.constants)),
             (1, Resource::Buffer(&self.lights)),
@@ -324,6 +333,9 @@ impl FogPlugin {
             (3, Resource::Sampler(&self.sampler)),
             (4, Resource::Image(&v.source, general)),
             (5, Resource::Image(&v.extinction, general)),
+            (6, Resource::Buffer(&self.light_faces)),
+            (7, light_atlas),
+            (8, sun_raw),
         ])?;
         let scatter = self.pipelines.scatter.descriptor_set(&[
             (0, Resource::Buffer(&self.constants)),
@@ -343,20 +355,16 @@ impl FogPlugin {
             (7, Resource::Image(&o.inscatter, general)),
             (8, Resource::Image(&o.transmittance, general)),
         ])?;
+        self.light_atlas_size = inputs.light_shadow_atlas.map(|(_, size, _)| size).unwrap_or([0, 0]);
         self.sets = Some(Sets { inject, scatter, apply, shadow });
         Ok(())
     }
 
     /// Records the fog for `scene` into the executor's command buffer: constants, shadow
-    /// downsample + blur (when the host has sun cascades and the sun casts shadows),
-    /// density + lighting, scatter, apply. The host's depth, colour and cascades must be
-    /// written and made visible to compute and fragment reads before this.
-    pub fn record(
-        &mut self,
-        exec: &mut Executor,
-        scene: &FogScene,
-        cascades: &crate::ShadowCascades,
-    ) -> Result<()> {
+    /// downsample + blur (when the sun casts shadows through the ESM filter), density +
+    /// lighting, scatter, apply. The host's depth, colour and shadow maps must be written
+    /// and made visible to compute and fragment reads before this.
+    pub fn record(&mut self, exec: &mut Executor, scene: &FogScene, shadows: &FrameShadows) -> Result<()> {
         scene.validate()?;
         if scene.settings.resolution != self.settings.resolution {
             return Err(FogError::invalid(
@@ -368,14 +376,20 @@ impl FogPlugin {
             .sets
             .as_ref()
             .ok_or_else(|| FogError::invalid("host inputs", "set_host_inputs was not called"))?;
-        let lights = GpuLight::gather(scene);
+        self.check_light_shadows(scene, shadows)?;
+        let lights = GpuLight::gather(scene, &shadows.lights);
         if lights.len() > MAX_LIGHTS {
             return Err(FogError::invalid(
                 "lights",
                 format!("{} atmosphere lights, at most {MAX_LIGHTS}", lights.len()),
             ));
         }
-        let use_shadows = sets.shadow.is_some() && scene.sun.as_ref().map(|s| s.shadows).unwrap_or(false);
+        let cascades = &shadows.cascades;
+        // A shadow-casting sun over a scene with nothing to cast shadows has no cascades:
+        // it is simply unshadowed.
+        let use_shadows = sets.shadow.is_some()
+            && !cascades.cascades.is_empty()
+            && scene.sun.as_ref().map(|s| s.shadows).unwrap_or(false);
         if let (true, Some(s)) = (use_shadows, sets.shadow.as_ref()) {
             if cascades.cascades.len() as u32 != s.tiles {
                 return Err(FogError::invalid(
@@ -384,7 +398,8 @@ impl FogPlugin {
                 ));
             }
         }
-        let no_cascades = crate::ShadowCascades::default();
+        let use_esm = use_shadows && scene.settings.sun_shadow_filter == SunShadowFilter::Esm;
+        let no_cascades = ShadowCascades::default();
         let esm_size = sets.shadow.as_ref().map(|s| s.esm_a.extent()).map(|e| [e[0], e[1]]).unwrap_or([1, 1]);
         let constants = FogConstants::new(
             scene,
@@ -393,8 +408,16 @@ impl FogPlugin {
             esm_size,
             lights.len() as u32,
         );
+        let faces: Vec<u8> = shadows
+            .lights
+            .faces
+            .iter()
+            .flat_map(|f| f.packed())
+            .flatten()
+            .flat_map(|x| x.to_le_bytes())
+            .collect();
         let device = self.device.clone();
-        let (cbuf, lbuf) = (self.constants.raw(), self.lights.raw());
+        let (cbuf, lbuf, fbuf) = (self.constants.raw(), self.lights.raw(), self.light_faces.raw());
         exec.scoped("fog_constants", |cmd| {
             // SAFETY: recording; sizes are multiples of 4 and below 64 KiB. Writing in the
             // command stream orders the update after the previous frame's reads.
@@ -402,6 +425,9 @@ impl FogPlugin {
                 device.raw().cmd_update_buffer(cmd, cbuf, 0, &constants.bytes());
                 if !lights.is_empty() {
                     device.raw().cmd_update_buffer(cmd, lbuf, 0, &GpuLight::bytes(&lights));
+                }
+                if !faces.is_empty() {
+                    device.raw().cmd_update_buffer(cmd, fbuf, 0, &faces);
                 }
             }
             barrier::memory(
@@ -419,7 +445,7 @@ impl FogPlugin {
             Ok(())
         })?;
         let groups = |n: u32, g: u32| n.div_ceil(g);
-        if let (true, Some(s)) = (use_shadows, sets.shadow.as_ref()) {
+        if let (true, Some(s)) = (use_esm, sets.shadow.as_ref()) {
             let [ew, eh, _] = s.esm_a.extent();
             let g = [groups(ew, 8), groups(eh, 8), 1];
             let blur = |dx: i32, dy: i32| -> Vec<u8> {
@@ -452,6 +478,43 @@ impl FogPlugin {
             groups(h, 8),
             1,
         ])?;
+        Ok(())
+    }
+
+    /// Rejects light shadow faces the atlas or the buffer cannot hold, naming which.
+    fn check_light_shadows(&self, scene: &FogScene, shadows: &FrameShadows) -> Result<()> {
+        let ls = &shadows.lights;
+        if ls.faces.len() > MAX_LIGHT_SHADOW_FACES {
+            return Err(FogError::invalid(
+                "light shadows",
+                format!("{} faces, at most {MAX_LIGHT_SHADOW_FACES}", ls.faces.len()),
+            ));
+        }
+        let [aw, ah] = self.light_atlas_size;
+        for (i, f) in ls.faces.iter().enumerate() {
+            let [x, y] = f.tile_origin;
+            if f.tile_size == 0
+                || x + f.tile_size > aw
+                || y + f.tile_size > ah
+                || !f.near.is_finite()
+                || f.near <= 0.0
+            {
+                return Err(FogError::invalid(
+                    format!("light shadows.faces[{i}]"),
+                    format!("tile {x},{y} of {} texels is outside the {aw}x{ah} atlas", f.tile_size),
+                ));
+            }
+        }
+        for (i, first) in ls.first_face.iter().enumerate() {
+            let (Some(first), Some(light)) = (first, scene.lights.get(i)) else { continue };
+            let n = if matches!(light.kind, crate::LightKind::Point) { 6 } else { 1 };
+            if *first as usize + n > ls.faces.len() {
+                return Err(FogError::invalid(
+                    format!("light shadows.first_face[{i}]"),
+                    format!("faces {first}..{} of {}", *first as usize + n, ls.faces.len()),
+                ));
+            }
+        }
         Ok(())
     }
 

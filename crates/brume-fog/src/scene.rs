@@ -88,7 +88,8 @@ pub struct Sun {
     pub illuminance: Vec3,
     /// Shadowed by opaque geometry. Default true.
     pub shadows: bool,
-    /// Extinguished by the medium on its way in. Default false.
+    /// Extinguished by the medium on its way in (fog self-shadowing). Default true: the
+    /// physically based answer; AC4 and most real-time engines leave it out.
     pub dimmed_by_medium: bool,
 }
 
@@ -123,8 +124,11 @@ pub struct LocalLight {
     pub volumetric_scale: f32,
     /// Whether it lights the fog at all. Default true.
     pub atmosphere: bool,
-    /// Whether it casts shadows (not in the froxel path yet). Default false.
+    /// Whether opaque geometry shadows it (the host renders a shadow map for it). Default false.
     pub shadows: bool,
+    /// Whether the medium between the light and each lit point extinguishes its light,
+    /// e^(−τ(light→x)). Default true.
+    pub dimmed_by_medium: bool,
 }
 
 /// Everything the fog needs for one frame.

@@ -17,11 +17,32 @@ pub struct FogSettings {
     /// occluder still gets e^−1 of the light. Per metre rather than per unit of the
     /// cascade's depth range, so it means the same in every cascade. Default 4.
     pub esm_sharpness: f32,
+    /// How the fog reads the sun's cascades. Default [`SunShadowFilter::Pcf`] (measured
+    /// sharper on god rays; docs/report.md).
+    pub sun_shadow_filter: SunShadowFilter,
+}
+
+/// How the fog filters the sun's shadow.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SunShadowFilter {
+    /// Bilinear percentage-closer lookup of the raw cascade depths at every sample of a
+    /// froxel's segment: no prefilter, no shadow passes.
+    #[default]
+    Pcf,
+    /// Exponential shadow map: 2×2 downsample and 3-tap blur passes, then a bilinear
+    /// lookup in the exponential domain (AC4's choice; wider shafts).
+    Esm,
 }
 
 impl Default for FogSettings {
     fn default() -> Self {
-        FogSettings { resolution: [160, 90, 64], far: 150.0, depth_concentration: 4.0, esm_sharpness: 4.0 }
+        FogSettings {
+            resolution: [160, 90, 64],
+            far: 150.0,
+            depth_concentration: 4.0,
+            esm_sharpness: 4.0,
+            sun_shadow_filter: SunShadowFilter::default(),
+        }
     }
 }
 

@@ -1,5 +1,5 @@
 //! The host renderer's resources and frame.
-use brume_fog::{Executor, FogConstants, FogError, FogScene, HostInputs, ShadowCascades};
+use brume_fog::{Executor, FogConstants, FogError, FogScene, FrameShadows, HostInputs, ShadowCascades};
 use brume_scene::Geometry;
 use brume_vk::{
     barrier, vk, Binding, BindingKind, Buffer, DepthDesc, DescriptorSet, Device, GraphicsPipeline,
@@ -20,6 +20,11 @@ pub struct HostDesc<'a> {
     pub size: [u32; 2],
     /// Texels per side of each sun cascade. Default 1024.
     pub shadow_resolution: u32,
+    /// Light shadow-map faces to reserve ([`crate::light_shadows::face_count`] of the
+    /// scenes to be drawn; 0: none).
+    pub light_shadow_faces: u32,
+    /// Texels per side of each light shadow face. Default 512.
+    pub light_shadow_resolution: u32,
 }
 
 const DEPTH: vk::Format = vk::Format::D32_SFLOAT;
@@ -39,6 +44,8 @@ pub struct Host {
     color: Image,
     shadow_atlas: Image,
     shadow_resolution: u32,
+    /// The lights' faces, and their tile size.
+    light_atlas: Option<(Image, u32)>,
     constants: Buffer,
     shadow: GraphicsPipeline,
     prepass: GraphicsPipeline,
@@ -142,6 +149,15 @@ impl Host {
                 vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | sampled,
             ),
         )?;
+        let faces = desc.light_shadow_faces.min(brume_fog::MAX_LIGHT_SHADOW_FACES as u32);
+        let light_atlas = if faces == 0 {
+            None
+        } else {
+            let tile = desc.light_shadow_resolution.clamp(16, 2048);
+            let [aw, ah] = crate::light_shadows::atlas_size(faces, tile);
+            let usage = vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | sampled;
+            Some((Image::new(device, &ImageDesc::d2("host light shadows", aw, ah, DEPTH, usage))?, tile))
+        };
         let constants = FogConstants::create_buffer(device, "host constants")?;
         let (shadow_vs, mesh_vs, surface_ps) =
             (shader("host_shadow.vs")?, shader("host_mesh.vs")?, shader("host_surface.ps")?);
@@ -177,6 +193,7 @@ impl Host {
             color,
             shadow_atlas,
             shadow_resolution: n,
+            light_atlas,
             constants,
             shadow,
             prepass,
@@ -196,7 +213,10 @@ impl Host {
             color_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
             shadow_atlas: Some((self.shadow_atlas.view(), [aw, ah], DEPTH_READ)),
             shadow_tiles: crate::cascades::COUNT as u32,
-            cascades: ShadowCascades::default(),
+            light_shadow_atlas: self.light_atlas.as_ref().map(|(image, _)| {
+                let [w, h, _] = image.extent();
+                (image.view(), [w, h], DEPTH_READ)
+            }),
         }
     }
 
@@ -214,10 +234,10 @@ impl Host {
         ]
     }
 
-    /// Records the sun cascades, the depth prepass and the surface pass; returns the
-    /// cascades for the fog. Leaves depth, colour and atlas readable by compute and
-    /// fragment shaders.
-    pub fn record(&self, exec: &mut Executor, scene: &FogScene) -> Result<ShadowCascades> {
+    /// Records the sun cascades, the light shadow faces, the depth prepass and the surface
+    /// pass; returns the shadows for the fog. Leaves depth, colour and both atlases
+    /// readable by compute and fragment shaders.
+    pub fn record(&self, exec: &mut Executor, scene: &FogScene) -> Result<FrameShadows> {
         let d = &self.device;
         let sun_shadows = scene.sun.as_ref().filter(|s| s.shadows).filter(|_| self.vertices.is_some());
         let cascades = match sun_shadows {
@@ -279,6 +299,44 @@ impl Host {
             barrier::image(d, cmd, &self.shadow_atlas, (DEPTH_WRITE, DEPTH_READ), depth_attach, reads);
             Ok(())
         })?;
+        let lights = match &self.light_atlas {
+            Some((atlas, tile)) if self.vertices.is_some() => {
+                let faces = crate::light_shadows::faces(scene, *tile);
+                let [aw, ah, _] = atlas.extent();
+                let fits = faces.faces.iter().all(|f| f.tile_origin[0] < aw && f.tile_origin[1] < ah);
+                if !fits {
+                    return Err(FogError::invalid(
+                        "light shadows",
+                        format!("{} faces do not fit the atlas made for fewer", faces.faces.len()),
+                    ));
+                }
+                exec.scoped("light_shadows", |cmd| {
+                    barrier::image(
+                        d,
+                        cmd,
+                        atlas,
+                        (vk::ImageLayout::UNDEFINED, DEPTH_WRITE),
+                        reads,
+                        depth_attach,
+                    );
+                    self.begin_rendering(cmd, None, atlas, 0.0, [aw, ah]);
+                    if let Some((vb, count)) = &self.vertices {
+                        self.prepass.bind(cmd, None);
+                        for f in &faces.faces {
+                            self.viewport(cmd, f.tile_origin, [f.tile_size, f.tile_size]);
+                            self.prepass.push(cmd, &rows_bytes(&f.rows))?;
+                            self.draw(cmd, vb, *count);
+                        }
+                    }
+                    // SAFETY: inside the rendering scope begun above.
+                    unsafe { d.raw().cmd_end_rendering(cmd) };
+                    barrier::image(d, cmd, atlas, (DEPTH_WRITE, DEPTH_READ), depth_attach, reads);
+                    Ok(())
+                })?;
+                faces
+            }
+            _ => brume_fog::LightShadows::default(),
+        };
         let camera = rows_bytes(&Self::camera_rows(scene));
         exec.scoped("depth_prepass", |cmd| {
             barrier::image(
@@ -330,7 +388,7 @@ impl Host {
             barrier::image(d, cmd, &self.depth, (DEPTH_WRITE, DEPTH_READ), depth_attach, reads);
             Ok(())
         })?;
-        Ok(cascades)
+        Ok(FrameShadows { cascades, lights })
     }
 
     fn begin_rendering(

@@ -2,7 +2,8 @@
 //!
 //! Data flow: [`Host::new`] uploads the scene's triangles (boxes included) → per frame
 //! [`Host::record`] fits four sun cascades to the fog range ([`cascades::fit`]), renders
-//! them into one depth atlas, runs a reversed-Z depth prepass and a surface pass
+//! them into one depth atlas, renders the shadowed point and spot lights' faces
+//! ([`light_shadows`]) into a second atlas, runs a reversed-Z depth prepass and a surface pass
 //! (albedo/π · E_sun · cos · shadow + albedo · L_ambient) into an RGBA32F target, and
 //! leaves depth, colour and atlas readable → [`Host::inputs`] hands their views to
 //! `brume_fog::FogPlugin::set_host_inputs`.
@@ -11,5 +12,6 @@
 
 pub mod cascades;
 mod host;
+pub mod light_shadows;
 
 pub use host::{Host, HostDesc};

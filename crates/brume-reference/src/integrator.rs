@@ -10,7 +10,9 @@
 //!   sampling of the camera extinction, exact for the textbook homogeneous case and
 //!   stable for stiff media;
 //! - point and spot lights: Gauss–Legendre in the equiangular angle θ (t = t_c + h·tanθ),
-//!   which cancels the 1/r² peak;
+//!   which cancels the 1/r² peak; each node sees the light through a shadow ray (when the
+//!   light casts shadows) and extinguished by the medium's exact optical depth between the
+//!   light and the node (when `dimmed_by_medium`);
 //! - ambient: exact, (σs/σt)·(1 − T)·L per piece.
 use crate::closed_form::phase_hg;
 use crate::geometry::Bvh;
@@ -37,7 +39,7 @@ pub struct ReferenceOptions {
 
 impl Default for ReferenceOptions {
     fn default() -> Self {
-        ReferenceOptions { sun_nodes: 16, visibility_samples: 128, light_nodes: 24, light_panels: 8 }
+        ReferenceOptions { sun_nodes: 16, visibility_samples: 512, light_nodes: 24, light_panels: 8 }
     }
 }
 
@@ -253,32 +255,7 @@ impl Context<'_> {
                 }
             })
             .collect();
-        let vis: Vec<bool> = ts.iter().map(|&t| visible(t)).collect();
-        let mut pieces = Vec::new();
-        let mut start = if vis[0] { Some(a) } else { None };
-        for k in 0..n - 1 {
-            if vis[k] == vis[k + 1] {
-                continue;
-            }
-            let (mut lo, mut hi) = (ts[k], ts[k + 1]);
-            while hi - lo > 1e-10 * (1.0 + hi.abs()) {
-                let mid = 0.5 * (lo + hi);
-                if visible(mid) == vis[k] {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
-            let edge = 0.5 * (lo + hi);
-            match start.take() {
-                Some(s) => pieces.push((s, edge)),
-                None => start = Some(edge),
-            }
-        }
-        if let Some(s) = start {
-            pieces.push((s, b));
-        }
-        pieces
+        visible_pieces(a, b, &ts, visible)
     }
 
     fn light(&self, o: DVec3, d: DVec3, ta: f64, tb: f64, light: &LocalLight) -> [f64; 3] {
@@ -303,6 +280,50 @@ impl Context<'_> {
             cuts.extend(self.optical_panels(c_max, o, d, ta, tb).iter().skip(1).map(|p| p.0));
         }
         cuts.sort_by(f64::total_cmp);
+        if light.shadows {
+            // Split at every change of the light's visibility along the ray, found from
+            // equal-angle samples seen from the light and bisected.
+            let visible = |t: f64| {
+                let p = o + d * t;
+                let to_light = lp - p;
+                let r = to_light.length();
+                !self.bvh.occluded(p, to_light / r, 0.0, r)
+            };
+            let (th_a, th_b) = (((ta - tc) / h).atan(), ((tb - tc) / h).atan());
+            let n = self.opts.visibility_samples.max(1);
+            let ts: Vec<f64> = (0..n)
+                .map(|k| (tc + h * (th_a + (th_b - th_a) * (k as f64 + 0.5) / n as f64).tan()).clamp(ta, tb))
+                .collect();
+            let pieces = visible_pieces(ta, tb, &ts, visible);
+            let mut out = [0.0; 3];
+            for (a, b) in pieces {
+                let mut piece_cuts = vec![a];
+                piece_cuts.extend(cuts.iter().copied().filter(|&t| t > a && t < b));
+                piece_cuts.push(b);
+                let s = self.light_panels(o, d, ta, &piece_cuts, light, (lp, intensity, g, tc, h), false);
+                for c in 0..3 {
+                    out[c] += s[c];
+                }
+            }
+            return out;
+        }
+        self.light_panels(o, d, ta, &cuts, light, (lp, intensity, g, tc, h), true)
+    }
+
+    /// The light's contribution over the panels between consecutive `cuts` (ta: where the
+    /// ray enters the medium); `shadow_test` tests visibility at every node.
+    #[allow(clippy::too_many_arguments)]
+    fn light_panels(
+        &self,
+        o: DVec3,
+        d: DVec3,
+        ta: f64,
+        cuts: &[f64],
+        light: &LocalLight,
+        (lp, intensity, g, tc, h): (DVec3, DVec3, f64, f64, f64),
+        shadow_test: bool,
+    ) -> [f64; 3] {
+        let m = &self.medium;
         let pa = o + d * ta;
         let mut out = [0.0; 3];
         for panel in cuts.windows(2) {
@@ -332,7 +353,9 @@ impl Context<'_> {
                             cos,
                         );
                     }
-                    if att == 0.0 || (light.shadows && self.bvh.occluded(p, to_light / r, 0.0, r)) {
+                    if att == 0.0
+                        || (shadow_test && light.shadows && self.bvh.occluded(p, to_light / r, 0.0, r))
+                    {
                         continue;
                     }
                     let phase = phase_hg(g, (to_light / r).dot(d));
@@ -340,12 +363,48 @@ impl Context<'_> {
                     // dt/dθ = r²/h cancels the 1/r² of the light.
                     let weight = w * (p1 - p0) * att * phase * rho / h;
                     for c in 0..3 {
-                        let cam = (-m.optical_depth(c, pa, d, t - ta)).exp();
-                        out[c] += weight * m.sigma_s[c] * cam * intensity[c];
+                        let mut tau = m.optical_depth(c, pa, d, t - ta);
+                        if light.dimmed_by_medium {
+                            // The medium between the light and p extinguishes its light too.
+                            tau += m.optical_depth_between(c, lp, p);
+                        }
+                        out[c] += weight * m.sigma_s[c] * (-tau).exp() * intensity[c];
                     }
                 }
             }
         }
         out
     }
+}
+
+/// The sub-intervals of [a, b] where `visible` holds, from its values at the sorted
+/// samples `ts`: each change between neighbouring samples is bisected to 1e-10 relative.
+fn visible_pieces(a: f64, b: f64, ts: &[f64], visible: impl Fn(f64) -> bool) -> Vec<(f64, f64)> {
+    let Some(&first) = ts.first() else { return vec![(a, b)] };
+    let vis: Vec<bool> = ts.iter().map(|&t| visible(t)).collect();
+    let mut pieces = Vec::new();
+    let mut start = if visible(first) { Some(a) } else { None };
+    for k in 0..ts.len() - 1 {
+        if vis[k] == vis[k + 1] {
+            continue;
+        }
+        let (mut lo, mut hi) = (ts[k], ts[k + 1]);
+        while hi - lo > 1e-10 * (1.0 + hi.abs()) {
+            let mid = 0.5 * (lo + hi);
+            if visible(mid) == vis[k] {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let edge = 0.5 * (lo + hi);
+        match start.take() {
+            Some(s) => pieces.push((s, edge)),
+            None => start = Some(edge),
+        }
+    }
+    if let Some(s) = start {
+        pieces.push((s, b));
+    }
+    pieces
 }

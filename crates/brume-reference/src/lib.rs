@@ -17,7 +17,7 @@ pub mod integrator;
 pub mod medium;
 pub mod quadrature;
 
-pub use integrator::{render, ReferenceImage, ReferenceOptions};
+pub use integrator::{pixel_ray, render, ReferenceImage, ReferenceOptions};
 
 /// The change between a reference and its half-node re-run: the stated error.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]

@@ -84,6 +84,23 @@ impl MediumModel {
         }
     }
 
+    /// Optical depth of channel c along the straight segment from `a` to `b` (either end
+    /// may lie outside the bounds): the part inside the medium, in closed form.
+    pub fn optical_depth_between(&self, c: usize, a: DVec3, b: DVec3) -> f64 {
+        if self.sigma_t[c] == 0.0 {
+            return 0.0;
+        }
+        let len = (b - a).length();
+        if len == 0.0 {
+            return 0.0;
+        }
+        let d = (b - a) / len;
+        match self.segment(a, d, 0.0, len) {
+            Some((t0, t1)) => self.optical_depth(c, a + d * t0, d, t1 - t0),
+            None => 0.0,
+        }
+    }
+
     /// Transmittance of the medium from p (inside it) toward the sun `l`, per channel.
     pub fn sun_transmittance(&self, p: DVec3, l: DVec3) -> [f64; 3] {
         let path = match self.bounds {

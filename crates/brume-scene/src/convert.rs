@@ -85,6 +85,14 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
             .map(|v| ck.positive("fog.esm_sharpness", v))
             .transpose()?
             .unwrap_or(d.esm_sharpness),
+        sun_shadow_filter: match f.fog.sun_shadow_filter.as_deref() {
+            None => d.sun_shadow_filter,
+            Some("pcf") => brume_fog::SunShadowFilter::Pcf,
+            Some("esm") => brume_fog::SunShadowFilter::Esm,
+            Some(other) => {
+                return Err(ck.err("fog.sun_shadow_filter", format!("{other:?} is not \"pcf\" or \"esm\"")))
+            }
+        },
     };
     let m = &f.medium;
     if let Some(n) = &m.noise {
@@ -147,6 +155,7 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
             volumetric_scale: ck.finite(&k("volumetric_scale"), l.volumetric_scale)?,
             atmosphere: l.atmosphere,
             shadows: l.shadows,
+            dimmed_by_medium: l.dimmed_by_medium,
         });
     }
     let mut geometry = Geometry::default();

@@ -61,6 +61,7 @@ pub struct FogFile {
     pub far: Option<f32>,
     pub depth_concentration: Option<f32>,
     pub esm_sharpness: Option<f32>,
+    pub sun_shadow_filter: Option<String>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -105,7 +106,7 @@ pub struct SunFile {
     pub illuminance: [f32; 3],
     #[serde(default = "yes")]
     pub shadows: bool,
-    #[serde(default)]
+    #[serde(default = "yes")]
     pub dimmed_by_medium: bool,
 }
 fn yes() -> bool {
@@ -130,6 +131,8 @@ pub struct LightFile {
     pub atmosphere: bool,
     #[serde(default)]
     pub shadows: bool,
+    #[serde(default = "yes")]
+    pub dimmed_by_medium: bool,
     #[serde(default = "one")]
     pub volumetric_scale: f32,
     pub direction: Option<[f32; 3]>,

@@ -68,6 +68,7 @@ pub(crate) fn create_set_layout(
 }
 
 /// A resource bound to one binding.
+#[derive(Clone, Copy)]
 pub enum Resource<'a> {
     /// A whole buffer (uniform or storage).
     Buffer(&'a Buffer),

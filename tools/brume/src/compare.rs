@@ -18,6 +18,11 @@ pub struct Stats {
 
 /// Compares A against B; they must have the same size.
 pub fn stats(a: &RgbImage, b: &RgbImage) -> Result<Stats> {
+    stats_where(a, b, None)
+}
+
+/// Compares A against B over the pixels where `keep` is true (all when `None`).
+pub fn stats_where(a: &RgbImage, b: &RgbImage, keep: Option<&[bool]>) -> Result<Stats> {
     if (a.width, a.height) != (b.width, b.height) {
         return Err(CliError::Usage(format!(
             "sizes differ: {}x{} vs {}x{}",
@@ -26,7 +31,10 @@ pub fn stats(a: &RgbImage, b: &RgbImage) -> Result<Stats> {
     }
     let mut diffs: Vec<f64> = Vec::with_capacity(a.pixels.len() * 3);
     let (mut sq, mut sum_a, mut sum_b) = (0.0f64, 0.0f64, 0.0f64);
-    for (pa, pb) in a.pixels.iter().zip(&b.pixels) {
+    for (k, (pa, pb)) in a.pixels.iter().zip(&b.pixels).enumerate() {
+        if keep.is_some_and(|m| !m.get(k).copied().unwrap_or(false)) {
+            continue;
+        }
         for c in 0..3 {
             let (x, y) = (pa[c] as f64, pb[c] as f64);
             sq += (x - y) * (x - y);
@@ -47,6 +55,101 @@ pub fn stats(a: &RgbImage, b: &RgbImage) -> Result<Stats> {
         mean_ratio: if sum_b != 0.0 { sum_a / sum_b } else { f64::NAN },
         p99_abs: p99,
         max_abs: diffs.last().copied().unwrap_or(0.0),
+    })
+}
+
+/// Pixels whose centre ray passes within `degrees` of a local light that lights the fog:
+/// the light's "core", where the 1/r² spike makes an all-pixel RMSE a measure of a few
+/// pixels.
+pub fn light_cores(fog: &brume_fog::FogScene, width: u32, height: u32, degrees: f64) -> Vec<bool> {
+    let o = fog.camera.position.as_dvec3();
+    let cos_max = degrees.to_radians().cos();
+    let lights: Vec<glam::DVec3> = fog
+        .lights
+        .iter()
+        .filter(|l| l.atmosphere && l.volumetric_scale > 0.0)
+        .map(|l| (l.position.as_dvec3() - o).normalize_or_zero())
+        .collect();
+    let mut out = Vec::with_capacity((width * height) as usize);
+    for j in 0..height {
+        for i in 0..width {
+            let (d, _) = brume_reference::pixel_ray(fog, i, j, width, height);
+            out.push(lights.iter().any(|l| l.dot(d) > cos_max));
+        }
+    }
+    out
+}
+
+/// Silhouette pixels of a reference transmittance: where T changes by more than
+/// `step` (any channel) to one of the 8 neighbours — an object edge or the edge of a
+/// dense medium, which no froxel grid coarser than the pixels resolves.
+pub fn silhouettes(t: &RgbImage, step: f32) -> Vec<bool> {
+    let (w, h) = (t.width as i64, t.height as i64);
+    let at = |i: i64, j: i64| t.pixels[(j.clamp(0, h - 1) * w + i.clamp(0, w - 1)) as usize];
+    let mut out = Vec::with_capacity(t.pixels.len());
+    for j in 0..h {
+        for i in 0..w {
+            let p = at(i, j);
+            let edge = (-1..=1).any(|dj| {
+                (-1..=1).any(|di| {
+                    let q = at(i + di, j + dj);
+                    (0..3).any(|c| (q[c] - p[c]).abs() > step)
+                })
+            });
+            out.push(edge);
+        }
+    }
+    out
+}
+
+/// A comparison of a render against the reference, whole and with the light cores and
+/// silhouettes taken out.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Comparison {
+    /// S over all pixels.
+    pub inscatter: Stats,
+    /// T over all pixels.
+    pub transmittance: Stats,
+    /// S outside the light cores (equal to `inscatter` without lights).
+    pub inscatter_outside_cores: Stats,
+    /// S inside the light cores, if any pixel is in one.
+    pub inscatter_cores: Option<Stats>,
+    /// Fraction of pixels in a light core.
+    pub core_fraction: f64,
+    /// T outside the reference's silhouettes.
+    pub transmittance_outside_silhouettes: Stats,
+    /// Fraction of pixels on a silhouette.
+    pub silhouette_fraction: f64,
+}
+
+/// Cone half-angle of a light core, degrees.
+pub const CORE_DEGREES: f64 = 2.0;
+/// T step to a neighbour that marks a silhouette pixel.
+pub const SILHOUETTE_STEP: f32 = 0.05;
+
+/// Compares (S, T) of a render against the reference's, for `fog`'s lights.
+pub fn comparison(
+    fog: &brume_fog::FogScene,
+    (s, t): (&RgbImage, &RgbImage),
+    (s_ref, t_ref): (&RgbImage, &RgbImage),
+) -> Result<Comparison> {
+    let cores = light_cores(fog, s_ref.width, s_ref.height, CORE_DEGREES);
+    let outside: Vec<bool> = cores.iter().map(|c| !c).collect();
+    let sil = silhouettes(t_ref, SILHOUETTE_STEP);
+    let not_sil: Vec<bool> = sil.iter().map(|c| !c).collect();
+    let frac = |m: &[bool]| m.iter().filter(|&&x| x).count() as f64 / m.len().max(1) as f64;
+    Ok(Comparison {
+        inscatter: stats(s, s_ref)?,
+        transmittance: stats(t, t_ref)?,
+        inscatter_outside_cores: stats_where(s, s_ref, Some(&outside))?,
+        inscatter_cores: if cores.iter().any(|&c| c) {
+            Some(stats_where(s, s_ref, Some(&cores))?)
+        } else {
+            None
+        },
+        core_fraction: frac(&cores),
+        transmittance_outside_silhouettes: stats_where(t, t_ref, Some(&not_sil))?,
+        silhouette_fraction: frac(&sil),
     })
 }
 

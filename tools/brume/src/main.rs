@@ -43,6 +43,12 @@ enum Command {
         /// Texels per side of each of the host's four sun cascades.
         #[arg(long, default_value_t = 1024)]
         shadow_resolution: u32,
+        /// Texels per side of each shadowed light's shadow-map face.
+        #[arg(long, default_value_t = 512)]
+        light_shadow_resolution: u32,
+        /// Override the scene's fog.sun_shadow_filter ("pcf" or "esm").
+        #[arg(long)]
+        sun_shadow_filter: Option<String>,
     },
     /// Render the CPU float64 reference of a scene (S and T, with an error estimate).
     Reference {
@@ -58,6 +64,10 @@ enum Command {
         /// Write a false-colour PNG of |S_A − S_B| here.
         #[arg(long)]
         diff_png: Option<PathBuf>,
+        /// The scene both were rendered from: adds S outside and inside the light cores
+        /// (2° around each light) and T outside the reference's silhouettes.
+        #[arg(long)]
+        scene: Option<PathBuf>,
     },
     /// Convert an EXR (R, G, B) to a tone-mapped PNG for viewing.
     Png {
@@ -78,9 +88,32 @@ fn run() -> Result<bool, CliError> {
             frames,
             validation,
             shadow_resolution,
+            light_shadow_resolution,
+            sun_shadow_filter,
         } => {
-            let scene = brume_scene::Scene::load(&scene)?;
-            let opts = RenderOptions { width, height, frames, validation, progress: true, shadow_resolution };
+            let mut scene = brume_scene::Scene::load(&scene)?;
+            if let Some(f) = sun_shadow_filter {
+                scene.fog.settings.sun_shadow_filter = match f.as_str() {
+                    "pcf" => brume_fog::SunShadowFilter::Pcf,
+                    "esm" => brume_fog::SunShadowFilter::Esm,
+                    other => {
+                        return Err(brume_fog::FogError::invalid(
+                            "--sun-shadow-filter",
+                            format!("{other:?} is not pcf or esm"),
+                        )
+                        .into())
+                    }
+                };
+            }
+            let opts = RenderOptions {
+                width,
+                height,
+                frames,
+                validation,
+                progress: true,
+                shadow_resolution,
+                light_shadow_resolution,
+            };
             let r = render(&scene, &opts)?;
             output::write_render(&out, &r, scene.fog.settings.resolution)?;
             let [x, y, z] = scene.fog.settings.resolution;
@@ -135,16 +168,37 @@ fn run() -> Result<bool, CliError> {
             })?;
             Ok(true)
         }
-        Command::Compare { a, b, diff_png } => {
+        Command::Compare { a, b, diff_png, scene } => {
             let (s, t) = brume_cli::compare::compare_dirs(&a, &b, diff_png.as_deref())?;
             println!(
-                "{:<14} {:>14} {:>12} {:>12} {:>12}",
+                "{:<22} {:>14} {:>12} {:>12} {:>12}",
                 "", "relative RMSE", "mean ratio", "p99 |diff|", "max |diff|"
             );
-            for (name, x) in [("inscatter S", s), ("transmittance", t)] {
+            let row = |name: &str, x: &brume_cli::compare::Stats| {
                 println!(
-                    "{name:<14} {:>14.4e} {:>12.6} {:>12.4e} {:>12.4e}",
+                    "{name:<22} {:>14.4e} {:>12.6} {:>12.4e} {:>12.4e}",
                     x.relative_rmse, x.mean_ratio, x.p99_abs, x.max_abs
+                )
+            };
+            row("inscatter S", &s);
+            row("transmittance", &t);
+            if let Some(path) = scene {
+                let scene = brume_scene::Scene::load(&path)?;
+                let read = |d: &PathBuf, f: &str| brume_cli::image_io::read_exr(&d.join(f));
+                let c = brume_cli::compare::comparison(
+                    &scene.fog,
+                    (&read(&a, "inscatter.exr")?, &read(&a, "transmittance.exr")?),
+                    (&read(&b, "inscatter.exr")?, &read(&b, "transmittance.exr")?),
+                )?;
+                row("S outside light cores", &c.inscatter_outside_cores);
+                if let Some(cores) = &c.inscatter_cores {
+                    row("S in light cores", cores);
+                }
+                row("T outside silhouettes", &c.transmittance_outside_silhouettes);
+                println!(
+                    "light cores: {:.2}% of pixels; silhouettes: {:.2}% of pixels",
+                    100.0 * c.core_fraction,
+                    100.0 * c.silhouette_fraction
                 );
             }
             Ok(true)

@@ -9,7 +9,8 @@ use brume_vk::{vk, Device, DeviceDesc, FramesInFlight, Image, InstanceDesc};
 use std::sync::Arc;
 
 /// Passes the host records (the rest are the fog's).
-pub const HOST_PASSES: &[&str] = &["host_constants", "sun_cascades", "depth_prepass", "surface"];
+pub const HOST_PASSES: &[&str] =
+    &["host_constants", "sun_cascades", "light_shadows", "depth_prepass", "surface"];
 
 /// How to render.
 #[derive(Clone, Debug)]
@@ -26,6 +27,8 @@ pub struct RenderOptions {
     pub progress: bool,
     /// Texels per side of each of the host's sun cascades. Default 1024.
     pub shadow_resolution: u32,
+    /// Texels per side of each light shadow face. Default 512.
+    pub light_shadow_resolution: u32,
 }
 
 impl Default for RenderOptions {
@@ -37,6 +40,7 @@ impl Default for RenderOptions {
             validation: false,
             progress: false,
             shadow_resolution: 1024,
+            light_shadow_resolution: 512,
         }
     }
 }
@@ -126,6 +130,8 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         geometry: &scene.geometry,
         size,
         shadow_resolution: opts.shadow_resolution,
+        light_shadow_faces: brume_host::light_shadows::face_count(&scene.fog),
+        light_shadow_resolution: opts.light_shadow_resolution,
     })?;
     let mut fog =
         FogPlugin::new(&FogPluginDesc { device, settings: &scene.fog.settings, output_size: size })?;
@@ -157,8 +163,8 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         profiler.begin_frame(cmd);
         {
             let mut exec = Executor::new(device, cmd, Some(&mut profiler), "graphics");
-            let cascades = host.record(&mut exec, &scene.fog)?;
-            fog.record(&mut exec, &scene.fog, &cascades)?;
+            let shadows = host.record(&mut exec, &scene.fog)?;
+            fog.record(&mut exec, &scene.fog, &shadows)?;
         }
         profiler.end_frame()?;
         ring.submit(device.graphics_queue())?;

@@ -37,7 +37,9 @@ fn render_writes_every_output_and_timings() {
     assert_eq!(t["validation_errors"], 0);
     assert_eq!(t["timed_frames"], 2, "timings cover the frames after the first");
     let passes = t["passes"].as_array().expect("passes");
-    for name in ["shadow_downsample", "density_lighting", "scatter", "apply"] {
+    // The default sun filter (PCF) reads the raw cascades: no ESM passes.
+    assert!(passes.iter().all(|p| p["name"] != "shadow_downsample"), "ESM pass ran under PCF");
+    for name in ["sun_cascades", "density_lighting", "scatter", "apply"] {
         let p = passes.iter().find(|p| p["name"] == name).unwrap_or_else(|| panic!("{name} missing"));
         assert!(p["gpu_ms"]["median"].as_f64().is_some_and(|m| m > 0.0), "{name}: {p}");
         assert!(p["queue"].is_string());

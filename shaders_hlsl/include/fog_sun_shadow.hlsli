@@ -1,0 +1,82 @@
+// The sun's visibility at a fog point, from the host's cascades: either the filtered
+// exponential shadow map (ESM, built by the downsample and blur passes) or a bilinear
+// percentage-closer lookup of the raw cascade depths (FLAG_SUN_PCF), which keeps the
+// shadow edge where the geometry puts it.
+#ifndef BRUME_FOG_SUN_SHADOW
+#define BRUME_FOG_SUN_SHADOW
+#include "fog_common.hlsli"
+
+[[vk::binding(2, 0)]] Texture2D<float> esm_atlas;      // filtered light depth, log space
+[[vk::binding(3, 0)]] SamplerState linear_clamp;
+[[vk::binding(8, 0)]] Texture2D<float> sun_cascades;   // raw D32 cascade atlas
+
+// Bilinear weights and the four texels around atlas position pos (texel units), clamped
+// to the tile [lo, hi].
+void bilinear_taps(float2 pos, int2 lo, int2 hi, out int2 t[4], out float w[4])
+{
+    pos -= 0.5;
+    int2 base = int2(floor(pos));
+    float2 f = pos - float2(base);
+    t[0] = clamp(base, lo, hi);
+    t[1] = clamp(base + int2(1, 0), lo, hi);
+    t[2] = clamp(base + int2(0, 1), lo, hi);
+    t[3] = clamp(base + int2(1, 1), lo, hi);
+    w[0] = (1.0 - f.x) * (1.0 - f.y);
+    w[1] = f.x * (1.0 - f.y);
+    w[2] = (1.0 - f.x) * f.y;
+    w[3] = f.x * f.y;
+}
+
+float sun_visibility_esm(uint i, float3 s)
+{
+    // Bilinear filtering in the exponential domain, like the downsample and blur: the
+    // four filtered depths o are combined as visibility = sum w e^(c (o - receiver)),
+    // evaluated around their maximum so nothing overflows.
+    float c = esm_exponent(i);
+    int tile_w = int(fog.shadow_atlas.x) / int(fog.screen.w);
+    int2 lo = int2(int(i) * tile_w, 0);
+    int2 hi = int2(int(i) * tile_w + tile_w - 1, int(fog.shadow_atlas.y) - 1);
+    int2 t[4];
+    float w[4];
+    bilinear_taps(float2((float(i) + s.x) * float(tile_w), s.y * fog.shadow_atlas.y), lo, hi, t, w);
+    float o[4];
+    float m = -1e30;
+    [unroll] for (int k = 0; k < 4; ++k) { o[k] = esm_atlas.Load(int3(t[k], 0)); m = max(m, o[k]); }
+    float sum = 0.0;
+    [unroll] for (int j = 0; j < 4; ++j) sum += w[j] * exp(c * (o[j] - m));
+    return saturate(exp(c * (m - min(s.z, 1.0))) * sum);
+}
+
+float sun_visibility_pcf(uint i, float3 s)
+{
+    uint aw, ah;
+    sun_cascades.GetDimensions(aw, ah);
+    int tile_w = int(aw) / int(fog.screen.w);
+    int2 lo = int2(int(i) * tile_w, 0);
+    int2 hi = int2(int(i) * tile_w + tile_w - 1, int(ah) - 1);
+    int2 t[4];
+    float w[4];
+    bilinear_taps(float2((float(i) + s.x) * float(tile_w), s.y * float(ah)), lo, hi, t, w);
+    // 5 cm along the sun, in the cascade's [0, 1] depth units (the row is direction / range).
+    float bias = 0.05 * length(fog.cascade_rows[3 * i + 2].xyz);
+    float v = 0.0;
+    [unroll] for (int k = 0; k < 4; ++k) v += sun_cascades.Load(int3(t[k], 0)) + bias >= s.z ? w[k] : 0.0;
+    return v;
+}
+
+// Visibility of the sun at p (view depth z); 1 outside every cascade.
+float sun_visibility(float3 p, float z)
+{
+    if ((fog.screen.z & FLAG_SUN_SHADOWS) == 0u) return 1.0;
+    for (uint i = 0; i < fog.screen.w; ++i)
+    {
+        if (z > fog.cascade_far[i]) continue;
+        float4 p1 = float4(p, 1.0);
+        float3 s = float3(dot(fog.cascade_rows[3 * i], p1), dot(fog.cascade_rows[3 * i + 1], p1),
+                          dot(fog.cascade_rows[3 * i + 2], p1));
+        if (any(s.xy < 0.0) || any(s.xy > 1.0)) continue;
+        return (fog.screen.z & FLAG_SUN_PCF) != 0u ? sun_visibility_pcf(i, s) : sun_visibility_esm(i, s);
+    }
+    return 1.0;
+}
+#endif
