@@ -119,6 +119,9 @@ void main(uint3 id : SV_DispatchThreadID)
             float tau_mean = (ext_a.x + ext_a.y + ext_a.z) / 3.0 * x * one_minus_exp_over_x1(k_rho * x);
             float3 tau_c = ext_a * x * one_minus_exp_over_x1(k_rho * x);
             float3 w = SUN_W[k] * exp(tau_mean - tau_c);
+            // Exact at every node: interpolating the sun's optical depth between the
+            // segment's ends saves 14 ms here but misses the kinks where the sun's exit
+            // face changes (box scene 0.92% -> 1.38%).
             sum += w * sun_visibility(p, z) * sun_transmittance(p);
             wsum += w;
         }
@@ -137,21 +140,30 @@ void main(uint3 id : SV_DispatchThreadID)
         LocalLight light = lights[i];
         float3 lp = light.pos_range.xyz;
         float tc = dot(lp - fog.cam_pos.xyz, view);
+        // Outside the light's range sphere the whole segment gets nothing.
+        if (light.pos_range.w > 0.0
+            && length(fog.cam_pos.xyz + view * clamp(tc, ta, tb) - lp) >= light.pos_range.w)
+            continue;
         float h_geo = length(fog.cam_pos.xyz + view * tc - lp);
         float s = 0.5 * max(abs(tc), 1e-3) * length(fog.cam_right.xyz) / float(fog.volume.x);
         float h = sqrt(h_geo * h_geo + s * s);
         // The segment's angle, as one atan2 so a far segment keeps its digits.
         float th_a = atan((ta - tc) / h);
         float width = atan2((tb - ta) * h, h * h + (ta - tc) * (tb - tc));
+        // A segment that the light sees under less than 0.1 rad is smooth in the angle:
+        // its midpoint is good to about width^2 / 24 relative. Nearer segments get 3 nodes.
+        int nodes = width < 0.1 ? 1 : 3;
         float3 sum = 0.0;
-        [unroll] for (int k = 0; k < 3; ++k)
+        for (int k = 0; k < nodes; ++k)
         {
-            float th = th_a + width * LIGHT_X[k];
+            float xk = nodes == 1 ? 0.5 : LIGHT_X[k];
+            float wk = nodes == 1 ? 1.0 : LIGHT_W[k];
+            float th = th_a + width * xk;
             float t = tc + h * tan(th);
             float3 p = fog.cam_pos.xyz + view * t;
             float3 l = normalize(lp - p);
             float x = clamp(t / sec, a, b) - a;
-            float3 w = LIGHT_W[k] * density_unbounded(p.y) * exp(-ext_a * x * one_minus_exp_over_x1(k_rho * x));
+            float3 w = wk * density_unbounded(p.y) * exp(-ext_a * x * one_minus_exp_over_x1(k_rho * x));
             sum += w * phase_hg(g, dot(l, view)) * light_factor(light, p);
         }
         // (1/dz) * integral over z = (1 / (dz sec)) * integral over t = width / (h dz sec) * mean.

@@ -163,6 +163,7 @@ bool inside_bounds(float3 p)
 // to inf and turns the scatter march into inf * 0 = NaN.
 float density_unbounded(float y)
 {
+    if (fog.extinction.w == 0.0) return 1.0;  // no falloff: skip the exp (uniform branch)
     return exp(min(-fog.extinction.w * (y - fog.bounds_min.w), 60.0));
 }
 
@@ -195,12 +196,12 @@ float3 optical_depth_between(float3 a, float3 b)
     return choose3(fog.extinction.rgb > 0.0, fog.extinction.rgb * depth, 0.0);
 }
 
-// Transmittance of the medium along the sun's path from p, per channel. For a point
-// outside a bounded medium (a surface below the fog box, say) the path starts where the
-// sun ray enters the box.
-float3 sun_transmittance(float3 p)
+// Optical depth of the medium along the sun's path from p, per channel (0 when the sun
+// is not dimmed). For a point outside a bounded medium (a surface below the fog box, say)
+// the path starts where the sun ray enters the box.
+float3 sun_optical_depth(float3 p)
 {
-    if ((fog.screen.z & FLAG_SUN_DIMMED) == 0u) return 1.0;
+    if ((fog.screen.z & FLAG_SUN_DIMMED) == 0u) return 0.0;
     float3 l = fog.sun_dir.xyz;
     float k = fog.extinction.w * l.y;  // density exponent change per metre toward the sun
     float3 sigma_t = fog.extinction.rgb;
@@ -210,19 +211,22 @@ float3 sun_transmittance(float3 p)
     {
         float2 t = ray_box(p, l, fog.bounds_min.xyz, fog.bounds_max.xyz);
         float enter = max(t.x, 0.0);
-        if (t.y <= enter) return 1.0;
+        if (t.y <= enter) return 0.0;
         start = p + l * enter;
         path = t.y - enter;
     }
     else
         path = 1e30;
-    float rel = exp(min(-fog.extinction.w * (start.y - fog.bounds_min.w), 60.0));
-    float3 tau;
+    float rel = density_unbounded(start.y);
     if (path >= 1e29)  // unbounded: converges only when the density falls toward the sun
-        tau = k > 0.0 ? sigma_t * rel / k : choose3(sigma_t > 0.0, 1e30, 0.0);
-    else
-        tau = sigma_t * rel * path * one_minus_exp_over_x1(k * path);
-    return exp(-tau);
+        return k > 0.0 ? sigma_t * rel / k : choose3(sigma_t > 0.0, 1e30, 0.0);
+    return sigma_t * rel * path * one_minus_exp_over_x1(k * path);
+}
+
+// Transmittance of the medium along the sun's path from p, per channel.
+float3 sun_transmittance(float3 p)
+{
+    return exp(-sun_optical_depth(p));
 }
 
 #endif
