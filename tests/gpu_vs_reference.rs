@@ -36,7 +36,13 @@ fn gpu_agrees_with_the_reference_on_every_asset_scene() {
             .expect("scene")
             .with_size(w, h);
         let gpu = render_validated(&scene, w, h, 1);
-        let r = reference(&scene, w, h, &ReferenceOptions::default(), None);
+        let opts = ReferenceOptions::default();
+        let r = reference(&scene, w, h, &opts, None);
+        // The ruler first: its own half-node change stays below 1e-3 relative RMS.
+        let est = brume_reference::estimate(&r, &reference(&scene, w, h, &opts.halved(), None));
+        if est.inscatter_relative_rms >= 1e-3 {
+            failures.push(format!("{name}: reference half-node change {est:?}"));
+        }
         let c = comparison(
             &scene.fog,
             (&gpu.inscatter, &gpu.transmittance),

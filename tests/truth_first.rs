@@ -41,6 +41,31 @@ fn a_shadowed_light_behind_a_wall_lights_no_fog_in_front_of_it() {
 }
 
 #[test]
+fn a_shadowed_spot_behind_a_wall_lights_no_fog_in_front_of_it() {
+    // The spot points through the wall at the camera: without its shadow map its cone
+    // lights the fog in front of the wall.
+    let spot = WALL.replace(
+        "kind = \"point\"",
+        "kind = \"spot\"\ndirection = [-0.0414, -0.0247, 0.9988]\nouter_angle_deg = 40.0",
+    );
+    let open = render_validated(&scene(&spot), 96, 54, 1);
+    let shadowed = render_validated(&scene(&format!("{spot}shadows = true\n")), 96, 54, 1);
+    let (lit, dark) = (mean(&open.inscatter.pixels), mean(&shadowed.inscatter.pixels));
+    let worst = shadowed.inscatter.pixels.iter().flatten().fold(0.0f32, |m, &x| m.max(x)) as f64;
+    eprintln!("spot: unshadowed mean S {lit:.3e}, shadowed mean {dark:.3e}, max {worst:.3e}");
+    assert!(lit > 1e-3, "the unshadowed spot should light the fog: {lit}");
+    assert!(worst < 1e-4 * lit, "light leaks through the wall: max {worst} vs {lit}");
+    // With the wall behind the spot nothing occludes its cone: its shadow map must not
+    // darken anything.
+    let behind = spot.replace("-10.5]", "-14.5]").replace("-10.0]", "-14.0]");
+    let free = mean(&render_validated(&scene(&behind), 96, 54, 1).inscatter.pixels);
+    let free_shadowed =
+        mean(&render_validated(&scene(&format!("{behind}shadows = true\n")), 96, 54, 1).inscatter.pixels);
+    eprintln!("spot, wall behind: unshadowed {free:.4e}, shadowed {free_shadowed:.4e}");
+    assert!((free_shadowed / free - 1.0).abs() < 0.01, "{free_shadowed} vs {free}");
+}
+
+#[test]
 fn a_lights_dimming_flag_changes_the_gpu_answer_as_the_reference_does() {
     let base = WALL
         .replace("min = [-200.0, -200.0, -10.5]", "min = [-200.0, -200.0, -30.5]")
