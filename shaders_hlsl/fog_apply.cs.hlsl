@@ -1,11 +1,13 @@
 // Apply: each pixel reads the scatter volume at its own depth; out = surface * T + S.
-// Also writes S and T themselves (the render's inscatter / transmittance outputs).
+// The composite goes into the host's target (any float colour format it can store:
+// the pipeline's storage images are declared without a format). With FLAG_DEBUG_OUTPUTS
+// it also writes S and T themselves (for tools and tests).
 #include "fog_apply.hlsli"
 
 [[vk::binding(1, 0)]] Texture3D<float4> q_volume;
 [[vk::binding(2, 0)]] Texture3D<float4> tau_volume;
 [[vk::binding(3, 0)]] SamplerState linear_clamp;
-[[vk::binding(4, 0)]] Texture2D<float> scene_depth;   // reversed-Z, infinite far: d = near / z
+[[vk::binding(4, 0)]] Texture2D<float> scene_depth;   // d = a + b / z (view_depth_of)
 [[vk::binding(5, 0)]] Texture2D<float4> scene_color;  // the host's shaded surfaces
 [[vk::binding(6, 0)]] RWTexture2D<float4> out_final;
 [[vk::binding(7, 0)]] RWTexture2D<float4> out_inscatter;
@@ -17,10 +19,13 @@ void main(uint3 id : SV_DispatchThreadID)
     if (any(id.xy >= fog.screen.xy)) return;
     float2 uv = (float2(id.xy) + 0.5) / float2(fog.screen.xy);
     float d = scene_depth.Load(int3(id.xy, 0));
-    float view_depth = d > 0.0 ? fog.cam_pos.w / d : 1e30;
+    float view_depth = view_depth_of(d);
     FogSample f = fog_lookup(q_volume, tau_volume, linear_clamp, uv, view_depth);
     float3 surface = scene_color.Load(int3(id.xy, 0)).rgb;
     out_final[id.xy] = float4(surface * f.transmittance + f.inscatter, 1.0);
-    out_inscatter[id.xy] = float4(f.inscatter, 1.0);
-    out_transmittance[id.xy] = float4(f.transmittance, 1.0);
+    if ((fog.screen.z & FLAG_DEBUG_OUTPUTS) != 0u)
+    {
+        out_inscatter[id.xy] = float4(f.inscatter, 1.0);
+        out_transmittance[id.xy] = float4(f.transmittance, 1.0);
+    }
 }

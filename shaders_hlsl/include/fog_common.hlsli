@@ -9,12 +9,13 @@
 #define FLAG_SUN_DIMMED     4u
 #define FLAG_BOUNDED        8u
 #define FLAG_SUN_PCF        16u   // sun shadows: PCF of the raw cascades, not the ESM
+#define FLAG_DEBUG_OUTPUTS  32u   // apply also writes S and T images
 
 struct FogConstants
 {
     float4 cam_pos;        // xyz camera position (m), w = near plane (m)
-    float4 cam_right;      // xyz camera right * tan(fov_x / 2)
-    float4 cam_up;         // xyz camera up * tan(fov_y / 2)
+    float4 cam_right;      // xyz camera right * tan(fov_x / 2), w = frustum offset x (tan units)
+    float4 cam_up;         // xyz camera up * tan(fov_y / 2), w = frustum offset y (tan units)
     float4 cam_fwd;        // xyz camera forward (unit), w = fog range: view depth (m) the volume covers
     uint4  volume;         // xyz froxel counts, w = number of local lights
     uint4  screen;         // xy output size (px), z = flags (FLAG_*), w = cascade count
@@ -23,8 +24,8 @@ struct FogConstants
     float4 extinction;     // rgb sigma_t (1/m), w = height falloff (1/m)
     float4 bounds_min;     // xyz medium bounds (m), w = base height (m)
     float4 bounds_max;     // xyz medium bounds (m)
-    float4 sun_dir;        // xyz unit vector toward the sun
-    float4 sun_illum;      // rgb illuminance (W/m^2)
+    float4 sun_dir;        // xyz unit vector toward the sun, w = depth encoding a
+    float4 sun_illum;      // rgb illuminance (W/m^2), w = depth encoding b (d = a + b / z)
     float4 ambient;        // rgb uniform sky radiance (W/(m^2 sr)), w = ESM exponent
     float4 cascade_rows[12]; // per cascade, 3 rows: world -> (u, v, light depth) in [0,1]
     float4 cascade_far;    // view depth where each cascade ends (m)
@@ -107,12 +108,22 @@ float slice_of_depth(float z)
     return w * float(fog.volume.z);
 }
 
+// View depth (m) of a host depth value d: z = b / (d - a); 1e30 where nothing was drawn.
+float view_depth_of(float d)
+{
+    float z = fog.sun_illum.w / (d - fog.sun_dir.w);
+    return (z > 0.0 && z < 1e30) ? z : 1e30;
+}
+
 // Unnormalised ray direction through screen point uv in [0,1]^2 (v down); its forward
 // component is 1, so its length is the secant of the angle to the view axis.
 float3 ray_dir(float2 uv)
 {
     float2 ndc = float2(uv.x * 2.0 - 1.0, 1.0 - uv.y * 2.0);
-    return fog.cam_fwd.xyz + ndc.x * fog.cam_right.xyz + ndc.y * fog.cam_up.xyz;
+    float3 right = fog.cam_right.xyz, up = fog.cam_up.xyz;
+    // The offset is in tangent units: scale the unit axes (|right| = tan_x).
+    return fog.cam_fwd.xyz + right * (ndc.x + fog.cam_right.w / length(right))
+                           + up * (ndc.y + fog.cam_up.w / length(up));
 }
 
 // Henyey-Greenstein, normalised to 1 over the sphere; cos_theta between the direction the

@@ -14,6 +14,8 @@ const FLAG_SUN_SHADOWS: u32 = 2;
 const FLAG_SUN_DIMMED: u32 = 4;
 const FLAG_BOUNDED: u32 = 8;
 const FLAG_SUN_PCF: u32 = 16;
+/// Apply writes the S and T images too.
+pub(crate) const FLAG_DEBUG_OUTPUTS: u32 = 32;
 
 fn v4(v: glam::Vec3, w: f32) -> [f32; 4] {
     [v.x, v.y, v.z, w]
@@ -61,8 +63,8 @@ impl FogConstants {
             scene.sun.as_ref().map(|s| (s.direction_to_sun, s.illuminance)).unwrap_or_default();
         let mut d = [[0.0f32; 4]; 28];
         d[0] = v4(cam.position, cam.near);
-        d[1] = v4(right * tx, 0.0);
-        d[2] = v4(up * ty, 0.0);
+        d[1] = v4(right * tx, cam.offset[0]);
+        d[2] = v4(up * ty, cam.offset[1]);
         d[3] = v4(fwd, s.far);
         d[4] = u4([s.resolution[0], s.resolution[1], s.resolution[2], light_count]);
         d[5] = u4([output_size[0], output_size[1], flags, cascades.cascades.len() as u32]);
@@ -71,8 +73,9 @@ impl FogConstants {
         d[8] = v4(m.extinction(), m.height_falloff);
         d[9] = v4(bounds.min, m.base_height);
         d[10] = v4(bounds.max, 0.0);
-        d[11] = v4(sun_dir, 0.0);
-        d[12] = v4(sun_illum, 0.0);
+        let depth = cam.depth_encoding();
+        d[11] = v4(sun_dir, depth.a);
+        d[12] = v4(sun_illum, depth.b);
         d[13] = v4(scene.ambient, s.esm_sharpness);
         for (i, cascade) in cascades.cascades.iter().take(4).enumerate() {
             for r in 0..3 {
@@ -82,6 +85,12 @@ impl FogConstants {
         }
         d[27] = [esm_size[0] as f32, esm_size[1] as f32, 1.0 / esm_size[0] as f32, 1.0 / esm_size[1] as f32];
         FogConstants { data: d }
+    }
+
+    /// Sets a FLAG_* bit (fog_common.hlsli) in the flags word.
+    pub(crate) fn set_flag(&mut self, flag: u32) {
+        let bits = self.data[5][2].to_bits() | flag;
+        self.data[5][2] = f32::from_bits(bits);
     }
 
     /// A device-local uniform buffer sized for the constants, written with

@@ -1,7 +1,14 @@
 //! The fog plugin: its resources, pipelines and the frame it records.
+//!
+//! Lifetime rules an engine relies on: nothing here submits to a queue or waits (layout
+//! transitions of the plugin's own images are recorded into the first frame's command
+//! buffer); per-frame descriptor sets live in a ring of `frames_in_flight` slots and are
+//! freed when their slot comes round again, so the host may hand different images every
+//! frame; anything `resize` replaces is kept until no frame in flight can use it.
+use crate::constants::FLAG_DEBUG_OUTPUTS;
 use crate::{
-    Executor, FogConstants, FogError, FogScene, FogSettings, FrameShadows, GpuLight, Result, ShadowCascades,
-    SunShadowFilter, MAX_LIGHT_SHADOW_FACES,
+    Executor, FogConstants, FogError, FogScene, FogSettings, FrameInputs, FrameShadows, GpuLight, Result,
+    ShadowCascades, SunShadowFilter, MAX_LIGHT_SHADOW_FACES,
 };
 use brume_vk::{
     barrier, vk, Binding, BindingKind as K, Buffer, BufferDesc, ComputePipeline, ComputePipelineDesc,
@@ -13,33 +20,31 @@ use std::sync::Arc;
 /// vkCmdUpdateBuffer, which takes at most 64 KiB).
 pub const MAX_LIGHTS: usize = 1024;
 
-/// What the plugin reads from the host.
-#[derive(Clone, Debug)]
-pub struct HostInputs {
-    /// The host's depth (reversed-Z, infinite far: d = near / view depth), sampled.
-    pub depth_view: vk::ImageView,
-    /// Layout the depth is in while the fog reads it.
-    pub depth_layout: vk::ImageLayout,
-    /// The host's shaded surfaces (linear radiance), sampled.
-    pub color_view: vk::ImageView,
-    /// Layout of the colour while the fog reads it.
-    pub color_layout: vk::ImageLayout,
-    /// The sun cascades' depth atlas (cascades side by side), its size in texels and layout.
-    pub shadow_atlas: Option<(vk::ImageView, [u32; 2], vk::ImageLayout)>,
-    /// How many square cascade tiles the atlas holds side by side (1..=4).
-    pub shadow_tiles: u32,
-    /// The local lights' shadow atlas (D32, reversed-Z tiles), its size and layout.
-    pub light_shadow_atlas: Option<(vk::ImageView, [u32; 2], vk::ImageLayout)>,
+/// The sun-cascade atlas the plugin is made for: its size is fixed for the plugin's life.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SunAtlasDesc {
+    /// Atlas size in texels: `tiles` square cascades side by side, each of even size.
+    pub size: [u32; 2],
+    /// Cascades in the atlas, 1 to 4.
+    pub tiles: u32,
 }
 
 /// How to create a [`FogPlugin`].
 pub struct FogPluginDesc<'a> {
-    /// The host's device.
+    /// The device (Brume's own, or the engine's wrapped by `Device::from_raw`).
     pub device: &'a Arc<Device>,
     /// Volume settings (the resolution is fixed for the plugin's lifetime).
     pub settings: &'a FogSettings,
-    /// Output size in pixels.
+    /// Output size in pixels ([`FogPlugin::resize`] changes it).
     pub output_size: [u32; 2],
+    /// How many frames the host keeps in flight (1 to 8): frame k is recorded only after
+    /// the GPU finished frame k − `frames_in_flight`.
+    pub frames_in_flight: u32,
+    /// The sun cascades' atlas, if the host renders one.
+    pub sun_atlas: Option<SunAtlasDesc>,
+    /// Also write S and T into images of the plugin's own ([`FogPlugin::debug_outputs`]),
+    /// for tools and tests. Off in an engine: 2 × 16 bytes a pixel.
+    pub debug_outputs: bool,
 }
 
 const DOWNSAMPLE: &[Binding] =
@@ -80,8 +85,12 @@ fn pipeline(
     shader: &'static str,
     bindings: &[Binding],
     push: u32,
+    any_storage_format: bool,
 ) -> Result<ComputePipeline> {
-    let spirv = brume_shaders::spirv(shader).ok_or(FogError::MissingShader(shader))?;
+    let mut spirv = brume_shaders::spirv(shader).ok_or(FogError::MissingShader(shader))?;
+    if any_storage_format {
+        spirv = brume_vk::spirv::storage_images_without_format(&spirv)?;
+    }
     Ok(ComputePipeline::new(
         device,
         &ComputePipelineDesc {
@@ -109,47 +118,46 @@ struct Volumes {
     tau: Image,
 }
 
-struct Outputs {
-    final_color: Image,
-    inscatter: Image,
-    transmittance: Image,
-}
-
-struct Shadow {
-    esm_a: Image,
-    /// Kept alive: the horizontal blur writes it and the vertical blur reads it.
-    _esm_b: Image,
-    downsample: DescriptorSet,
+/// The ESM atlas pair and the blur's fixed descriptor sets.
+struct Esm {
+    a: Image,
+    b: Image,
     blur_x: DescriptorSet,
     blur_y: DescriptorSet,
-    tile_width: u32,
-    tiles: u32,
+    desc: SunAtlasDesc,
 }
 
-struct Sets {
-    inject: DescriptorSet,
-    scatter: DescriptorSet,
-    apply: DescriptorSet,
-    shadow: Option<Shadow>,
+/// Something replaced by `resize`, kept until no frame in flight can use it.
+struct Retired {
+    frame: u64,
+    _images: Vec<Image>,
 }
 
-/// The fog plugin. Create it from the host's device, give it the host's views with
-/// [`FogPlugin::set_host_inputs`], then call [`FogPlugin::record`] every frame.
+/// The fog plugin. Create it from the host's device, then call [`FogPlugin::record`]
+/// every frame with that frame's [`FrameInputs`].
 pub struct FogPlugin {
     device: Arc<Device>,
     settings: FogSettings,
     output_size: [u32; 2],
+    frames_in_flight: u32,
     pipelines: Pipelines,
     constants: Buffer,
     lights: Buffer,
     light_faces: Buffer,
-    light_atlas_size: [u32; 2],
     sampler: Sampler,
     volumes: Volumes,
-    outputs: Outputs,
-    /// 1×1 stand-in for the ESM atlas when the host has no sun shadows.
-    no_shadow: Image,
-    sets: Option<Sets>,
+    esm: Option<Esm>,
+    scatter_set: DescriptorSet,
+    /// (S, T) when asked for.
+    debug: Option<(Image, Image)>,
+    /// 1×1 stand-in bound where an optional image is absent.
+    stand_in: Image,
+    /// Plugin images not yet moved out of UNDEFINED (done in the next recorded frame).
+    uninitialised: bool,
+    /// Per frame slot, the descriptor sets its last frame used.
+    ring: Vec<Vec<DescriptorSet>>,
+    frame: u64,
+    retired: Vec<Retired>,
 }
 
 fn storage_image(device: &Arc<Device>, name: &str, extent: [u32; 3], format: vk::Format) -> Result<Image> {
@@ -158,59 +166,63 @@ fn storage_image(device: &Arc<Device>, name: &str, extent: [u32; 3], format: vk:
     Ok(Image::new(device, &ImageDesc { name, extent, format, usage })?)
 }
 
-fn to_general(device: &Arc<Device>, images: &[&Image]) -> Result<()> {
-    device.submit_and_wait(|cmd| {
-        for image in images {
-            barrier::image(
-                device,
-                cmd,
-                image,
-                (vk::ImageLayout::UNDEFINED, vk::ImageLayout::GENERAL),
-                (vk::PipelineStageFlags2::NONE, vk::AccessFlags2::NONE),
-                (
-                    vk::PipelineStageFlags2::ALL_COMMANDS,
-                    vk::AccessFlags2::MEMORY_READ | vk::AccessFlags2::MEMORY_WRITE,
-                ),
-            );
-        }
-        Ok(())
-    })?;
+fn check_sun_atlas(a: &SunAtlasDesc) -> Result<()> {
+    let ([aw, ah], tiles) = (a.size, a.tiles);
+    // Even tile sizes: a 2x2 downsample block must never straddle two cascades.
+    if !(1..=4).contains(&tiles)
+        || aw < 2 * tiles
+        || ah < 2
+        || !aw.is_multiple_of(tiles)
+        || !(aw / tiles).is_multiple_of(2)
+        || !ah.is_multiple_of(2)
+    {
+        return Err(FogError::invalid(
+            "sun_atlas",
+            format!("{aw}x{ah} does not hold {tiles} tiles of even size (1 to 4 tiles)"),
+        ));
+    }
     Ok(())
 }
 
+const F32X4: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+const GENERAL: vk::ImageLayout = vk::ImageLayout::GENERAL;
+
 impl FogPlugin {
-    /// Creates pipelines and volumes.
+    /// Creates pipelines and volumes. Records and submits nothing.
     pub fn new(desc: &FogPluginDesc) -> Result<FogPlugin> {
         desc.settings.validate()?;
         crate::check_output_size(desc.output_size)?;
-        let [w, h] = desc.output_size;
+        if !(1..=8).contains(&desc.frames_in_flight) {
+            return Err(FogError::invalid(
+                "frames_in_flight",
+                format!("{} is not in 1..=8", desc.frames_in_flight),
+            ));
+        }
+        if let Some(a) = &desc.sun_atlas {
+            check_sun_atlas(a)?;
+        }
         let device = desc.device;
         let pipelines = Pipelines {
-            downsample: pipeline(device, "fog_shadow_downsample.cs", DOWNSAMPLE, 0)?,
-            blur: pipeline(device, "fog_shadow_blur.cs", BLUR, 16)?,
-            inject: pipeline(device, "fog_inject.cs", INJECT, 0)?,
-            scatter: pipeline(device, "fog_scatter.cs", SCATTER, 0)?,
-            apply: pipeline(device, "fog_apply.cs", APPLY, 0)?,
+            downsample: pipeline(device, "fog_shadow_downsample.cs", DOWNSAMPLE, 0, false)?,
+            blur: pipeline(device, "fog_shadow_blur.cs", BLUR, 16, false)?,
+            inject: pipeline(device, "fog_inject.cs", INJECT, 0, false)?,
+            scatter: pipeline(device, "fog_scatter.cs", SCATTER, 0, false)?,
+            apply: pipeline(device, "fog_apply.cs", APPLY, 0, true)?,
         };
         let constants = FogConstants::create_buffer(device, "fog constants")?;
-        let lights = Buffer::new(
-            device,
-            &BufferDesc {
-                name: "fog lights",
-                size: (MAX_LIGHTS * std::mem::size_of::<GpuLight>()) as u64,
-                usage: vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
-                location: MemoryLocation::GpuOnly,
-            },
-        )?;
-        let light_faces = Buffer::new(
-            device,
-            &BufferDesc {
-                name: "fog light shadow faces",
-                size: (MAX_LIGHT_SHADOW_FACES * 80) as u64,
-                usage: vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
-                location: MemoryLocation::GpuOnly,
-            },
-        )?;
+        let storage = |name, size: usize| {
+            Buffer::new(
+                device,
+                &BufferDesc {
+                    name,
+                    size: size as u64,
+                    usage: vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                    location: MemoryLocation::GpuOnly,
+                },
+            )
+        };
+        let lights = storage("fog lights", MAX_LIGHTS * std::mem::size_of::<GpuLight>())?;
+        let light_faces = storage("fog light shadow faces", MAX_LIGHT_SHADOW_FACES * 80)?;
         let sampler = Sampler::new(
             device,
             &SamplerDesc {
@@ -220,151 +232,103 @@ impl FogPlugin {
             },
         )?;
         let r = desc.settings.resolution;
-        let f32x4 = vk::Format::R32G32B32A32_SFLOAT;
         let volumes = Volumes {
-            source: storage_image(device, "fog source J", r, f32x4)?,
-            extinction: storage_image(device, "fog extinction", r, f32x4)?,
-            q: storage_image(device, "fog scatter q", r, f32x4)?,
-            tau: storage_image(device, "fog scatter tau", r, f32x4)?,
+            source: storage_image(device, "fog source J", r, F32X4)?,
+            extinction: storage_image(device, "fog extinction", r, F32X4)?,
+            q: storage_image(device, "fog scatter q", r, F32X4)?,
+            tau: storage_image(device, "fog scatter tau", r, F32X4)?,
         };
-        let outputs = Outputs {
-            final_color: storage_image(device, "fog final", [w, h, 1], f32x4)?,
-            inscatter: storage_image(device, "fog inscatter", [w, h, 1], f32x4)?,
-            transmittance: storage_image(device, "fog transmittance", [w, h, 1], f32x4)?,
+        let esm = match desc.sun_atlas {
+            Some(a) => {
+                let extent = [a.size[0] / 2, a.size[1] / 2, 1];
+                let ea = storage_image(device, "fog ESM atlas", extent, vk::Format::R32_SFLOAT)?;
+                let eb = storage_image(device, "fog ESM blur temp", extent, vk::Format::R32_SFLOAT)?;
+                let blur_x = pipelines.blur.descriptor_set(&[
+                    (0, Resource::Buffer(&constants)),
+                    (1, Resource::Image(&ea, GENERAL)),
+                    (2, Resource::Image(&eb, GENERAL)),
+                ])?;
+                let blur_y = pipelines.blur.descriptor_set(&[
+                    (0, Resource::Buffer(&constants)),
+                    (1, Resource::Image(&eb, GENERAL)),
+                    (2, Resource::Image(&ea, GENERAL)),
+                ])?;
+                Some(Esm { a: ea, b: eb, blur_x, blur_y, desc: a })
+            }
+            None => None,
         };
-        let no_shadow = storage_image(device, "fog no-shadow ESM", [1, 1, 1], vk::Format::R32_SFLOAT)?;
-        to_general(
-            device,
-            &[
-                &volumes.source,
-                &volumes.extinction,
-                &volumes.q,
-                &volumes.tau,
-                &outputs.final_color,
-                &outputs.inscatter,
-                &outputs.transmittance,
-                &no_shadow,
-            ],
-        )?;
+        let scatter_set = pipelines.scatter.descriptor_set(&[
+            (0, Resource::Buffer(&constants)),
+            (1, Resource::Image(&volumes.source, GENERAL)),
+            (2, Resource::Image(&volumes.extinction, GENERAL)),
+            (3, Resource::Image(&volumes.q, GENERAL)),
+            (4, Resource::Image(&volumes.tau, GENERAL)),
+        ])?;
+        let debug =
+            if desc.debug_outputs { Some(Self::debug_images(device, desc.output_size)?) } else { None };
+        let stand_in = storage_image(device, "fog stand-in", [1, 1, 1], vk::Format::R32_SFLOAT)?;
         Ok(FogPlugin {
             device: device.clone(),
             settings: desc.settings.clone(),
             output_size: desc.output_size,
+            frames_in_flight: desc.frames_in_flight,
             pipelines,
             constants,
             lights,
             light_faces,
-            light_atlas_size: [0, 0],
             sampler,
             volumes,
-            outputs,
-            no_shadow,
-            sets: None,
+            esm,
+            scatter_set,
+            debug,
+            stand_in,
+            uninitialised: true,
+            ring: (0..desc.frames_in_flight).map(|_| Vec::new()).collect(),
+            frame: 0,
+            retired: Vec::new(),
         })
     }
 
-    /// Binds the host's views. Call before the first [`FogPlugin::record`] and whenever
-    /// they change; the GPU must not be using the previous ones.
-    pub fn set_host_inputs(&mut self, inputs: &HostInputs) -> Result<()> {
-        let d = &self.device;
-        let general = vk::ImageLayout::GENERAL;
-        let shadow = match inputs.shadow_atlas {
-            Some((view, [aw, ah], layout)) => {
-                let tiles = inputs.shadow_tiles;
-                // Even tile sizes: a 2x2 downsample block must never straddle two cascades.
-                if !(1..=4).contains(&tiles)
-                    || aw < 2 * tiles
-                    || ah < 2
-                    || !aw.is_multiple_of(tiles)
-                    || !(aw / tiles).is_multiple_of(2)
-                    || !ah.is_multiple_of(2)
-                {
-                    return Err(FogError::invalid(
-                        "host.shadow_atlas",
-                        format!("{aw}x{ah} does not hold {tiles} tiles of even size (1 to 4 tiles)"),
-                    ));
-                }
-                let extent = [aw / 2, ah / 2, 1];
-                let esm_a = storage_image(d, "fog ESM atlas", extent, vk::Format::R32_SFLOAT)?;
-                let esm_b = storage_image(d, "fog ESM blur temp", extent, vk::Format::R32_SFLOAT)?;
-                to_general(d, &[&esm_a, &esm_b])?;
-                let c = Resource::Buffer(&self.constants);
-                let downsample = self.pipelines.downsample.descriptor_set(&[
-                    (0, c),
-                    (1, Resource::View(view, layout)),
-                    (2, Resource::Image(&esm_a, general)),
-                ])?;
-                let blur_x = self.pipelines.blur.descriptor_set(&[
-                    (0, Resource::Buffer(&self.constants)),
-                    (1, Resource::Image(&esm_a, general)),
-                    (2, Resource::Image(&esm_b, general)),
-                ])?;
-                let blur_y = self.pipelines.blur.descriptor_set(&[
-                    (0, Resource::Buffer(&self.constants)),
-                    (1, Resource::Image(&esm_b, general)),
-                    (2, Resource::Image(&esm_a, general)),
-                ])?;
-                Some(Shadow {
-                    esm_a,
-                    _esm_b: esm_b,
-                    downsample,
-                    blur_x,
-                    blur_y,
-                    tile_width: extent[0] / tiles,
-                    tiles,
-                })
+    fn debug_images(device: &Arc<Device>, [w, h]: [u32; 2]) -> Result<(Image, Image)> {
+        Ok((
+            storage_image(device, "fog inscatter S", [w, h, 1], F32X4)?,
+            storage_image(device, "fog transmittance T", [w, h, 1], F32X4)?,
+        ))
+    }
+
+    /// Changes the output size: only the debug S and T images depend on it (the volumes
+    /// and pipelines do not). Records and waits for nothing; the old images are freed once
+    /// no frame in flight can use them.
+    pub fn resize(&mut self, output_size: [u32; 2]) -> Result<()> {
+        crate::check_output_size(output_size)?;
+        if output_size == self.output_size {
+            return Ok(());
+        }
+        if self.debug.is_some() {
+            let new = Self::debug_images(&self.device, output_size)?;
+            if let Some((s, t)) = self.debug.replace(new) {
+                self.retired.push(Retired { frame: self.frame, _images: vec![s, t] });
             }
-            _ => None,
-        };
-        let esm = shadow.as_ref().map(|s| &s.esm_a).unwrap_or(&self.no_shadow);
-        let v = &self.volumes;
-        let o = &self.outputs;
-        let stand_in = Resource::Image(&self.no_shadow, general);
-        let sun_raw =
-            inputs.shadow_atlas.map(|(view, _, layout)| Resource::View(view, layout)).unwrap_or(stand_in);
-        let light_atlas = inputs
-            .light_shadow_atlas
-            .map(|(view, _, layout)| Resource::View(view, layout))
-            .unwrap_or(stand_in);
-        let inject = self.pipelines.inject.descriptor_set(&[
-            (0, Resource::Buffer(&self.constants)),
-            (1, Resource::Buffer(&self.lights)),
-            (2, Resource::Image(esm, general)),
-            (3, Resource::Sampler(&self.sampler)),
-            (4, Resource::Image(&v.source, general)),
-            (5, Resource::Image(&v.extinction, general)),
-            (6, Resource::Buffer(&self.light_faces)),
-            (7, light_atlas),
-            (8, sun_raw),
-        ])?;
-        let scatter = self.pipelines.scatter.descriptor_set(&[
-            (0, Resource::Buffer(&self.constants)),
-            (1, Resource::Image(&v.source, general)),
-            (2, Resource::Image(&v.extinction, general)),
-            (3, Resource::Image(&v.q, general)),
-            (4, Resource::Image(&v.tau, general)),
-        ])?;
-        let apply = self.pipelines.apply.descriptor_set(&[
-            (0, Resource::Buffer(&self.constants)),
-            (1, Resource::Image(&v.q, general)),
-            (2, Resource::Image(&v.tau, general)),
-            (3, Resource::Sampler(&self.sampler)),
-            (4, Resource::View(inputs.depth_view, inputs.depth_layout)),
-            (5, Resource::View(inputs.color_view, inputs.color_layout)),
-            (6, Resource::Image(&o.final_color, general)),
-            (7, Resource::Image(&o.inscatter, general)),
-            (8, Resource::Image(&o.transmittance, general)),
-        ])?;
-        self.light_atlas_size = inputs.light_shadow_atlas.map(|(_, size, _)| size).unwrap_or([0, 0]);
-        self.sets = Some(Sets { inject, scatter, apply, shadow });
+            self.uninitialised = true;
+        }
+        self.output_size = output_size;
         Ok(())
     }
 
-    /// Records the fog for `scene` into the executor's command buffer: constants, shadow
-    /// downsample + blur (when the sun casts shadows through the ESM filter), density +
-    /// lighting, scatter, apply. The host's depth, colour and shadow maps must be written
-    /// and made visible to compute and fragment reads before this.
-    pub fn record(&mut self, exec: &mut Executor, scene: &FogScene, shadows: &FrameShadows) -> Result<()> {
+    fn storable(&self, format: vk::Format) -> bool {
+        let instance = self.device.instance().raw();
+        // SAFETY: valid physical device.
+        let props = unsafe { instance.get_physical_device_format_properties(self.device.physical(), format) };
+        props.optimal_tiling_features.contains(vk::FormatFeatureFlags::STORAGE_IMAGE)
+    }
+
+    /// Records the fog for `scene` into the executor's command buffer. Checks `inputs`
+    /// first (extents, formats, layouts, shadow faces) and records nothing when they are
+    /// wrong. Then: a leading barrier from the host's declared last uses (and this
+    /// plugin's previous frame) to its compute work; the frame constants; the ESM passes
+    /// (sun filter ESM only); density + lighting; scatter; apply into the host's target;
+    /// a trailing barrier to the target's declared next use.
+    pub fn record(&mut self, exec: &mut Executor, scene: &FogScene, inputs: &FrameInputs) -> Result<()> {
         scene.validate()?;
         if scene.settings.resolution != self.settings.resolution {
             return Err(FogError::invalid(
@@ -372,11 +336,9 @@ impl FogPlugin {
                 "differs from the plugin's; create a new plugin",
             ));
         }
-        let sets = self
-            .sets
-            .as_ref()
-            .ok_or_else(|| FogError::invalid("host inputs", "set_host_inputs was not called"))?;
-        self.check_light_shadows(scene, shadows)?;
+        inputs.check(self.output_size, |f| self.storable(f))?;
+        let shadows = inputs.shadows;
+        self.check_shadows(scene, inputs)?;
         let lights = GpuLight::gather(scene, &shadows.lights);
         if lights.len() > MAX_LIGHTS {
             return Err(FogError::invalid(
@@ -387,27 +349,22 @@ impl FogPlugin {
         let cascades = &shadows.cascades;
         // A shadow-casting sun over a scene with nothing to cast shadows has no cascades:
         // it is simply unshadowed.
-        let use_shadows = sets.shadow.is_some()
+        let use_shadows = inputs.sun_atlas.is_some()
             && !cascades.cascades.is_empty()
             && scene.sun.as_ref().map(|s| s.shadows).unwrap_or(false);
-        if let (true, Some(s)) = (use_shadows, sets.shadow.as_ref()) {
-            if cascades.cascades.len() as u32 != s.tiles {
-                return Err(FogError::invalid(
-                    "cascades",
-                    format!("{} cascades for an atlas of {} tiles", cascades.cascades.len(), s.tiles),
-                ));
-            }
-        }
         let use_esm = use_shadows && scene.settings.sun_shadow_filter == SunShadowFilter::Esm;
         let no_cascades = ShadowCascades::default();
-        let esm_size = sets.shadow.as_ref().map(|s| s.esm_a.extent()).map(|e| [e[0], e[1]]).unwrap_or([1, 1]);
-        let constants = FogConstants::new(
+        let esm_size = self.esm.as_ref().map(|e| [e.a.extent()[0], e.a.extent()[1]]).unwrap_or([1, 1]);
+        let mut constants = FogConstants::new(
             scene,
             self.output_size,
             if use_shadows { cascades } else { &no_cascades },
             esm_size,
             lights.len() as u32,
         );
+        if self.debug.is_some() {
+            constants.set_flag(FLAG_DEBUG_OUTPUTS);
+        }
         let faces: Vec<u8> = shadows
             .lights
             .faces
@@ -416,9 +373,58 @@ impl FogPlugin {
             .flatten()
             .flat_map(|x| x.to_le_bytes())
             .collect();
+
+        // This frame's slot: its sets from frames_in_flight frames ago are done with.
+        let slot = (self.frame % self.frames_in_flight as u64) as usize;
+        self.ring[slot].clear();
+        let done = self.frame.saturating_sub(self.frames_in_flight as u64);
+        self.retired.retain(|r| r.frame > done);
+        let sets = self.frame_sets(inputs, use_esm)?;
+
         let device = self.device.clone();
         let (cbuf, lbuf, fbuf) = (self.constants.raw(), self.lights.raw(), self.light_faces.raw());
+        let (host_stage, host_access) = inputs.last_uses();
+        let first = std::mem::replace(&mut self.uninitialised, false);
+        let own_images: Vec<&Image> = [
+            &self.volumes.source,
+            &self.volumes.extinction,
+            &self.volumes.q,
+            &self.volumes.tau,
+            &self.stand_in,
+        ]
+        .into_iter()
+        .chain(self.esm.iter().flat_map(|e| [&e.a, &e.b]))
+        .chain(self.debug.iter().flat_map(|(s, t)| [s, t]))
+        .collect();
+        let fog_work = (
+            vk::PipelineStageFlags2::COMPUTE_SHADER | vk::PipelineStageFlags2::COPY,
+            vk::AccessFlags2::SHADER_READ
+                | vk::AccessFlags2::SHADER_WRITE
+                | vk::AccessFlags2::TRANSFER_WRITE
+                | vk::AccessFlags2::TRANSFER_READ,
+        );
         exec.scoped("fog_constants", |cmd| {
+            // Leading barrier: the host's last uses of what it hands in, and the previous
+            // frame's fog work (and the host's reads of its debug outputs), before this
+            // frame's compute and constant writes.
+            barrier::memory(
+                &device,
+                cmd,
+                (host_stage | fog_work.0, host_access | fog_work.1),
+                (fog_work.0, fog_work.1 | vk::AccessFlags2::UNIFORM_READ),
+            );
+            if first {
+                for image in &own_images {
+                    barrier::image(
+                        &device,
+                        cmd,
+                        image,
+                        (vk::ImageLayout::UNDEFINED, GENERAL),
+                        (vk::PipelineStageFlags2::NONE, vk::AccessFlags2::NONE),
+                        fog_work,
+                    );
+                }
+            }
             // SAFETY: recording; sizes are multiples of 4 and below 64 KiB. Writing in the
             // command stream orders the update after the previous frame's reads.
             unsafe {
@@ -445,19 +451,20 @@ impl FogPlugin {
             Ok(())
         })?;
         let groups = |n: u32, g: u32| n.div_ceil(g);
-        if let (true, Some(s)) = (use_esm, sets.shadow.as_ref()) {
-            let [ew, eh, _] = s.esm_a.extent();
+        if let (true, Some(e), Some(down)) = (use_esm, self.esm.as_ref(), sets.downsample.as_ref()) {
+            let [ew, eh, _] = e.a.extent();
             let g = [groups(ew, 8), groups(eh, 8), 1];
+            let tile_width = ew / e.desc.tiles;
             let blur = |dx: i32, dy: i32| -> Vec<u8> {
-                [dx.to_le_bytes(), dy.to_le_bytes(), s.tile_width.to_le_bytes(), 0u32.to_le_bytes()].concat()
+                [dx.to_le_bytes(), dy.to_le_bytes(), tile_width.to_le_bytes(), 0u32.to_le_bytes()].concat()
             };
-            exec.pass("shadow_downsample").compute(&self.pipelines.downsample, &s.downsample).dispatch(g)?;
+            exec.pass("shadow_downsample").compute(&self.pipelines.downsample, down).dispatch(g)?;
             exec.pass("shadow_blur_x")
-                .compute(&self.pipelines.blur, &s.blur_x)
+                .compute(&self.pipelines.blur, &e.blur_x)
                 .push(&blur(1, 0))
                 .dispatch(g)?;
             exec.pass("shadow_blur_y")
-                .compute(&self.pipelines.blur, &s.blur_y)
+                .compute(&self.pipelines.blur, &e.blur_y)
                 .push(&blur(0, 1))
                 .dispatch(g)?;
         }
@@ -468,7 +475,7 @@ impl FogPlugin {
             groups(y, 8),
             z,
         ])?;
-        exec.pass("scatter").compute(&self.pipelines.scatter, &sets.scatter).dispatch([
+        exec.pass("scatter").compute(&self.pipelines.scatter, &self.scatter_set).dispatch([
             groups(x, 8),
             groups(y, 8),
             1,
@@ -478,11 +485,95 @@ impl FogPlugin {
             groups(h, 8),
             1,
         ])?;
+        let next = inputs.target.next_use;
+        barrier::memory(
+            &device,
+            exec.cmd(),
+            (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE),
+            (next.0 | vk::PipelineStageFlags2::COPY, next.1 | vk::AccessFlags2::TRANSFER_READ),
+        );
+        self.ring[slot].extend([sets.inject, sets.apply]);
+        self.ring[slot].extend(sets.downsample);
+        self.frame += 1;
         Ok(())
     }
 
-    /// Rejects light shadow faces the atlas or the buffer cannot hold, naming which.
-    fn check_light_shadows(&self, scene: &FogScene, shadows: &FrameShadows) -> Result<()> {
+    /// The descriptor sets that bind this frame's host images.
+    fn frame_sets(&self, inputs: &FrameInputs, use_esm: bool) -> Result<FrameSets> {
+        let stand_in = Resource::Image(&self.stand_in, GENERAL);
+        let view = |i: &crate::HostImage| Resource::View(i.view, i.layout);
+        let sun_raw = inputs.sun_atlas.as_ref().map(view).unwrap_or(stand_in);
+        let light_atlas = inputs.light_atlas.as_ref().map(view).unwrap_or(stand_in);
+        let esm = self.esm.as_ref().map(|e| Resource::Image(&e.a, GENERAL)).unwrap_or(stand_in);
+        let downsample = match (use_esm, self.esm.as_ref()) {
+            (true, Some(e)) => Some(self.pipelines.downsample.descriptor_set(&[
+                (0, Resource::Buffer(&self.constants)),
+                (1, sun_raw),
+                (2, Resource::Image(&e.a, GENERAL)),
+            ])?),
+            _ => None,
+        };
+        let v = &self.volumes;
+        let inject = self.pipelines.inject.descriptor_set(&[
+            (0, Resource::Buffer(&self.constants)),
+            (1, Resource::Buffer(&self.lights)),
+            (2, esm),
+            (3, Resource::Sampler(&self.sampler)),
+            (4, Resource::Image(&v.source, GENERAL)),
+            (5, Resource::Image(&v.extinction, GENERAL)),
+            (6, Resource::Buffer(&self.light_faces)),
+            (7, light_atlas),
+            (8, sun_raw),
+        ])?;
+        let (s, t) = match &self.debug {
+            Some((s, t)) => (Resource::Image(s, GENERAL), Resource::Image(t, GENERAL)),
+            None => (stand_in, stand_in),
+        };
+        let apply = self.pipelines.apply.descriptor_set(&[
+            (0, Resource::Buffer(&self.constants)),
+            (1, Resource::Image(&v.q, GENERAL)),
+            (2, Resource::Image(&v.tau, GENERAL)),
+            (3, Resource::Sampler(&self.sampler)),
+            (4, view(&inputs.depth)),
+            (5, view(&inputs.color)),
+            (6, view(&inputs.target.image)),
+            (7, s),
+            (8, t),
+        ])?;
+        Ok(FrameSets { downsample, inject, apply })
+    }
+
+    /// Rejects cascades and light shadow faces that do not fit what was handed in.
+    fn check_shadows(&self, scene: &FogScene, inputs: &FrameInputs) -> Result<()> {
+        let shadows: &FrameShadows = inputs.shadows;
+        match (&inputs.sun_atlas, &self.esm) {
+            (Some(a), _) if !shadows.cascades.cascades.is_empty() => {
+                let want = self.esm.as_ref().map(|e| e.desc);
+                let Some(desc) = want else {
+                    return Err(FogError::invalid(
+                        "inputs.sun_atlas",
+                        "the plugin was created without sun_atlas",
+                    ));
+                };
+                if a.extent != desc.size {
+                    return Err(FogError::invalid(
+                        "inputs.sun_atlas",
+                        format!("is {:?}, the plugin was created for {:?}", a.extent, desc.size),
+                    ));
+                }
+                if shadows.cascades.cascades.len() as u32 != desc.tiles {
+                    return Err(FogError::invalid(
+                        "cascades",
+                        format!(
+                            "{} cascades for an atlas of {} tiles",
+                            shadows.cascades.cascades.len(),
+                            desc.tiles
+                        ),
+                    ));
+                }
+            }
+            _ => {}
+        }
         let ls = &shadows.lights;
         if ls.faces.len() > MAX_LIGHT_SHADOW_FACES {
             return Err(FogError::invalid(
@@ -490,7 +581,13 @@ impl FogPlugin {
                 format!("{} faces, at most {MAX_LIGHT_SHADOW_FACES}", ls.faces.len()),
             ));
         }
-        let [aw, ah] = self.light_atlas_size;
+        if !ls.faces.is_empty() && inputs.light_atlas.is_none() {
+            return Err(FogError::invalid(
+                "inputs.light_atlas",
+                "light shadow faces were given without an atlas",
+            ));
+        }
+        let [aw, ah] = inputs.light_atlas.map(|a| a.extent).unwrap_or([0, 0]);
         for (i, f) in ls.faces.iter().enumerate() {
             let [x, y] = f.tile_origin;
             if f.tile_size == 0
@@ -519,19 +616,41 @@ impl FogPlugin {
     }
 
     /// The scatter volume for the host's transparents: (q, tau), both RGBA32F 3D in
-    /// GENERAL layout; see `shaders_hlsl/include/fog_apply.hlsli`.
+    /// GENERAL layout; see `shaders_hlsl/include/fog_apply.hlsli`, with
+    /// [`FogPlugin::constants`] at binding 0 and [`FogPlugin::sampler`].
     pub fn scatter_volume(&self) -> (&Image, &Image) {
         (&self.volumes.q, &self.volumes.tau)
     }
 
-    /// The apply pass's outputs: (final composite, in-scatter S, transmittance T), RGBA32F
-    /// 2D in GENERAL layout.
-    pub fn outputs(&self) -> (&Image, &Image, &Image) {
-        (&self.outputs.final_color, &self.outputs.inscatter, &self.outputs.transmittance)
+    /// The frame constants buffer (uniform) the fog shaders and `fog_apply.hlsli` read.
+    pub fn constants(&self) -> &Buffer {
+        &self.constants
+    }
+
+    /// The linear clamp sampler for the scatter volume.
+    pub fn sampler(&self) -> &Sampler {
+        &self.sampler
+    }
+
+    /// (S, T) when created with `debug_outputs`: RGBA32F 2D in GENERAL layout, written by
+    /// the last recorded frame's apply pass.
+    pub fn debug_outputs(&self) -> Option<(&Image, &Image)> {
+        self.debug.as_ref().map(|(s, t)| (s, t))
     }
 
     /// The volume settings the plugin was made for.
     pub fn settings(&self) -> &FogSettings {
         &self.settings
     }
+
+    /// The output size.
+    pub fn output_size(&self) -> [u32; 2] {
+        self.output_size
+    }
+}
+
+struct FrameSets {
+    downsample: Option<DescriptorSet>,
+    inject: DescriptorSet,
+    apply: DescriptorSet,
 }

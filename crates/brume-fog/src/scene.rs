@@ -4,7 +4,7 @@ use crate::{FogError, FogSettings, Result};
 use glam::Vec3;
 
 /// An axis-aligned box, metres.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Aabb {
     /// Minimum corner.
     pub min: Vec3,
@@ -12,14 +12,51 @@ pub struct Aabb {
     pub max: Vec3,
 }
 
-/// The fog camera.
+/// How the host's depth buffer encodes view depth z (metres along the view axis):
+/// d = a + b / z, so z = b / (d − a). Covers reversed or forward Z, finite or infinite far.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DepthEncoding {
+    /// The constant term.
+    pub a: f32,
+    /// The 1/z term, metres.
+    pub b: f32,
+}
+
+impl DepthEncoding {
+    /// Reversed Z, infinite far: d = near / z (1 at the near plane, 0 at infinity). The
+    /// default, and what brume-host renders.
+    pub fn reversed_infinite(near: f32) -> Self {
+        DepthEncoding { a: 0.0, b: near }
+    }
+
+    /// Reversed Z with a far plane: 1 at `near`, 0 at `far`.
+    pub fn reversed(near: f32, far: f32) -> Self {
+        let b = near * far / (far - near);
+        DepthEncoding { a: -near / (far - near), b }
+    }
+
+    /// Forward Z: 0 at `near`, 1 at `far`.
+    pub fn forward(near: f32, far: f32) -> Self {
+        DepthEncoding { a: far / (far - near), b: -near * far / (far - near) }
+    }
+
+    /// View depth of depth value `d`; `None` where d means "nothing drawn" (infinitely far).
+    pub fn view_depth(&self, d: f32) -> Option<f32> {
+        let z = self.b / (d - self.a);
+        (z.is_finite() && z > 0.0).then_some(z)
+    }
+}
+
+/// The fog camera: position, orientation and a perspective frustum, either as a look-at
+/// with a field of view (the scene files) or from the engine's own matrices
+/// ([`Camera::from_matrices`]: off-axis and jittered projections, any depth encoding).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Camera {
-    /// Position, metres.
+    /// Position, metres. Default the origin.
     pub position: Vec3,
-    /// Point looked at, metres.
+    /// Point looked at, metres. Default `(0, 0, −1)`.
     pub look_at: Vec3,
-    /// Up hint (need not be orthogonal to the view direction).
+    /// Up hint (need not be orthogonal to the view direction). Default `+Y`.
     pub up: Vec3,
     /// Vertical field of view, degrees. Default 60.
     pub fov_y_deg: f32,
@@ -27,9 +64,80 @@ pub struct Camera {
     pub near: f32,
     /// Width / height of the image. Default 16/9.
     pub aspect: f32,
+    /// Offset of the frustum's centre, in tangent units (x right, y up): a ray through
+    /// normalised device position (nx, ny) leaves along forward + right·(nx·tan_x + ox) +
+    /// up·(ny·tan_y + oy). Off-axis projections and TAA jitter. Default `[0, 0]`.
+    pub offset: [f32; 2],
+    /// How the host's depth encodes view depth. Default `None`: reversed Z, infinite far,
+    /// at `near`.
+    pub depth: Option<DepthEncoding>,
+}
+
+impl Default for Camera {
+    fn default() -> Self {
+        Camera {
+            position: Vec3::ZERO,
+            look_at: Vec3::NEG_Z,
+            up: Vec3::Y,
+            fov_y_deg: 60.0,
+            near: 0.05,
+            aspect: 16.0 / 9.0,
+            offset: [0.0, 0.0],
+            depth: None,
+        }
+    }
 }
 
 impl Camera {
+    /// From the engine's right-handed view matrix (world → view, camera looking down −z)
+    /// and its perspective projection into Vulkan clip space (y down, depth in [0, 1]:
+    /// reversed or forward, finite or infinite far, off-axis or jittered). Orthographic
+    /// and left-handed projections are refused: froxels need rays from one eye point.
+    pub fn from_matrices(view: glam::Mat4, projection: glam::Mat4) -> Result<Camera> {
+        let inv = view.inverse();
+        if !inv.is_finite() {
+            return Err(FogError::invalid("camera.view", "is not invertible"));
+        }
+        let p = projection;
+        if p.col(2).w != -1.0 || p.col(3).w != 0.0 {
+            return Err(FogError::invalid(
+                "camera.projection",
+                "is not a right-handed perspective projection (orthographic is not supported)",
+            ));
+        }
+        let (p00, p11) = (p.col(0).x, p.col(1).y);
+        if !(p00 > 0.0 && p11 < 0.0 && p00.is_finite() && p11.is_finite()) {
+            return Err(FogError::invalid(
+                "camera.projection",
+                format!("needs x scale > 0 and y scale < 0 (Vulkan clip space, y down); got {p00}, {p11}"),
+            ));
+        }
+        let (tx, ty) = (1.0 / p00, -1.0 / p11);
+        let offset = [p.col(2).x / p00, p.col(2).y / p11];
+        let depth = DepthEncoding { a: -p.col(2).z, b: p.col(3).z };
+        let near = [0.0f32, 1.0].iter().filter_map(|&d| depth.view_depth(d)).fold(f32::INFINITY, f32::min);
+        if !near.is_finite() {
+            return Err(FogError::invalid("camera.projection", "its depth range has no near plane"));
+        }
+        let position = inv.col(3).truncate();
+        let fwd = -inv.col(2).truncate().normalize();
+        Ok(Camera {
+            position,
+            look_at: position + fwd,
+            up: inv.col(1).truncate().normalize(),
+            fov_y_deg: (2.0 * ty.atan()).to_degrees(),
+            near,
+            aspect: tx / ty,
+            offset,
+            depth: Some(depth),
+        })
+    }
+
+    /// The depth encoding in effect.
+    pub fn depth_encoding(&self) -> DepthEncoding {
+        self.depth.unwrap_or(DepthEncoding::reversed_infinite(self.near))
+    }
+
     /// Unit (right, up, forward) of the view.
     pub fn basis(&self) -> (Vec3, Vec3, Vec3) {
         let fwd = (self.look_at - self.position).normalize();
@@ -51,12 +159,29 @@ impl Camera {
         let (tx, ty) = self.tan_half_fov();
         let x = ((i as f32 + 0.5) / w as f32) * 2.0 - 1.0;
         let y = 1.0 - ((j as f32 + 0.5) / h as f32) * 2.0;
-        fwd + right * (x * tx) + up * (y * ty)
+        fwd + right * (x * tx + self.offset[0]) + up * (y * ty + self.offset[1])
+    }
+
+    /// Rows of the clip transform the host rasterises with (clip = rows · (p, 1)), in
+    /// Vulkan clip space, matching the rays above and the depth encoding.
+    pub fn clip_rows(&self) -> [[f32; 4]; 4] {
+        let (right, up, fwd) = self.basis();
+        let (tx, ty) = self.tan_half_fov();
+        let p = self.position;
+        let e = self.depth_encoding();
+        let x_axis = (right - fwd * self.offset[0]) / tx;
+        let y_axis = -(up - fwd * self.offset[1]) / ty;
+        [
+            x_axis.extend(-p.dot(x_axis)).to_array(),
+            y_axis.extend(-p.dot(y_axis)).to_array(),
+            (fwd * e.a).extend(-p.dot(fwd) * e.a + e.b).to_array(),
+            fwd.extend(-p.dot(fwd)).to_array(),
+        ]
     }
 }
 
-/// The global participating medium.
-#[derive(Clone, Debug, PartialEq)]
+/// The global participating medium. Default: vacuum.
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Medium {
     /// Scattering σs, 1/m. Default 0.
     pub scattering: Vec3,
@@ -82,9 +207,9 @@ impl Medium {
 /// The sun.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sun {
-    /// Unit vector from the scene toward the sun.
+    /// Unit vector from the scene toward the sun. Default `+Y`.
     pub direction_to_sun: Vec3,
-    /// Illuminance on a plane facing the sun before any medium, W/m² per channel.
+    /// Illuminance on a plane facing the sun before any medium, W/m² per channel. Default 1.
     pub illuminance: Vec3,
     /// Shadowed by opaque geometry. Default true.
     pub shadows: bool,
@@ -93,10 +218,17 @@ pub struct Sun {
     pub dimmed_by_medium: bool,
 }
 
+impl Default for Sun {
+    fn default() -> Self {
+        Sun { direction_to_sun: Vec3::Y, illuminance: Vec3::ONE, shadows: true, dimmed_by_medium: true }
+    }
+}
+
 /// Point or spot.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub enum LightKind {
     /// Emits equally in all directions.
+    #[default]
     Point,
     /// A cone.
     Spot {
@@ -112,11 +244,11 @@ pub enum LightKind {
 /// A local light.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LocalLight {
-    /// Point or spot.
+    /// Point or spot. Default point.
     pub kind: LightKind,
-    /// Position, metres.
+    /// Position, metres. Default the origin.
     pub position: Vec3,
-    /// Intensity, W/sr per channel.
+    /// Intensity, W/sr per channel. Default 1.
     pub intensity: Vec3,
     /// Cut-off distance, metres: intensity × (1 − (r/range)⁴)² within it, 0 beyond. `None`: unlimited.
     pub range: Option<f32>,
@@ -131,18 +263,33 @@ pub struct LocalLight {
     pub dimmed_by_medium: bool,
 }
 
+impl Default for LocalLight {
+    fn default() -> Self {
+        LocalLight {
+            kind: LightKind::Point,
+            position: Vec3::ZERO,
+            intensity: Vec3::ONE,
+            range: None,
+            volumetric_scale: 1.0,
+            atmosphere: true,
+            shadows: false,
+            dimmed_by_medium: true,
+        }
+    }
+}
+
 /// Everything the fog needs for one frame.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct FogScene {
     /// The camera.
     pub camera: Camera,
     /// The global medium.
     pub medium: Medium,
-    /// The sun, if any.
+    /// The sun, if any. Default none.
     pub sun: Option<Sun>,
     /// Uniform sky radiance, W/(m² sr). Default 0.
     pub ambient: Vec3,
-    /// Local lights (only those with `atmosphere` light the fog).
+    /// Local lights (only those with `atmosphere` light the fog). Default none.
     pub lights: Vec<LocalLight>,
     /// Volume settings.
     pub settings: FogSettings,
@@ -175,6 +322,14 @@ impl FogScene {
         }
         if !(c.near.is_finite() && c.near > 0.0 && c.near < self.settings.far) {
             return Err(FogError::invalid("camera.near", format!("{} is not in (0, fog.far)", c.near)));
+        }
+        if !(c.offset[0].is_finite() && c.offset[1].is_finite()) {
+            return Err(FogError::invalid("camera.offset", "must be finite"));
+        }
+        if let Some(e) = c.depth {
+            if !(e.a.is_finite() && e.b.is_finite() && e.b != 0.0) {
+                return Err(FogError::invalid("camera.depth", format!("{e:?} does not encode a depth")));
+            }
         }
         if !(c.aspect.is_finite() && c.aspect > 0.0) {
             return Err(FogError::invalid("camera.aspect", format!("{} is not positive", c.aspect)));

@@ -86,6 +86,7 @@ mod tests {
             fov_y_deg: 60.0,
             near: 0.05,
             aspect: 16.0 / 9.0,
+            ..Default::default()
         };
         let to_sun = Vec3::new(0.3, 0.8, -0.5).normalize();
         let cs = fit(&cam, 100.0, to_sun, (Vec3::new(-50.0, 0.0, -80.0), Vec3::new(50.0, 20.0, 0.0)));

@@ -1,5 +1,8 @@
 //! The host renderer's resources and frame.
-use brume_fog::{Executor, FogConstants, FogError, FogScene, FrameShadows, HostInputs, ShadowCascades};
+use brume_fog::{
+    Executor, FogConstants, FogError, FogScene, FrameInputs, FrameShadows, HostImage, HostTarget,
+    ShadowCascades, SunAtlasDesc,
+};
 use brume_scene::Geometry;
 use brume_vk::{
     barrier, vk, Binding, BindingKind, Buffer, DepthDesc, DescriptorSet, Device, GraphicsPipeline,
@@ -42,6 +45,8 @@ pub struct Host {
     bounds: (Vec3, Vec3),
     depth: Image,
     color: Image,
+    /// Where the fog writes its composite (RGBA32F storage image, GENERAL).
+    final_color: Image,
     shadow_atlas: Image,
     shadow_resolution: u32,
     /// The lights' faces, and their tile size.
@@ -139,6 +144,10 @@ impl Host {
             device,
             &ImageDesc::d2("host colour", w, h, COLOR, vk::ImageUsageFlags::COLOR_ATTACHMENT | sampled),
         )?;
+        let final_color = Image::new(
+            device,
+            &ImageDesc::d2("host final", w, h, COLOR, vk::ImageUsageFlags::STORAGE | sampled),
+        )?;
         let shadow_atlas = Image::new(
             device,
             &ImageDesc::d2(
@@ -191,6 +200,7 @@ impl Host {
             bounds,
             depth,
             color,
+            final_color,
             shadow_atlas,
             shadow_resolution: n,
             light_atlas,
@@ -203,35 +213,47 @@ impl Host {
         })
     }
 
-    /// The views the fog reads (cascades are filled in by [`Host::record`] each frame).
-    pub fn inputs(&self) -> HostInputs {
+    /// The sun atlas the fog plugin should be created for.
+    pub fn sun_atlas_desc(&self) -> SunAtlasDesc {
         let [aw, ah, _] = self.shadow_atlas.extent();
-        HostInputs {
-            depth_view: self.depth.view(),
-            depth_layout: DEPTH_READ,
-            color_view: self.color.view(),
-            color_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            shadow_atlas: Some((self.shadow_atlas.view(), [aw, ah], DEPTH_READ)),
-            shadow_tiles: crate::cascades::COUNT as u32,
-            light_shadow_atlas: self.light_atlas.as_ref().map(|(image, _)| {
-                let [w, h, _] = image.extent();
-                (image.view(), [w, h], DEPTH_READ)
-            }),
+        SunAtlasDesc { size: [aw, ah], tiles: crate::cascades::COUNT as u32 }
+    }
+
+    /// What the fog reads and writes this frame, after [`Host::record`] returned `shadows`.
+    pub fn frame_inputs<'a>(&self, shadows: &'a FrameShadows) -> FrameInputs<'a> {
+        let image = |i: &Image, layout, last_use| {
+            let [w, h, _] = i.extent();
+            HostImage { view: i.view(), extent: [w, h], format: i.format(), layout, last_use }
+        };
+        let depth_write = (
+            vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
+            vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
+        );
+        FrameInputs {
+            depth: image(&self.depth, DEPTH_READ, depth_write),
+            color: image(
+                &self.color,
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                (vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT, vk::AccessFlags2::COLOR_ATTACHMENT_WRITE),
+            ),
+            target: HostTarget {
+                // Moved to GENERAL by `record` (its previous contents discarded).
+                image: image(
+                    &self.final_color,
+                    vk::ImageLayout::GENERAL,
+                    (vk::PipelineStageFlags2::NONE, vk::AccessFlags2::NONE),
+                ),
+                next_use: (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_READ),
+            },
+            sun_atlas: Some(image(&self.shadow_atlas, DEPTH_READ, depth_write)),
+            light_atlas: self.light_atlas.as_ref().map(|(a, _)| image(a, DEPTH_READ, depth_write)),
+            shadows,
         }
     }
 
-    /// Camera rows of a reversed-Z, infinite-far projection (clip = rows · (p, 1)).
-    fn camera_rows(scene: &FogScene) -> [[f32; 4]; 4] {
-        let c = &scene.camera;
-        let (right, up, fwd) = c.basis();
-        let (tx, ty) = c.tan_half_fov();
-        let p = c.position;
-        [
-            (right / tx).extend(-p.dot(right) / tx).to_array(),
-            (-up / ty).extend(p.dot(up) / ty).to_array(),
-            [0.0, 0.0, 0.0, c.near],
-            fwd.extend(-p.dot(fwd)).to_array(),
-        ]
+    /// The composite the fog wrote (RGBA32F, GENERAL) after the last recorded frame.
+    pub fn final_color(&self) -> &Image {
+        &self.final_color
     }
 
     /// Records the sun cascades, the light shadow faces, the depth prepass and the surface
@@ -337,7 +359,7 @@ impl Host {
             }
             _ => brume_fog::LightShadows::default(),
         };
-        let camera = rows_bytes(&Self::camera_rows(scene));
+        let camera = rows_bytes(&scene.camera.clip_rows());
         exec.scoped("depth_prepass", |cmd| {
             barrier::image(
                 d,
@@ -386,6 +408,19 @@ impl Host {
                 reads,
             );
             barrier::image(d, cmd, &self.depth, (DEPTH_WRITE, DEPTH_READ), depth_attach, reads);
+            // The fog's target: last frame's reads (copies, the fog's own writes) done,
+            // contents discarded, ready for compute writes.
+            barrier::image(
+                d,
+                cmd,
+                &self.final_color,
+                (vk::ImageLayout::UNDEFINED, vk::ImageLayout::GENERAL),
+                (
+                    vk::PipelineStageFlags2::COPY | vk::PipelineStageFlags2::COMPUTE_SHADER,
+                    vk::AccessFlags2::TRANSFER_READ | vk::AccessFlags2::SHADER_STORAGE_WRITE,
+                ),
+                (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE),
+            );
             Ok(())
         })?;
         Ok(FrameShadows { cascades, lights })

@@ -120,7 +120,8 @@ pub fn pixel_ray(fog: &FogScene, i: u32, j: u32, w: u32, h: u32) -> (DVec3, f64)
     let tx = ty * (w as f64 / h as f64);
     let x = ((i as f64 + 0.5) / w as f64) * 2.0 - 1.0;
     let y = 1.0 - ((j as f64 + 0.5) / h as f64) * 2.0;
-    let ray = fwd + right * (x * tx) + up * (y * ty);
+    let (ox, oy) = (c.offset[0] as f64, c.offset[1] as f64);
+    let ray = fwd + right * (x * tx + ox) + up * (y * ty + oy);
     (ray.normalize(), ray.length())
 }
 

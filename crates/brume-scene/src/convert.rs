@@ -68,6 +68,7 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         fov_y_deg: ck.positive("camera.fov_y_deg", c.fov_y_deg)?,
         near: ck.positive("camera.near", c.near)?,
         aspect: c.width as f32 / c.height as f32,
+        ..Default::default()
     };
     let d = FogSettings::default();
     let settings = FogSettings {
@@ -127,12 +128,13 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         Some(s) => Some(Sun {
             direction_to_sun: ck.direction("sun.direction_to_sun", s.direction_to_sun)?,
             illuminance: ck.non_negative("sun.illuminance", s.illuminance)?,
-            shadows: s.shadows,
-            dimmed_by_medium: s.dimmed_by_medium,
+            shadows: s.shadows.unwrap_or(Sun::default().shadows),
+            dimmed_by_medium: s.dimmed_by_medium.unwrap_or(Sun::default().dimmed_by_medium),
         }),
         None => None,
     };
     let mut lights = Vec::new();
+    let d_light = LocalLight::default();
     for (i, l) in f.light.iter().enumerate() {
         let k = |s: &str| format!("light[{i}].{s}");
         let kind = match l.kind.as_str() {
@@ -152,10 +154,11 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
             position: ck.vec(&k("position"), l.position)?,
             intensity: ck.non_negative(&k("intensity"), l.intensity)?,
             range: l.range.map(|r| ck.positive(&k("range"), r)).transpose()?,
-            volumetric_scale: ck.finite(&k("volumetric_scale"), l.volumetric_scale)?,
-            atmosphere: l.atmosphere,
-            shadows: l.shadows,
-            dimmed_by_medium: l.dimmed_by_medium,
+            volumetric_scale: ck
+                .finite(&k("volumetric_scale"), l.volumetric_scale.unwrap_or(d_light.volumetric_scale))?,
+            atmosphere: l.atmosphere.unwrap_or(d_light.atmosphere),
+            shadows: l.shadows.unwrap_or(d_light.shadows),
+            dimmed_by_medium: l.dimmed_by_medium.unwrap_or(d_light.dimmed_by_medium),
         });
     }
     let mut geometry = Geometry::default();

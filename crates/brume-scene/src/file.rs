@@ -104,13 +104,9 @@ pub struct MediumFile {
 pub struct SunFile {
     pub direction_to_sun: [f32; 3],
     pub illuminance: [f32; 3],
-    #[serde(default = "yes")]
-    pub shadows: bool,
-    #[serde(default = "yes")]
-    pub dimmed_by_medium: bool,
-}
-fn yes() -> bool {
-    true
+    // Flags left out take brume-fog's documented defaults (Sun::default()).
+    pub shadows: Option<bool>,
+    pub dimmed_by_medium: Option<bool>,
 }
 
 #[derive(Deserialize, Debug, Default)]
@@ -127,20 +123,14 @@ pub struct LightFile {
     pub position: [f32; 3],
     pub intensity: [f32; 3],
     pub range: Option<f32>,
-    #[serde(default = "yes")]
-    pub atmosphere: bool,
-    #[serde(default)]
-    pub shadows: bool,
-    #[serde(default = "yes")]
-    pub dimmed_by_medium: bool,
-    #[serde(default = "one")]
-    pub volumetric_scale: f32,
+    // Left out: brume-fog's LocalLight::default().
+    pub atmosphere: Option<bool>,
+    pub shadows: Option<bool>,
+    pub dimmed_by_medium: Option<bool>,
+    pub volumetric_scale: Option<f32>,
     pub direction: Option<[f32; 3]>,
     pub inner_angle_deg: Option<f32>,
     pub outer_angle_deg: Option<f32>,
-}
-fn one() -> f32 {
-    1.0
 }
 
 #[derive(Deserialize, Debug)]

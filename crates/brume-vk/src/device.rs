@@ -6,7 +6,23 @@ use crate::{
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 use std::mem::ManuallyDrop;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
+
+/// An engine's own device, for [`Device::from_raw`]. The engine keeps ownership: Brume
+/// creates its allocator, pipeline cache and one command pool on it and destroys only those.
+pub struct ForeignDeviceDesc {
+    /// The engine's instance, wrapped by [`Instance::from_raw`].
+    pub instance: Arc<Instance>,
+    /// The physical device the engine chose.
+    pub physical: vk::PhysicalDevice,
+    /// The engine's device, created with the features [`Device::REQUIRED`] lists.
+    pub device: ash::Device,
+    /// The graphics (+compute) queue family and the queue index within it.
+    pub graphics: (u32, u32),
+    /// A compute-only queue family and index for async compute, if the engine has one.
+    pub compute: Option<(u32, u32)>,
+}
 
 /// How to create a [`Device`].
 #[derive(Clone, Debug, Default)]
@@ -49,9 +65,95 @@ pub struct Device {
     name: String,
     properties: vk::PhysicalDeviceProperties,
     command_pool: Mutex<vk::CommandPool>,
+    /// False for an engine's device wrapped by [`Device::from_raw`].
+    owned: bool,
+    blocking_submits: AtomicU64,
 }
 
 impl Device {
+    /// What Brume needs of a device: Vulkan 1.3 with these features enabled. (The host
+    /// renderer in brume-host also uses dynamicRendering.)
+    pub const REQUIRED: &'static [&'static str] = &[
+        "Vulkan 1.3",
+        "synchronization2 (1.3)",
+        "timelineSemaphore (1.2)",
+        "hostQueryReset (1.2, for the profiler)",
+        "shaderStorageImageWriteWithoutFormat (1.0)",
+    ];
+
+    /// Which of [`Device::REQUIRED`] `physical` lacks (empty: it has them all).
+    pub fn missing_features(instance: &Instance, physical: vk::PhysicalDevice) -> Vec<&'static str> {
+        let inst = &instance.raw;
+        let mut f12 = vk::PhysicalDeviceVulkan12Features::default();
+        let mut f13 = vk::PhysicalDeviceVulkan13Features::default();
+        let mut f2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut f12).push_next(&mut f13);
+        // SAFETY: valid instance and physical device; the chain outlives the call.
+        let props = unsafe {
+            inst.get_physical_device_features2(physical, &mut f2);
+            inst.get_physical_device_properties(physical)
+        };
+        let base = f2.features;
+        let mut missing = Vec::new();
+        if vk::api_version_major(props.api_version) < 1
+            || (vk::api_version_major(props.api_version) == 1 && vk::api_version_minor(props.api_version) < 3)
+        {
+            missing.push(Self::REQUIRED[0]);
+        }
+        for (have, name) in [
+            (f13.synchronization2, Self::REQUIRED[1]),
+            (f12.timeline_semaphore, Self::REQUIRED[2]),
+            (f12.host_query_reset, Self::REQUIRED[3]),
+            (base.shader_storage_image_write_without_format, Self::REQUIRED[4]),
+        ] {
+            if have == vk::FALSE {
+                missing.push(name);
+            }
+        }
+        missing
+    }
+
+    /// Wraps an engine's own device (see [`ForeignDeviceDesc`]). Fails, naming them, when
+    /// the physical device lacks any of [`Device::REQUIRED`]; the engine must also have
+    /// enabled them when it created the device (Vulkan gives no way to ask afterwards).
+    pub fn from_raw(desc: ForeignDeviceDesc) -> Result<Arc<Device>> {
+        let ForeignDeviceDesc { instance, physical, device: raw, graphics, compute } = desc;
+        let missing = Self::missing_features(&instance, physical);
+        if !missing.is_empty() {
+            return Err(Error::NoDevice(format!("the engine's device lacks {}", missing.join(", "))));
+        }
+        let inst = &instance.raw;
+        // SAFETY: valid physical device.
+        let properties = unsafe { inst.get_physical_device_properties(physical) };
+        // SAFETY: as above.
+        let families = unsafe { inst.get_physical_device_queue_family_properties(physical) };
+        let queue = |(family, index): (u32, u32)| -> Result<Queue> {
+            let f = families
+                .get(family as usize)
+                .filter(|f| index < f.queue_count)
+                .ok_or_else(|| Error::Invalid(format!("queue {index} of family {family} does not exist")))?;
+            // SAFETY: the engine created the device with this queue.
+            let raw_queue = unsafe { raw.get_device_queue(family, index) };
+            Ok(Queue { raw: raw_queue, family, timestamp_bits: f.timestamp_valid_bits })
+        };
+        let graphics = queue(graphics)?;
+        if !families[graphics.family as usize]
+            .queue_flags
+            .contains(vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE)
+        {
+            return Err(Error::Invalid(format!(
+                "queue family {} is not graphics + compute",
+                graphics.family
+            )));
+        }
+        let compute = match compute {
+            Some(c) => queue(c)?,
+            None => graphics,
+        };
+        let name =
+            properties.device_name_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        Self::finish(instance, physical, raw, graphics, compute, name, properties, false)
+    }
+
     /// Creates instance and device as `desc` says.
     pub fn new(desc: &DeviceDesc) -> Result<Arc<Device>> {
         let instance = Instance::new(&desc.instance)?;
@@ -131,6 +233,23 @@ impl Device {
         };
         let graphics = queue(plan.graphics);
         let compute = queue(plan.compute);
+        Self::finish(instance, physical, raw, graphics, compute, infos[index].name.clone(), properties, true)
+    }
+
+    /// What both constructors share: the allocator, the pipeline cache, the command pool.
+    /// On failure an owned device is destroyed; a foreign one is left to the engine.
+    #[allow(clippy::too_many_arguments)]
+    fn finish(
+        instance: Arc<Instance>,
+        physical: vk::PhysicalDevice,
+        raw: ash::Device,
+        graphics: Queue,
+        compute: Queue,
+        name: String,
+        properties: vk::PhysicalDeviceProperties,
+        owned: bool,
+    ) -> Result<Arc<Device>> {
+        let inst = &instance.raw;
         let allocator = Allocator::new(&AllocatorCreateDesc {
             instance: inst.clone(),
             device: raw.clone(),
@@ -139,25 +258,46 @@ impl Device {
             buffer_device_address: false,
             allocation_sizes: Default::default(),
         });
+        let destroy = |raw: &ash::Device| {
+            if owned {
+                // SAFETY: nothing else was created from the device yet.
+                unsafe { raw.destroy_device(None) };
+            }
+        };
         let allocator = match allocator {
             Ok(a) => a,
             Err(e) => {
-                // SAFETY: nothing was created from the device yet.
-                unsafe { raw.destroy_device(None) };
+                destroy(&raw);
                 return Err(e.into());
             }
         };
         let debug_utils = instance.debug_utils.then(|| ash::ext::debug_utils::Device::new(inst, &raw));
         // SAFETY: valid device.
         let pipeline_cache =
-            unsafe { raw.create_pipeline_cache(&vk::PipelineCacheCreateInfo::default(), None) }?;
+            match unsafe { raw.create_pipeline_cache(&vk::PipelineCacheCreateInfo::default(), None) } {
+                Ok(c) => c,
+                Err(e) => {
+                    drop(allocator);
+                    destroy(&raw);
+                    return Err(e.into());
+                }
+            };
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(graphics.family)
             .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
         // SAFETY: valid device.
-        let command_pool = unsafe { raw.create_command_pool(&pool_info, None) }?;
+        let command_pool = match unsafe { raw.create_command_pool(&pool_info, None) } {
+            Ok(p) => p,
+            Err(e) => {
+                // SAFETY: nothing uses the cache yet.
+                unsafe { raw.destroy_pipeline_cache(pipeline_cache, None) };
+                drop(allocator);
+                destroy(&raw);
+                return Err(e.into());
+            }
+        };
         Ok(Arc::new(Device {
-            name: infos[index].name.clone(),
+            name,
             instance,
             physical,
             raw,
@@ -168,7 +308,15 @@ impl Device {
             pipeline_cache,
             properties,
             command_pool: Mutex::new(command_pool),
+            owned,
+            blocking_submits: AtomicU64::new(0),
         }))
+    }
+
+    /// How many times [`Device::submit_and_wait`] has run: the per-frame API of brume-fog
+    /// never calls it (tested), so an engine's queue is never blocked by Brume.
+    pub fn blocking_submits(&self) -> u64 {
+        self.blocking_submits.load(Ordering::Relaxed)
     }
 
     /// The raw ash device, for hosts.
@@ -261,6 +409,7 @@ impl Device {
 
     /// Records commands with `record`, submits them to the graphics queue and waits.
     pub fn submit_and_wait<R>(&self, record: impl FnOnce(vk::CommandBuffer) -> Result<R>) -> Result<R> {
+        self.blocking_submits.fetch_add(1, Ordering::Relaxed);
         let pool =
             self.command_pool.lock().map_err(|_| Error::Invalid("command pool mutex poisoned".into()))?;
         let alloc = vk::CommandBufferAllocateInfo::default().command_pool(*pool).command_buffer_count(1);
@@ -311,7 +460,9 @@ impl Drop for Device {
             }
             self.raw.destroy_pipeline_cache(self.pipeline_cache, None);
             ManuallyDrop::drop(&mut self.allocator);
-            self.raw.destroy_device(None);
+            if self.owned {
+                self.raw.destroy_device(None);
+            }
         }
     }
 }

@@ -40,6 +40,8 @@ pub struct Instance {
     pub(crate) debug_utils: bool,
     log: Arc<ValidationLog>,
     validation: bool,
+    /// False for an engine's instance wrapped by [`Instance::from_raw`]: not destroyed here.
+    owned: bool,
 }
 
 impl Instance {
@@ -109,7 +111,32 @@ impl Instance {
         } else {
             None
         };
-        Ok(Arc::new(Instance { entry, raw, debug, debug_utils, log, validation: desc.validation }))
+        Ok(Arc::new(Instance {
+            entry,
+            raw,
+            debug,
+            debug_utils,
+            log,
+            validation: desc.validation,
+            owned: true,
+        }))
+    }
+
+    /// Wraps an engine's own instance. Brume never destroys it; the engine must keep it
+    /// alive until every Brume object is dropped. `debug_utils`: whether the engine
+    /// enabled VK_EXT_debug_utils (then passes get debug labels and objects names). The
+    /// engine's own validation messenger sees everything; [`Instance::validation_log`]
+    /// stays empty.
+    pub fn from_raw(entry: ash::Entry, raw: ash::Instance, debug_utils: bool) -> Arc<Instance> {
+        Arc::new(Instance {
+            entry,
+            raw,
+            debug: None,
+            debug_utils,
+            log: Arc::new(ValidationLog::default()),
+            validation: false,
+            owned: false,
+        })
     }
 
     /// The log the messenger writes into (empty when validation is off).
@@ -141,7 +168,9 @@ impl Drop for Instance {
             if let Some((loader, messenger)) = self.debug.take() {
                 loader.destroy_debug_utils_messenger(messenger, None);
             }
-            self.raw.destroy_instance(None);
+            if self.owned {
+                self.raw.destroy_instance(None);
+            }
         }
     }
 }

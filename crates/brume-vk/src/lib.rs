@@ -25,6 +25,7 @@ mod physical;
 mod pipeline;
 mod queues;
 mod sampler;
+pub mod spirv;
 mod sync;
 mod transfer;
 
@@ -36,7 +37,7 @@ pub use buffer::{Buffer, BufferDesc};
 pub use command::CommandBuffer;
 pub use debug::ValidationLog;
 pub use descriptor::{Binding, BindingKind, DescriptorSet, Resource};
-pub use device::{Device, DeviceDesc, Queue};
+pub use device::{Device, DeviceDesc, ForeignDeviceDesc, Queue};
 pub use error::{Error, Result};
 pub use gpu_allocator::MemoryLocation;
 pub use image::{Image, ImageDesc};

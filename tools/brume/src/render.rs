@@ -133,10 +133,15 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         light_shadow_faces: brume_host::light_shadows::face_count(&scene.fog),
         light_shadow_resolution: opts.light_shadow_resolution,
     })?;
-    let mut fog =
-        FogPlugin::new(&FogPluginDesc { device, settings: &scene.fog.settings, output_size: size })?;
-    fog.set_host_inputs(&host.inputs())?;
     const IN_FLIGHT: usize = 2;
+    let mut fog = FogPlugin::new(&FogPluginDesc {
+        device,
+        settings: &scene.fog.settings,
+        output_size: size,
+        frames_in_flight: IN_FLIGHT as u32,
+        sun_atlas: Some(host.sun_atlas_desc()),
+        debug_outputs: true,
+    })?;
     let mut profiler = GpuProfiler::new(device, 32, IN_FLIGHT)?;
     let mut ring = FramesInFlight::new(device, device.graphics_queue().family, IN_FLIGHT)?;
     let mut stats = PassStats::default();
@@ -164,7 +169,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         {
             let mut exec = Executor::new(device, cmd, Some(&mut profiler), "graphics");
             let shadows = host.record(&mut exec, &scene.fog)?;
-            fog.record(&mut exec, &scene.fog, &shadows)?;
+            fog.record(&mut exec, &scene.fog, &host.frame_inputs(&shadows))?;
         }
         profiler.end_frame()?;
         ring.submit(device.graphics_queue())?;
@@ -174,7 +179,10 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         eprintln!();
     }
     ring.wait_all()?;
-    let (final_image, s_image, t_image) = fog.outputs();
+    let final_image = host.final_color();
+    let (s_image, t_image) = fog
+        .debug_outputs()
+        .ok_or_else(|| brume_fog::FogError::invalid("fog", "made without debug outputs"))?;
     let passes: Vec<PassTiming> = stats
         .passes()
         .into_iter()

@@ -1,0 +1,161 @@
+//! What the host hands the plugin each frame, and the checks run on it before anything is
+//! recorded: every image with its view, extent, format, layout and last use.
+use crate::{FogError, FrameShadows, Result};
+use brume_vk::vk;
+
+/// One of the host's images, as the fog will read or write it this frame.
+#[derive(Clone, Copy, Debug)]
+pub struct HostImage {
+    /// The view the fog binds.
+    pub view: vk::ImageView,
+    /// Width and height, texels.
+    pub extent: [u32; 2],
+    /// The view's format.
+    pub format: vk::Format,
+    /// The layout the image is in while the fog uses it (the fog never changes it).
+    pub layout: vk::ImageLayout,
+    /// Stage and access of the host's last use before the fog: the source of the fog's
+    /// leading barrier. E.g. (LATE_FRAGMENT_TESTS, DEPTH_STENCIL_ATTACHMENT_WRITE) for a
+    /// depth buffer just rendered.
+    pub last_use: (vk::PipelineStageFlags2, vk::AccessFlags2),
+}
+
+/// The image the fog writes its composite (surface·T + S) into.
+#[derive(Clone, Copy, Debug)]
+pub struct HostTarget {
+    /// The image; its layout must be GENERAL, its format one the device can store to.
+    pub image: HostImage,
+    /// Stage and access of the host's next use: the destination of the fog's trailing
+    /// barrier. E.g. (BLIT, TRANSFER_READ) before a blit to the swapchain.
+    pub next_use: (vk::PipelineStageFlags2, vk::AccessFlags2),
+}
+
+/// Everything per frame: the host's depth and surfaces, where the composite goes, and
+/// its shadow maps. Each frame may hand different images (one per frame in flight).
+#[derive(Clone, Copy, Debug)]
+pub struct FrameInputs<'a> {
+    /// Depth, encoded as the scene camera's [`crate::DepthEncoding`] says; sampled.
+    pub depth: HostImage,
+    /// Shaded surfaces (linear radiance); sampled. May be the target's image itself
+    /// (both in GENERAL layout).
+    pub color: HostImage,
+    /// Where the composite goes.
+    pub target: HostTarget,
+    /// The sun cascades' depth atlas (tiles side by side, as the plugin was created for).
+    pub sun_atlas: Option<HostImage>,
+    /// The local lights' shadow atlas (see [`crate::LightShadows`]).
+    pub light_atlas: Option<HostImage>,
+    /// This frame's cascades and light shadow faces.
+    pub shadows: &'a FrameShadows,
+}
+
+const READ_LAYOUTS: &[vk::ImageLayout] = &[
+    vk::ImageLayout::GENERAL,
+    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+    vk::ImageLayout::READ_ONLY_OPTIMAL,
+    vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL,
+    vk::ImageLayout::DEPTH_READ_ONLY_OPTIMAL,
+    vk::ImageLayout::DEPTH_READ_ONLY_STENCIL_ATTACHMENT_OPTIMAL,
+];
+
+const DEPTH_FORMATS: &[vk::Format] = &[
+    vk::Format::D32_SFLOAT,
+    vk::Format::D32_SFLOAT_S8_UINT,
+    vk::Format::D24_UNORM_S8_UINT,
+    vk::Format::X8_D24_UNORM_PACK32,
+    vk::Format::D16_UNORM,
+    vk::Format::R32_SFLOAT,
+];
+
+fn check_image(name: &str, image: &HostImage, extent: Option<[u32; 2]>) -> Result<()> {
+    if image.view == vk::ImageView::null() {
+        return Err(FogError::invalid(name, "view is null"));
+    }
+    if let Some(e) = extent {
+        if image.extent != e {
+            return Err(FogError::invalid(
+                name,
+                format!("is {}x{}, the fog's output is {}x{}", image.extent[0], image.extent[1], e[0], e[1]),
+            ));
+        }
+    }
+    if image.extent[0] == 0 || image.extent[1] == 0 {
+        return Err(FogError::invalid(name, "has a zero extent"));
+    }
+    Ok(())
+}
+
+fn check_readable(name: &str, image: &HostImage) -> Result<()> {
+    if !READ_LAYOUTS.contains(&image.layout) {
+        return Err(FogError::invalid(
+            name,
+            format!("layout {:?} cannot be sampled; use a read-only layout or GENERAL", image.layout),
+        ));
+    }
+    Ok(())
+}
+
+fn check_depth(name: &str, image: &HostImage) -> Result<()> {
+    if !DEPTH_FORMATS.contains(&image.format) {
+        return Err(FogError::invalid(name, format!("format {:?} is not a depth format", image.format)));
+    }
+    check_readable(name, image)
+}
+
+impl FrameInputs<'_> {
+    /// Checks extents, formats and layouts against an output of `size`;
+    /// `storable(format)` says whether the device can store to a format.
+    pub(crate) fn check(&self, size: [u32; 2], storable: impl Fn(vk::Format) -> bool) -> Result<()> {
+        check_image("inputs.depth", &self.depth, Some(size))?;
+        check_depth("inputs.depth", &self.depth)?;
+        check_image("inputs.color", &self.color, Some(size))?;
+        if DEPTH_FORMATS[..5].contains(&self.color.format) {
+            return Err(FogError::invalid("inputs.color", "is a depth format"));
+        }
+        check_readable("inputs.color", &self.color)?;
+        let t = &self.target.image;
+        check_image("inputs.target", t, Some(size))?;
+        if t.layout != vk::ImageLayout::GENERAL {
+            return Err(FogError::invalid(
+                "inputs.target",
+                format!("layout {:?}: the fog writes it as a storage image, in GENERAL", t.layout),
+            ));
+        }
+        if !storable(t.format) {
+            return Err(FogError::invalid(
+                "inputs.target",
+                format!("format {:?} has no storage-image support on this device", t.format),
+            ));
+        }
+        if self.color.view == t.view && self.color.layout != vk::ImageLayout::GENERAL {
+            return Err(FogError::invalid("inputs.color", "is the target, so it must be in GENERAL too"));
+        }
+        if let Some(a) = &self.sun_atlas {
+            check_image("inputs.sun_atlas", a, None)?;
+            check_depth("inputs.sun_atlas", a)?;
+        }
+        if let Some(a) = &self.light_atlas {
+            check_image("inputs.light_atlas", a, None)?;
+            check_depth("inputs.light_atlas", a)?;
+        }
+        Ok(())
+    }
+
+    /// The union of the host's last uses: the source scope of the leading barrier.
+    pub(crate) fn last_uses(&self) -> (vk::PipelineStageFlags2, vk::AccessFlags2) {
+        let mut stage = vk::PipelineStageFlags2::NONE;
+        let mut access = vk::AccessFlags2::NONE;
+        let images = [
+            Some(&self.depth),
+            Some(&self.color),
+            Some(&self.target.image),
+            self.sun_atlas.as_ref(),
+            self.light_atlas.as_ref(),
+        ];
+        for i in images.into_iter().flatten() {
+            stage |= i.last_use.0;
+            access |= i.last_use.1;
+        }
+        (stage, access)
+    }
+}
