@@ -11,7 +11,7 @@ pub struct Executor<'a> {
     device: &'a Arc<Device>,
     cmd: vk::CommandBuffer,
     profiler: Option<&'a mut GpuProfiler>,
-    queue: &'static str,
+    queue: &'a str,
 }
 
 /// One compute pass being declared: `exec.pass(name).compute(&pipeline, &set).push(&pc).dispatch(groups)`.
@@ -35,7 +35,7 @@ impl<'a> Executor<'a> {
         device: &'a Arc<Device>,
         cmd: vk::CommandBuffer,
         profiler: Option<&'a mut GpuProfiler>,
-        queue: &'static str,
+        queue: &'a str,
     ) -> Self {
         Executor { device, cmd, profiler, queue }
     }
