@@ -1,9 +1,12 @@
-//! The SPIR-V of every HLSL entry point in `shaders_hlsl/`, compiled by this crate's build
-//! script (see `brume-shaderc`).
+//! The SPIR-V of every HLSL entry point in `shaders_hlsl/`.
 //!
-//! Data flow: `shaders_hlsl/**/*.{cs,vs,ps}.hlsl` → build.rs → OUT_DIR/*.spv → [`MODULES`]
-//! → [`spirv`] hands a pass its words by name (the file name without `.hlsl`, e.g.
-//! `"fog_scatter.cs"`). Editing any file under `shaders_hlsl/` rebuilds this crate.
+//! Data flow: by default the committed modules in `spirv/` (so an engine builds Brume
+//! without shaderc or glslang); with the `compile-hlsl` feature (the CLI and the tests turn
+//! it on), `shaders_hlsl/**/*.{cs,vs,ps}.hlsl` → build.rs (brume-shaderc) → OUT_DIR/*.spv.
+//! Either way → [`MODULES`] → [`spirv`] hands a pass its words by name (the file name
+//! without `.hlsl`, e.g. `"fog_scatter.cs"`). A test checks that `spirv/` is what the HLSL
+//! compiles to; `BRUME_REGEN_SPIRV=1 cargo test -p brume-tests --test committed_spirv`
+//! rewrites it.
 
 #![warn(missing_docs)]
 
