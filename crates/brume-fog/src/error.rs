@@ -16,8 +16,12 @@ pub enum FogError {
     #[error(transparent)]
     Vk(#[from] brume_vk::Error),
     /// The profiler reported misuse or failed.
+    #[cfg(feature = "profiler")]
     #[error(transparent)]
     Profiler(#[from] brume_profiler::ProfilerError),
+    /// An engine's own [`crate::PassScopes`] failed.
+    #[error("pass scopes: {0}")]
+    Scopes(String),
 }
 
 impl FogError {

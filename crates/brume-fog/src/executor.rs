@@ -2,15 +2,33 @@
 //! by a barrier that makes its writes visible to the next pass, so passes never instrument
 //! or synchronise themselves.
 use crate::Result;
-use brume_profiler::GpuProfiler;
 use brume_vk::{barrier, vk, ComputePipeline, DescriptorSet, Device};
 use std::sync::Arc;
+
+/// Where the executor reports its scopes: brume-profiler's `GpuProfiler` (feature
+/// `profiler`, on by default), or an engine's own GPU profiler.
+pub trait PassScopes {
+    /// Opens a scope named `name` on `queue` in `cmd`; returns its id.
+    fn begin(&mut self, cmd: vk::CommandBuffer, name: &str, queue: &str) -> Result<usize>;
+    /// Closes scope `id`.
+    fn end(&mut self, cmd: vk::CommandBuffer, id: usize);
+}
+
+#[cfg(feature = "profiler")]
+impl PassScopes for brume_profiler::GpuProfiler {
+    fn begin(&mut self, cmd: vk::CommandBuffer, name: &str, queue: &str) -> Result<usize> {
+        Ok(self.begin_scope(cmd, name, queue)?)
+    }
+    fn end(&mut self, cmd: vk::CommandBuffer, id: usize) {
+        self.end_scope(cmd, id)
+    }
+}
 
 /// Records passes into one command buffer.
 pub struct Executor<'a> {
     device: &'a Arc<Device>,
     cmd: vk::CommandBuffer,
-    profiler: Option<&'a mut GpuProfiler>,
+    profiler: Option<&'a mut dyn PassScopes>,
     queue: &'a str,
 }
 
@@ -34,7 +52,7 @@ impl<'a> Executor<'a> {
     pub fn new(
         device: &'a Arc<Device>,
         cmd: vk::CommandBuffer,
-        profiler: Option<&'a mut GpuProfiler>,
+        profiler: Option<&'a mut dyn PassScopes>,
         queue: &'a str,
     ) -> Self {
         Executor { device, cmd, profiler, queue }
@@ -63,12 +81,12 @@ impl<'a> Executor<'a> {
     ) -> Result<R> {
         self.device.begin_label(self.cmd, name);
         let scope = match self.profiler.as_deref_mut() {
-            Some(p) => Some(p.begin_scope(self.cmd, name, self.queue)?),
+            Some(p) => Some(p.begin(self.cmd, name, self.queue)?),
             None => None,
         };
         let result = record(self.cmd);
         if let (Some(p), Some(id)) = (self.profiler.as_deref_mut(), scope) {
-            p.end_scope(self.cmd, id);
+            p.end(self.cmd, id);
         }
         self.device.end_label(self.cmd);
         result

@@ -21,7 +21,7 @@
 //! ```no_run
 //! # fn demo(device: std::sync::Arc<brume_vk::Device>, scene: brume_fog::FogScene,
 //! #         inputs: brume_fog::FrameInputs, cmd: brume_vk::vk::CommandBuffer,
-//! #         profiler: &mut brume_profiler::GpuProfiler) -> brume_fog::Result<()> {
+//! #         profiler: &mut dyn brume_fog::PassScopes) -> brume_fog::Result<()> {
 //! use brume_fog::{Executor, FogPlugin, FogPluginDesc};
 //! let mut fog = FogPlugin::new(&FogPluginDesc {
 //!     device: &device,
@@ -51,7 +51,7 @@ mod shadows;
 
 pub use constants::{FogConstants, GpuLight};
 pub use error::{FogError, Result};
-pub use executor::Executor;
+pub use executor::{Executor, PassScopes};
 pub use glam;
 pub use inputs::{FrameInputs, HostImage, HostTarget};
 pub use plugin::{FogPlugin, FogPluginDesc, SunAtlasDesc, MAX_LIGHTS};
