@@ -127,7 +127,7 @@ void main(uint3 id : SV_DispatchThreadID)
         }
         float3 mean = sum / max(wsum, 1e-37);
         // light travels along -sun_dir; toward the camera is -view
-        radiance_rho += fog.sun_illum.rgb * phase_hg(g, dot(fog.sun_dir.xyz, view)) * mean * rho_mean;
+        radiance_rho += fog.sun_illum.rgb * phase_hg_dirs(g, -fog.sun_dir.xyz, -view) * mean * rho_mean;
     }
     float3 lights_rho = 0.0;  // weighted by e^(-tau(z)), divided by w_mean at the end
     // Local lights over [a, b] in ray distance t = z * sec. With t = tc + h tan(theta),
@@ -164,7 +164,7 @@ void main(uint3 id : SV_DispatchThreadID)
             float3 l = normalize(lp - p);
             float x = clamp(t / sec, a, b) - a;
             float3 w = wk * density_unbounded(p.y) * exp(-ext_a * x * one_minus_exp_over_x1(k_rho * x));
-            sum += w * phase_hg(g, dot(l, view)) * light_factor(light, p);
+            sum += w * phase_hg_dirs(g, -l, -view) * light_factor(light, p);
         }
         // (1/dz) * integral over z = (1 / (dz sec)) * integral over t = width / (h dz sec) * mean.
         lights_rho += light.intensity.rgb * sum * (width / (h * dz * sec));

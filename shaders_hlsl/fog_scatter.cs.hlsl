@@ -30,7 +30,10 @@ void main(uint3 id : SV_DispatchThreadID)
         float3 sigma_t = in_extinction.Load(int4(id.xy, k, 0)).rgb;
         float3 transmittance = exp(-tau * sec);
         float3 x = sigma_t * dz * sec;
-        scattered += transmittance * source * (dz * sec) * one_minus_exp_over_x(x);
+        // Energy-conserving: the exact integral over a homogeneous slice, S (1 - e^-x) / sigma_t.
+        // AC4's Riemann sum (FLAG_RIEMANN) takes the slice's source at its front: S d.
+        float3 slice = (fog.screen.z & FLAG_RIEMANN) != 0u ? 1.0 : one_minus_exp_over_x(x);
+        scattered += transmittance * source * (dz * sec) * slice;
         tau += sigma_t * dz;
         float3 absorbed = one_minus_exp(tau * sec);
         float3 q = choose3(absorbed > 1e-30, scattered / max(absorbed, 1e-30), 0.0);

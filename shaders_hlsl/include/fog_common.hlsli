@@ -10,6 +10,7 @@
 #define FLAG_BOUNDED        8u
 #define FLAG_SUN_PCF        16u   // sun shadows: PCF of the raw cascades, not the ESM
 #define FLAG_DEBUG_OUTPUTS  32u   // apply also writes S and T images
+#define FLAG_RIEMANN        64u   // scatter: AC4's Riemann sum instead of the exact slice integral
 
 struct FogConstants
 {
@@ -126,13 +127,26 @@ float3 ray_dir(float2 uv)
                            + up * (ndc.y + fog.cam_up.w / length(up));
 }
 
-// Henyey-Greenstein, normalised to 1 over the sphere; cos_theta between the direction the
-// light travels and the direction toward the camera.
-float phase_hg(float g, float cos_theta)
+// Henyey-Greenstein, normalised to 1 over the sphere, between the direction the light
+// travels (unit `light_dir`) and the direction toward the camera (unit `to_camera`).
+// 1 + g^2 - 2 g cos is formed as (1 - g)^2 + g |a - b|^2 (or (1 + g)^2 - g |a + b|^2 for
+// g < 0), with a = light_dir, b = to_camera: near the forward (backward) peak the naive
+// form cancels to rounding noise in float32 (|g| = 0.9999 puts the peak at 1e-8).
+float phase_hg_dirs(float g, float3 light_dir, float3 to_camera)
 {
-    float g2 = g * g;
-    float denom = max(1.0 + g2 - 2.0 * g * cos_theta, 1e-8);
-    return (1.0 - g2) / (4.0 * PI * denom * sqrt(denom));
+    float denom;
+    if (g >= 0.0)
+    {
+        float3 d = light_dir - to_camera;
+        denom = (1.0 - g) * (1.0 - g) + g * dot(d, d);
+    }
+    else
+    {
+        float3 d = light_dir + to_camera;
+        denom = (1.0 + g) * (1.0 + g) - g * dot(d, d);
+    }
+    denom = max(denom, 1e-30);
+    return (1.0 - g * g) / (4.0 * PI * denom * sqrt(denom));
 }
 
 // Ray / box: (t_enter, t_exit) along origin + t * dir; t_exit < t_enter when missed.

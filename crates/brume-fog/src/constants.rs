@@ -16,6 +16,7 @@ const FLAG_BOUNDED: u32 = 8;
 const FLAG_SUN_PCF: u32 = 16;
 /// Apply writes the S and T images too.
 pub(crate) const FLAG_DEBUG_OUTPUTS: u32 = 32;
+const FLAG_RIEMANN: u32 = 64;
 
 fn v4(v: glam::Vec3, w: f32) -> [f32; 4] {
     [v.x, v.y, v.z, w]
@@ -54,6 +55,9 @@ impl FogConstants {
         }
         if m.bounds.is_some() {
             flags |= FLAG_BOUNDED;
+        }
+        if s.integration == crate::Integration::Riemann {
+            flags |= FLAG_RIEMANN;
         }
         let c = s.depth_concentration;
         let slicing = if c > 0.0 { [c, c.exp_m1(), 1.0 / c, 0.0] } else { [0.0; 4] };

@@ -56,7 +56,9 @@ pub use glam;
 pub use inputs::{FrameInputs, HostImage, HostTarget};
 pub use plugin::{FogPlugin, FogPluginDesc, SunAtlasDesc, MAX_LIGHTS};
 pub use scene::{Aabb, Camera, DepthEncoding, FogScene, LightKind, LocalLight, Medium, Sun};
-pub use settings::{check_output_size, slice_boundary_depth, FogSettings, SunShadowFilter, MAX_OUTPUT_SIZE};
+pub use settings::{
+    check_output_size, slice_boundary_depth, FogSettings, Integration, SunShadowFilter, MAX_OUTPUT_SIZE,
+};
 pub use shadows::{
     Cascade, FrameShadows, LightShadowFace, LightShadows, ShadowCascades, MAX_LIGHT_SHADOW_FACES,
 };

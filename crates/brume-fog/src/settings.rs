@@ -20,6 +20,20 @@ pub struct FogSettings {
     /// How the fog reads the sun's cascades. Default [`SunShadowFilter::Pcf`] (measured
     /// sharper on god rays; docs/report.md).
     pub sun_shadow_filter: SunShadowFilter,
+    /// How the scatter pass integrates each slice. Default [`Integration::EnergyConserving`].
+    pub integration: Integration,
+}
+
+/// The scatter pass's slice integral.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Integration {
+    /// S·(1 − e^(−σt·d))/σt per slice (Hillaire 2015): exact for a homogeneous slice at any
+    /// stiffness, with the σt → 0 limit S·d evaluated without dividing by zero.
+    #[default]
+    EnergyConserving,
+    /// AC4's Riemann sum, S·d per slice: overshoots once σt·d is no longer small (kept for
+    /// the AC4 preset and for comparison in `brume stability` and `brume report`).
+    Riemann,
 }
 
 /// How the fog filters the sun's shadow.
@@ -42,6 +56,7 @@ impl Default for FogSettings {
             depth_concentration: 4.0,
             esm_sharpness: 4.0,
             sun_shadow_filter: SunShadowFilter::default(),
+            integration: Integration::default(),
         }
     }
 }

@@ -86,6 +86,17 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
             .map(|v| ck.positive("fog.esm_sharpness", v))
             .transpose()?
             .unwrap_or(d.esm_sharpness),
+        integration: match f.fog.integration.as_deref() {
+            None => d.integration,
+            Some("energy_conserving") => brume_fog::Integration::EnergyConserving,
+            Some("riemann") => brume_fog::Integration::Riemann,
+            Some(other) => {
+                return Err(ck.err(
+                    "fog.integration",
+                    format!("{other:?} is not \"energy_conserving\" or \"riemann\""),
+                ))
+            }
+        },
         sun_shadow_filter: match f.fog.sun_shadow_filter.as_deref() {
             None => d.sun_shadow_filter,
             Some("pcf") => brume_fog::SunShadowFilter::Pcf,

@@ -62,6 +62,7 @@ pub struct FogFile {
     pub depth_concentration: Option<f32>,
     pub esm_sharpness: Option<f32>,
     pub sun_shadow_filter: Option<String>,
+    pub integration: Option<String>,
 }
 
 #[derive(Deserialize, Debug)]
