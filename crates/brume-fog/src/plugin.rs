@@ -163,7 +163,14 @@ pub struct FogPlugin {
 fn storage_image(device: &Arc<Device>, name: &str, extent: [u32; 3], format: vk::Format) -> Result<Image> {
     let usage =
         vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_SRC;
-    Ok(Image::new(device, &ImageDesc { name, extent, format, usage })?)
+    Ok(Image::new(device, &ImageDesc { name, extent, is_3d: false, format, usage })?)
+}
+
+/// A froxel volume: always a 3D image, even with one slice.
+fn volume(device: &Arc<Device>, name: &str, extent: [u32; 3]) -> Result<Image> {
+    let usage =
+        vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_SRC;
+    Ok(Image::new(device, &ImageDesc::d3(name, extent, F32X4, usage))?)
 }
 
 fn check_sun_atlas(a: &SunAtlasDesc) -> Result<()> {
@@ -233,10 +240,10 @@ impl FogPlugin {
         )?;
         let r = desc.settings.resolution;
         let volumes = Volumes {
-            source: storage_image(device, "fog source J", r, F32X4)?,
-            extinction: storage_image(device, "fog extinction", r, F32X4)?,
-            q: storage_image(device, "fog scatter q", r, F32X4)?,
-            tau: storage_image(device, "fog scatter tau", r, F32X4)?,
+            source: volume(device, "fog source J", r)?,
+            extinction: volume(device, "fog extinction", r)?,
+            q: volume(device, "fog scatter q", r)?,
+            tau: volume(device, "fog scatter tau", r)?,
         };
         let esm = match desc.sun_atlas {
             Some(a) => {

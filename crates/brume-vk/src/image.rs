@@ -10,8 +10,11 @@ use std::sync::Arc;
 pub struct ImageDesc<'a> {
     /// Debug name.
     pub name: &'a str,
-    /// Width, height, depth in texels; depth 1 makes a 2D image.
+    /// Width, height, depth in texels.
     pub extent: [u32; 3],
+    /// A 3D image (and view), even when its depth is 1 (a 1-slice froxel volume is
+    /// still read as a `Texture3D`).
+    pub is_3d: bool,
     /// Texel format.
     pub format: vk::Format,
     /// Usage flags.
@@ -27,12 +30,12 @@ impl<'a> ImageDesc<'a> {
         format: vk::Format,
         usage: vk::ImageUsageFlags,
     ) -> Self {
-        ImageDesc { name, extent: [width, height, 1], format, usage }
+        ImageDesc { name, extent: [width, height, 1], is_3d: false, format, usage }
     }
 
     /// A 3D image.
     pub fn d3(name: &'a str, extent: [u32; 3], format: vk::Format, usage: vk::ImageUsageFlags) -> Self {
-        ImageDesc { name, extent, format, usage }
+        ImageDesc { name, extent, is_3d: true, format, usage }
     }
 }
 
@@ -63,7 +66,7 @@ impl Image {
         if desc.extent.contains(&0) {
             return Err(Error::Invalid(format!("image {:?} has a zero extent {:?}", desc.name, desc.extent)));
         }
-        let is_3d = desc.extent[2] > 1;
+        let is_3d = desc.is_3d || desc.extent[2] > 1;
         let info = vk::ImageCreateInfo::default()
             .image_type(if is_3d { vk::ImageType::TYPE_3D } else { vk::ImageType::TYPE_2D })
             .format(desc.format)

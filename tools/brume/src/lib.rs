@@ -4,7 +4,8 @@
 //! (device, host, fog plugin, N frames through a frames-in-flight ring, GPU timestamps per
 //! pass, read-back of S, T and the composite) → [`output::write_render`] (EXR, PNG,
 //! timings.json). `brume reference` runs [`reference::run`] (the CPU float64 reference and
-//! its half-node error estimate) and `brume compare` runs [`compare::compare_dirs`].
+//! its half-node error estimate), `brume compare` runs [`compare::compare_dirs`] and
+//! `brume stability` runs [`stability::run`] (extreme cases against closed forms).
 
 #![warn(missing_docs)]
 
@@ -13,6 +14,7 @@ pub mod image_io;
 pub mod output;
 pub mod reference;
 pub mod render;
+pub mod stability;
 
 /// Errors of the command line, each naming what failed.
 #[derive(Debug, thiserror::Error)]

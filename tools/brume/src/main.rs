@@ -69,6 +69,16 @@ enum Command {
         #[arg(long)]
         scene: Option<PathBuf>,
     },
+    /// Stiff and extreme cases on the GPU against closed forms; exits non-zero when a
+    /// default-scheme row fails.
+    Stability {
+        /// Also write stability.md and stability.json here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Include the slow cases (an 8192x8192 output).
+        #[arg(long)]
+        full: bool,
+    },
     /// Convert an EXR (R, G, B) to a tone-mapped PNG for viewing.
     Png {
         /// Input EXR.
@@ -160,6 +170,24 @@ fn run() -> Result<bool, CliError> {
             );
             println!("wrote {}", out.display());
             Ok(true)
+        }
+        Command::Stability { out, full } => {
+            let rows = brume_cli::stability::run(full, true);
+            let table = brume_cli::stability::table(&rows);
+            println!("{table}");
+            if let Some(dir) = out {
+                let io = |e: std::io::Error| CliError::Io {
+                    path: dir.display().to_string(),
+                    problem: e.to_string(),
+                };
+                std::fs::create_dir_all(&dir).map_err(io)?;
+                std::fs::write(dir.join("stability.md"), format!("```\n{table}```\n")).map_err(io)?;
+                let json = serde_json::to_string_pretty(&rows).map_err(|e| CliError::Usage(e.to_string()))?;
+                std::fs::write(dir.join("stability.json"), json).map_err(io)?;
+            }
+            let failed = rows.iter().filter(|r| r.gating && !r.pass).count();
+            println!("{} rows, {failed} default-scheme failures", rows.len());
+            Ok(failed == 0)
         }
         Command::Png { input, output, exposure } => {
             let image = brume_cli::image_io::read_exr(&input)?;
