@@ -36,9 +36,12 @@ impl MediumModel {
         }
     }
 
-    /// Relative density at height y (inside the medium).
+    /// Relative density at height y (inside the medium). The exponent is capped at 600
+    /// (density 1e260): far below the base of a height fog the density would overflow to
+    /// inf and turn the quadrature into inf·0 = NaN, while any optical depth past 745
+    /// already gives a transmittance of exactly 0 in f64, so the cap changes no answer.
     pub fn density(&self, y: f64) -> f64 {
-        (-self.falloff * (y - self.base)).exp()
+        (-self.falloff * (y - self.base)).min(600.0).exp()
     }
 
     /// Whether the medium has any extinction at all.
@@ -64,7 +67,8 @@ impl MediumModel {
 
     /// Optical depth for an extinction `sigma` at density 1.
     pub fn optical_depth_for(&self, sigma: f64, p: DVec3, d: DVec3, x: f64) -> f64 {
-        sigma * self.density(p.y) * x * one_minus_exp_over_x(self.falloff * d.y * x)
+        // Capped like the density (e^-1e300 is as 0 as e^-inf, without the NaNs inf brings).
+        (sigma * self.density(p.y) * x * one_minus_exp_over_x(self.falloff * d.y * x)).min(1e300)
     }
 
     /// Length x such that optical_depth(c, p, d, x) = tau (the inverse, exact).
