@@ -84,7 +84,9 @@ pub fn compile_hlsl(path: &Path, stage: Stage, include_dirs: &[PathBuf]) -> Resu
     // StructuredBuffer comes out as BufferBlock, which SPIR-V 1.4+ forbids.
     options.set_target_spirv(shaderc::SpirvVersion::V1_3);
     options.set_optimization_level(shaderc::OptimizationLevel::Performance);
-    options.set_generate_debug_info();
+    // No debug info: it embeds the absolute paths of the source and its includes, so the
+    // SPIR-V would differ between checkouts and the committed modules could never match.
+    // (Compile errors still name file and line: those come from glslang's diagnostics.)
     let deps = std::sync::Arc::new(std::sync::Mutex::new(vec![path.to_owned()]));
     let deps_cb = deps.clone();
     let dirs = include_dirs.to_vec();
