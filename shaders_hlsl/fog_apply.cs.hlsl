@@ -18,10 +18,15 @@ void main(uint3 id : SV_DispatchThreadID)
 {
     if (any(id.xy >= fog.screen.xy)) return;
     float2 uv = (float2(id.xy) + 0.5) / float2(fog.screen.xy);
-    float d = scene_depth.Load(int3(id.xy, 0));
-    float view_depth = view_depth_of(d);
-    FogSample f = fog_lookup(q_volume, tau_volume, linear_clamp, uv, view_depth);
     float3 surface = scene_color.Load(int3(id.xy, 0)).rgb;
+    FogSample f;
+    f.inscatter = 0.0;
+    f.transmittance = 1.0;
+    if (HAS(V_APPLY_FOG))  // without it (no medium) the surface is copied through
+    {
+        float d = scene_depth.Load(int3(id.xy, 0));
+        f = fog_lookup(q_volume, tau_volume, linear_clamp, uv, view_depth_of(d));
+    }
     out_final[id.xy] = float4(surface * f.transmittance + f.inscatter, 1.0);
     if ((fog.screen.z & FLAG_DEBUG_OUTPUTS) != 0u)
     {

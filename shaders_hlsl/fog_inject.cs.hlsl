@@ -39,9 +39,9 @@ float3 light_factor(LocalLight light, float3 p)
     if (light.intensity.w > 0.5)
         att *= smoothstep(light.spot_dir.w, light.spot_extra.x, dot(light.spot_dir.xyz, -l));
     if (att <= 0.0) return 0.0;
-    att *= light_visibility(light, p);
+    if (HAS(V_LIGHT_SHADOWS)) att *= light_visibility(light, p);
     float3 transmittance = 1.0;
-    if (light.spot_extra.z > 0.5)
+    if (HAS(V_LIGHT_DIMMING) && light.spot_extra.z > 0.5)
         transmittance = exp(-optical_depth_between(light.pos_range.xyz, p));
     return att * transmittance;
 }
@@ -59,7 +59,7 @@ void main(uint3 id : SV_DispatchThreadID)
     float dz = max(z1 - z0, 1e-30);
     // The part of the segment inside the medium.
     float a = z0, b = z1;
-    if ((fog.screen.z & FLAG_BOUNDED) != 0u)
+    if (HAS(V_BOUNDED) && (fog.screen.z & FLAG_BOUNDED) != 0u)
     {
         float2 t = ray_box(fog.cam_pos.xyz, dir, fog.bounds_min.xyz, fog.bounds_max.xyz);
         a = max(a, t.x);
@@ -92,8 +92,8 @@ void main(uint3 id : SV_DispatchThreadID)
     float rho_a = density_unbounded(pa.y);
     float3 ext_a = fog.extinction.rgb * sec * rho_a;  // d tau / dz at a
     // Ambient: uniform sky, the phase integrates to 1.
-    float3 radiance_rho = fog.ambient.rgb * rho_mean;  // radiance x mean density
-    if ((fog.screen.z & FLAG_SUN) != 0u)
+    float3 radiance_rho = HAS(V_AMBIENT) ? fog.ambient.rgb * rho_mean : 0.0;  // radiance x mean density
+    if (HAS(V_SUN) && (fog.screen.z & FLAG_SUN) != 0u)
     {
         // Nodes at equal steps of the channel-mean camera transmittance across [a, b]
         // (importance sampling of rho e^(-tau)); per-channel weights correct the rest.
@@ -135,7 +135,8 @@ void main(uint3 id : SV_DispatchThreadID)
     // the froxel's lateral half-size s so a light on the column ray stays finite (the
     // cell's mean source is then at most sigma_s I pi / (s dz sec)).
     float ta = a * sec, tb = b * sec;
-    for (uint i = 0; i < fog.volume.w; ++i)
+    uint light_count = HAS(V_LIGHTS) ? fog.volume.w : 0u;
+    for (uint i = 0; i < light_count; ++i)
     {
         LocalLight light = lights[i];
         float3 lp = light.pos_range.xyz;

@@ -21,6 +21,11 @@ void main(uint3 id : SV_DispatchThreadID)
     float sec = length(ray_dir(uv));
     float3 tau = 0.0;       // per unit secant
     float3 scattered = 0.0; // S along this column's ray
+    // Transmittance and 1 - transmittance, both carried along: each slice needs one
+    // expm1 per channel, e^-x = 1 + expm1(-x), and the absorbed part grows by
+    // T * -expm1(-x) with no cancellation (1 - T would lose every digit while T ~ 1).
+    float3 transmittance = 1.0;
+    float3 absorbed = 0.0;
     float z0 = 0.0;
     for (uint k = 0; k < fog.volume.z; ++k)
     {
@@ -28,14 +33,15 @@ void main(uint3 id : SV_DispatchThreadID)
         float dz = z1 - z0;
         float3 source = in_source.Load(int4(id.xy, k, 0)).rgb;
         float3 sigma_t = in_extinction.Load(int4(id.xy, k, 0)).rgb;
-        float3 transmittance = exp(-tau * sec);
         float3 x = sigma_t * dz * sec;
+        float3 em = expm1_safe(-x);  // e^-x - 1, in [-1, 0]
         // Energy-conserving: the exact integral over a homogeneous slice, S (1 - e^-x) / sigma_t.
         // AC4's Riemann sum (FLAG_RIEMANN) takes the slice's source at its front: S d.
-        float3 slice = (fog.screen.z & FLAG_RIEMANN) != 0u ? 1.0 : one_minus_exp_over_x(x);
+        float3 slice = (fog.screen.z & FLAG_RIEMANN) != 0u ? 1.0 : choose3(x > 1e-30, -em / max(x, 1e-30), 1.0);
         scattered += transmittance * source * (dz * sec) * slice;
+        absorbed += transmittance * -em;
+        transmittance *= 1.0 + em;
         tau += sigma_t * dz;
-        float3 absorbed = one_minus_exp(tau * sec);
         float3 q = choose3(absorbed > 1e-30, scattered / max(absorbed, 1e-30), 0.0);
         out_q[uint3(id.xy, k)] = float4(q, 0.0);
         out_tau[uint3(id.xy, k)] = float4(tau, 0.0);

@@ -42,6 +42,22 @@ struct LocalLight
                            // z = 1 when dimmed by the medium
 };
 
+// The frame plan's variant (crates/brume-fog/src/plan.rs, V_* bits), a specialization
+// constant: a path whose bit is off is compiled out of the pipeline. Unspecialised, every
+// path is in and the runtime flags decide.
+[[vk::constant_id(0)]] const uint VARIANT = 0xFFFFFFFFu;
+#define V_SUN           1u
+#define V_SUN_SHADOWS   2u
+#define V_SUN_DIMMED    4u
+#define V_LIGHTS        8u
+#define V_LIGHT_DIMMING 16u
+#define V_LIGHT_SHADOWS 32u
+#define V_AMBIENT       64u
+#define V_BOUNDED       128u
+#define V_FALLOFF       256u
+#define V_APPLY_FOG     65536u
+#define HAS(bit) ((VARIANT & (bit)) != 0u)
+
 // Binding 0 of set 0 in every pass that includes this file.
 [[vk::binding(0, 0)]] ConstantBuffer<FogConstants> fog;
 
@@ -179,7 +195,7 @@ uint esm_tile(uint x)
 
 bool inside_bounds(float3 p)
 {
-    if ((fog.screen.z & FLAG_BOUNDED) == 0u) return true;
+    if (!HAS(V_BOUNDED) || (fog.screen.z & FLAG_BOUNDED) == 0u) return true;
     return all(p >= fog.bounds_min.xyz) && all(p <= fog.bounds_max.xyz);
 }
 
@@ -188,7 +204,7 @@ bool inside_bounds(float3 p)
 // to inf and turns the scatter march into inf * 0 = NaN.
 float density_unbounded(float y)
 {
-    if (fog.extinction.w == 0.0) return 1.0;  // no falloff: skip the exp (uniform branch)
+    if (!HAS(V_FALLOFF) || fog.extinction.w == 0.0) return 1.0;  // no falloff: no exp
     return exp(min(-fog.extinction.w * (y - fog.bounds_min.w), 60.0));
 }
 
@@ -208,7 +224,7 @@ float3 optical_depth_between(float3 a, float3 b)
     if (!(len > 0.0)) return 0.0;
     float3 d = (b - a) / len;
     float t0 = 0.0, t1 = len;
-    if ((fog.screen.z & FLAG_BOUNDED) != 0u)
+    if (HAS(V_BOUNDED) && (fog.screen.z & FLAG_BOUNDED) != 0u)
     {
         float2 t = ray_box(a, d, fog.bounds_min.xyz, fog.bounds_max.xyz);
         t0 = max(t.x, 0.0);
@@ -226,13 +242,13 @@ float3 optical_depth_between(float3 a, float3 b)
 // the path starts where the sun ray enters the box.
 float3 sun_optical_depth(float3 p)
 {
-    if ((fog.screen.z & FLAG_SUN_DIMMED) == 0u) return 0.0;
+    if (!HAS(V_SUN_DIMMED) || (fog.screen.z & FLAG_SUN_DIMMED) == 0u) return 0.0;
     float3 l = fog.sun_dir.xyz;
     float k = fog.extinction.w * l.y;  // density exponent change per metre toward the sun
     float3 sigma_t = fog.extinction.rgb;
     float3 start = p;
     float path;  // metres of medium toward the sun
-    if ((fog.screen.z & FLAG_BOUNDED) != 0u)
+    if (HAS(V_BOUNDED) && (fog.screen.z & FLAG_BOUNDED) != 0u)
     {
         float2 t = ray_box(p, l, fog.bounds_min.xyz, fog.bounds_max.xyz);
         float enter = max(t.x, 0.0);

@@ -67,7 +67,7 @@ float sun_visibility_pcf(uint i, float3 s)
 // Visibility of the sun at p (view depth z); 1 outside every cascade.
 float sun_visibility(float3 p, float z)
 {
-    if ((fog.screen.z & FLAG_SUN_SHADOWS) == 0u) return 1.0;
+    if (!HAS(V_SUN_SHADOWS) || (fog.screen.z & FLAG_SUN_SHADOWS) == 0u) return 1.0;
     for (uint i = 0; i < fog.screen.w; ++i)
     {
         if (z > fog.cascade_far[i]) continue;

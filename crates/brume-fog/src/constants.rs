@@ -129,13 +129,14 @@ pub struct GpuLight {
 }
 
 impl GpuLight {
-    /// The atmosphere-flagged lights of `scene`, packed, with their shadow faces.
+    /// The atmosphere-flagged lights of `scene` that reach the view volume (range sphere
+    /// against the frustum out to the fog range), packed, with their shadow faces.
     pub fn gather(scene: &FogScene, shadows: &LightShadows) -> Vec<GpuLight> {
         scene
             .lights
             .iter()
             .enumerate()
-            .filter(|(_, l)| l.atmosphere && l.volumetric_scale > 0.0 && l.intensity.max_element() > 0.0)
+            .filter(|(_, l)| crate::touches_volume(scene, &scene.settings, l))
             .map(|(i, l)| {
                 let (spot, dir, cos_outer, cos_inner) = match &l.kind {
                     LightKind::Point => (0.0, glam::Vec3::Z, -1.0, -1.0),

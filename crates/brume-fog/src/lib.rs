@@ -44,6 +44,7 @@ mod constants;
 mod error;
 mod executor;
 mod inputs;
+mod plan;
 mod plugin;
 mod scene;
 mod settings;
@@ -54,6 +55,14 @@ pub use error::{FogError, Result};
 pub use executor::{Executor, PassScopes};
 pub use glam;
 pub use inputs::{FrameInputs, HostImage, HostTarget};
+pub use plan::{touches_volume, FramePlan, Omission, PlanInputs};
+/// The variant bits of a [`FramePlan`].
+pub mod variant {
+    pub use crate::plan::{
+        VARIANT_NAMES, V_ALL, V_AMBIENT, V_APPLY_FOG, V_BOUNDED, V_FALLOFF, V_LIGHTS, V_LIGHT_DIMMING,
+        V_LIGHT_SHADOWS, V_SUN, V_SUN_DIMMED, V_SUN_SHADOWS,
+    };
+}
 pub use plugin::{FogPlugin, FogPluginDesc, SunAtlasDesc, MAX_LIGHTS};
 pub use scene::{Aabb, Camera, DepthEncoding, FogScene, LightKind, LocalLight, Medium, Sun};
 pub use settings::{

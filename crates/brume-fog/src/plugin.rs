@@ -6,14 +6,16 @@
 //! freed when their slot comes round again, so the host may hand different images every
 //! frame; anything `resize` replaces is kept until no frame in flight can use it.
 use crate::constants::FLAG_DEBUG_OUTPUTS;
+use crate::plan::{FramePlan, PlanInputs, V_APPLY_FOG};
 use crate::{
     Executor, FogConstants, FogError, FogScene, FogSettings, FrameInputs, FrameShadows, GpuLight, Result,
-    ShadowCascades, SunShadowFilter, MAX_LIGHT_SHADOW_FACES,
+    ShadowCascades, MAX_LIGHT_SHADOW_FACES,
 };
 use brume_vk::{
     barrier, vk, Binding, BindingKind as K, Buffer, BufferDesc, ComputePipeline, ComputePipelineDesc,
     DescriptorSet, Device, Image, ImageDesc, MemoryLocation, Resource, Sampler, SamplerDesc,
 };
+use std::collections::HashMap;
 use std::sync::Arc;
 
 /// Most atmosphere-flagged local lights per frame (the light buffer is written with
@@ -87,6 +89,18 @@ fn pipeline(
     push: u32,
     any_storage_format: bool,
 ) -> Result<ComputePipeline> {
+    variant_pipeline(device, shader, bindings, push, any_storage_format, None)
+}
+
+/// A pipeline with the frame plan's variant as specialization constant 0 (`VARIANT`).
+fn variant_pipeline(
+    device: &Arc<Device>,
+    shader: &'static str,
+    bindings: &[Binding],
+    push: u32,
+    any_storage_format: bool,
+    variant: Option<u32>,
+) -> Result<ComputePipeline> {
     let mut spirv = brume_shaders::spirv(shader).ok_or(FogError::MissingShader(shader))?;
     if any_storage_format {
         spirv = brume_vk::spirv::storage_images_without_format(&spirv)?;
@@ -98,7 +112,7 @@ fn pipeline(
             spirv: &spirv,
             bindings,
             push_constant_bytes: push,
-            specialization: &[],
+            specialization: &variant.map(|v| vec![(0, v)]).unwrap_or_default(),
         },
     )?)
 }
@@ -106,9 +120,24 @@ fn pipeline(
 struct Pipelines {
     downsample: ComputePipeline,
     blur: ComputePipeline,
-    inject: ComputePipeline,
     scatter: ComputePipeline,
-    apply: ComputePipeline,
+    /// density + lighting and apply, one per variant key, built on first use.
+    inject: HashMap<u32, ComputePipeline>,
+    apply: HashMap<u32, ComputePipeline>,
+}
+
+impl Pipelines {
+    /// Builds the (inject, apply) pipelines of `variant` if they are not cached yet.
+    fn variant(&mut self, device: &Arc<Device>, variant: u32) -> Result<()> {
+        let (ki, ka) = (variant & !V_APPLY_FOG, variant & V_APPLY_FOG);
+        if let std::collections::hash_map::Entry::Vacant(e) = self.inject.entry(ki) {
+            e.insert(variant_pipeline(device, "fog_inject.cs", INJECT, 0, false, Some(ki))?);
+        }
+        if let std::collections::hash_map::Entry::Vacant(e) = self.apply.entry(ka) {
+            e.insert(variant_pipeline(device, "fog_apply.cs", APPLY, 0, true, Some(ka))?);
+        }
+        Ok(())
+    }
 }
 
 struct Volumes {
@@ -158,6 +187,10 @@ pub struct FogPlugin {
     ring: Vec<Vec<DescriptorSet>>,
     frame: u64,
     retired: Vec<Retired>,
+    /// The plan of the last recorded frame.
+    last_plan: Option<FramePlan>,
+    /// Record every pass and path whatever the scene needs (tests, comparisons).
+    full_plan: bool,
 }
 
 fn storage_image(device: &Arc<Device>, name: &str, extent: [u32; 3], format: vk::Format) -> Result<Image> {
@@ -212,9 +245,9 @@ impl FogPlugin {
         let pipelines = Pipelines {
             downsample: pipeline(device, "fog_shadow_downsample.cs", DOWNSAMPLE, 0, false)?,
             blur: pipeline(device, "fog_shadow_blur.cs", BLUR, 16, false)?,
-            inject: pipeline(device, "fog_inject.cs", INJECT, 0, false)?,
             scatter: pipeline(device, "fog_scatter.cs", SCATTER, 0, false)?,
-            apply: pipeline(device, "fog_apply.cs", APPLY, 0, true)?,
+            inject: HashMap::new(),
+            apply: HashMap::new(),
         };
         let constants = FogConstants::create_buffer(device, "fog constants")?;
         let storage = |name, size: usize| {
@@ -293,6 +326,8 @@ impl FogPlugin {
             ring: (0..desc.frames_in_flight).map(|_| Vec::new()).collect(),
             frame: 0,
             retired: Vec::new(),
+            last_plan: None,
+            full_plan: false,
         })
     }
 
@@ -359,7 +394,18 @@ impl FogPlugin {
         let use_shadows = inputs.sun_atlas.is_some()
             && !cascades.cascades.is_empty()
             && scene.sun.as_ref().map(|s| s.shadows).unwrap_or(false);
-        let use_esm = use_shadows && scene.settings.sun_shadow_filter == SunShadowFilter::Esm;
+        let plan = if self.full_plan {
+            FramePlan::full(&scene.settings)
+        } else {
+            let faces = !shadows.lights.faces.is_empty() && inputs.light_atlas.is_some();
+            FramePlan::for_scene(
+                scene,
+                &scene.settings,
+                &PlanInputs { sun_cascades: use_shadows, light_shadow_faces: faces },
+            )
+        };
+        let runs = |pass: &str| plan.passes.contains(&pass);
+        let use_esm = use_shadows && runs("shadow_downsample");
         let no_cascades = ShadowCascades::default();
         let esm_size = self.esm.as_ref().map(|e| [e.a.extent()[0], e.a.extent()[1]]).unwrap_or([1, 1]);
         let mut constants = FogConstants::new(
@@ -386,7 +432,8 @@ impl FogPlugin {
         self.ring[slot].clear();
         let done = self.frame.saturating_sub(self.frames_in_flight as u64);
         self.retired.retain(|r| r.frame > done);
-        let sets = self.frame_sets(inputs, use_esm)?;
+        self.pipelines.variant(&self.device, plan.variant)?;
+        let sets = self.frame_sets(inputs, use_esm, plan.variant)?;
 
         let device = self.device.clone();
         let (cbuf, lbuf, fbuf) = (self.constants.raw(), self.lights.raw(), self.light_faces.raw());
@@ -477,21 +524,26 @@ impl FogPlugin {
         }
         let [x, y, z] = self.settings.resolution;
         let [w, h] = self.output_size;
-        exec.pass("density_lighting").compute(&self.pipelines.inject, &sets.inject).dispatch([
-            groups(x, 8),
-            groups(y, 8),
-            z,
-        ])?;
-        exec.pass("scatter").compute(&self.pipelines.scatter, &self.scatter_set).dispatch([
-            groups(x, 8),
-            groups(y, 8),
-            1,
-        ])?;
-        exec.pass("apply").compute(&self.pipelines.apply, &sets.apply).dispatch([
-            groups(w, 8),
-            groups(h, 8),
-            1,
-        ])?;
+        let inject = self.pipelines.inject.get(&(plan.variant & !V_APPLY_FOG));
+        let apply = self.pipelines.apply.get(&(plan.variant & V_APPLY_FOG));
+        let (Some(inject), Some(apply)) = (inject, apply) else {
+            return Err(FogError::invalid("variant", "pipelines not built"));
+        };
+        if runs("density_lighting") {
+            exec.pass("density_lighting").compute(inject, &sets.inject).dispatch([
+                groups(x, 8),
+                groups(y, 8),
+                z,
+            ])?;
+        }
+        if runs("scatter") {
+            exec.pass("scatter").compute(&self.pipelines.scatter, &self.scatter_set).dispatch([
+                groups(x, 8),
+                groups(y, 8),
+                1,
+            ])?;
+        }
+        exec.pass("apply").compute(apply, &sets.apply).dispatch([groups(w, 8), groups(h, 8), 1])?;
         let next = inputs.target.next_use;
         barrier::memory(
             &device,
@@ -502,11 +554,28 @@ impl FogPlugin {
         self.ring[slot].extend([sets.inject, sets.apply]);
         self.ring[slot].extend(sets.downsample);
         self.frame += 1;
+        self.last_plan = Some(plan);
         Ok(())
     }
 
+    /// The plan of the last recorded frame: passes, variant, omissions with reasons.
+    pub fn last_plan(&self) -> Option<&FramePlan> {
+        self.last_plan.as_ref()
+    }
+
+    /// Record every pass and shader path from now on, whatever the scene needs (the
+    /// reference the reduced plans are tested against).
+    pub fn force_full_plan(&mut self, on: bool) {
+        self.full_plan = on;
+    }
+
     /// The descriptor sets that bind this frame's host images.
-    fn frame_sets(&self, inputs: &FrameInputs, use_esm: bool) -> Result<FrameSets> {
+    fn frame_sets(&self, inputs: &FrameInputs, use_esm: bool, variant: u32) -> Result<FrameSets> {
+        let inject_pipeline = self.pipelines.inject.get(&(variant & !V_APPLY_FOG));
+        let apply_pipeline = self.pipelines.apply.get(&(variant & V_APPLY_FOG));
+        let (Some(inject_pipeline), Some(apply_pipeline)) = (inject_pipeline, apply_pipeline) else {
+            return Err(FogError::invalid("variant", "pipelines not built"));
+        };
         let stand_in = Resource::Image(&self.stand_in, GENERAL);
         let view = |i: &crate::HostImage| Resource::View(i.view, i.layout);
         let sun_raw = inputs.sun_atlas.as_ref().map(view).unwrap_or(stand_in);
@@ -521,7 +590,7 @@ impl FogPlugin {
             _ => None,
         };
         let v = &self.volumes;
-        let inject = self.pipelines.inject.descriptor_set(&[
+        let inject = inject_pipeline.descriptor_set(&[
             (0, Resource::Buffer(&self.constants)),
             (1, Resource::Buffer(&self.lights)),
             (2, esm),
@@ -536,7 +605,7 @@ impl FogPlugin {
             Some((s, t)) => (Resource::Image(s, GENERAL), Resource::Image(t, GENERAL)),
             None => (stand_in, stand_in),
         };
-        let apply = self.pipelines.apply.descriptor_set(&[
+        let apply = apply_pipeline.descriptor_set(&[
             (0, Resource::Buffer(&self.constants)),
             (1, Resource::Image(&v.q, GENERAL)),
             (2, Resource::Image(&v.tau, GENERAL)),

@@ -245,7 +245,9 @@ impl Host {
                 ),
                 next_use: (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_READ),
             },
-            sun_atlas: Some(image(&self.shadow_atlas, DEPTH_READ, depth_write)),
+            // Handed in only when cascades were rendered into it this frame.
+            sun_atlas: (!shadows.cascades.cascades.is_empty())
+                .then(|| image(&self.shadow_atlas, DEPTH_READ, depth_write)),
             light_atlas: self.light_atlas.as_ref().map(|(a, _)| image(a, DEPTH_READ, depth_write)),
             shadows,
         }
@@ -296,31 +298,47 @@ impl Host {
             );
             Ok(())
         })?;
-        exec.scoped("sun_cascades", |cmd| {
-            barrier::image(
-                d,
-                cmd,
-                &self.shadow_atlas,
-                (vk::ImageLayout::UNDEFINED, DEPTH_WRITE),
-                reads,
-                depth_attach,
-            );
-            let n = self.shadow_resolution;
-            let [aw, ah, _] = self.shadow_atlas.extent();
-            self.begin_rendering(cmd, None, &self.shadow_atlas, 1.0, [aw, ah]);
-            if let Some((vb, count)) = &self.vertices {
-                self.shadow.bind(cmd, None);
-                for (i, c) in cascades.cascades.iter().enumerate() {
-                    self.viewport(cmd, [i as u32 * n, 0], [n, n]);
-                    self.shadow.push(cmd, &rows_bytes(&c.rows))?;
-                    self.draw(cmd, vb, *count);
+        if cascades.cascades.is_empty() {
+            // No sun shadows this frame: no pass. The surface shader's descriptor still
+            // names the atlas, so give it a valid (unread) layout.
+            exec.scoped("host_constants", |cmd| {
+                barrier::image(
+                    d,
+                    cmd,
+                    &self.shadow_atlas,
+                    (vk::ImageLayout::UNDEFINED, DEPTH_READ),
+                    reads,
+                    reads,
+                );
+                Ok(())
+            })?;
+        } else {
+            exec.scoped("sun_cascades", |cmd| {
+                barrier::image(
+                    d,
+                    cmd,
+                    &self.shadow_atlas,
+                    (vk::ImageLayout::UNDEFINED, DEPTH_WRITE),
+                    reads,
+                    depth_attach,
+                );
+                let n = self.shadow_resolution;
+                let [aw, ah, _] = self.shadow_atlas.extent();
+                self.begin_rendering(cmd, None, &self.shadow_atlas, 1.0, [aw, ah]);
+                if let Some((vb, count)) = &self.vertices {
+                    self.shadow.bind(cmd, None);
+                    for (i, c) in cascades.cascades.iter().enumerate() {
+                        self.viewport(cmd, [i as u32 * n, 0], [n, n]);
+                        self.shadow.push(cmd, &rows_bytes(&c.rows))?;
+                        self.draw(cmd, vb, *count);
+                    }
                 }
-            }
-            // SAFETY: inside the rendering scope begun above.
-            unsafe { d.raw().cmd_end_rendering(cmd) };
-            barrier::image(d, cmd, &self.shadow_atlas, (DEPTH_WRITE, DEPTH_READ), depth_attach, reads);
-            Ok(())
-        })?;
+                // SAFETY: inside the rendering scope begun above.
+                unsafe { d.raw().cmd_end_rendering(cmd) };
+                barrier::image(d, cmd, &self.shadow_atlas, (DEPTH_WRITE, DEPTH_READ), depth_attach, reads);
+                Ok(())
+            })?;
+        }
         let lights = match &self.light_atlas {
             Some((atlas, tile)) if self.vertices.is_some() => {
                 let faces = crate::light_shadows::faces(scene, *tile);

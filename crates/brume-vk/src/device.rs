@@ -68,6 +68,7 @@ pub struct Device {
     /// False for an engine's device wrapped by [`Device::from_raw`].
     owned: bool,
     blocking_submits: AtomicU64,
+    pipelines_created: AtomicU64,
 }
 
 impl Device {
@@ -310,7 +311,18 @@ impl Device {
             command_pool: Mutex::new(command_pool),
             owned,
             blocking_submits: AtomicU64::new(0),
+            pipelines_created: AtomicU64::new(0),
         }))
+    }
+
+    /// How many pipelines have been created on this device (a frame plan switching between
+    /// cached variants creates none).
+    pub fn pipelines_created(&self) -> u64 {
+        self.pipelines_created.load(Ordering::Relaxed)
+    }
+
+    pub(crate) fn count_pipeline(&self) {
+        self.pipelines_created.fetch_add(1, Ordering::Relaxed);
     }
 
     /// How many times [`Device::submit_and_wait`] has run: the per-frame API of brume-fog

@@ -157,6 +157,7 @@ impl ComputePipeline {
                 return Err(e);
             }
         };
+        device.count_pipeline();
         let spec = Specialization::new(desc.specialization);
         let spec_info = spec.info();
         let stage = vk::PipelineShaderStageCreateInfo::default()
@@ -256,6 +257,7 @@ pub struct GraphicsPipeline {
 impl GraphicsPipeline {
     /// Creates the pipeline through the device's pipeline cache.
     pub fn new(device: &Arc<Device>, desc: &GraphicsPipelineDesc) -> Result<GraphicsPipeline> {
+        device.count_pipeline();
         let stages_flags = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
         let layout = create_layout(device, desc.bindings, desc.push_constant_bytes, stages_flags)?;
         let mut modules = Vec::new();

@@ -49,6 +49,9 @@ enum Command {
         /// Override the scene's fog.sun_shadow_filter ("pcf" or "esm").
         #[arg(long)]
         sun_shadow_filter: Option<String>,
+        /// Record every pass and shader path (the frame plan off), for comparison.
+        #[arg(long)]
+        full_plan: bool,
     },
     /// Render the CPU float64 reference of a scene (S and T, with an error estimate).
     Reference {
@@ -100,6 +103,7 @@ fn run() -> Result<bool, CliError> {
             shadow_resolution,
             light_shadow_resolution,
             sun_shadow_filter,
+            full_plan,
         } => {
             let mut scene = brume_scene::Scene::load(&scene)?;
             if let Some(f) = sun_shadow_filter {
@@ -123,6 +127,7 @@ fn run() -> Result<bool, CliError> {
                 progress: true,
                 shadow_resolution,
                 light_shadow_resolution,
+                full_plan,
             };
             let r = render(&scene, &opts)?;
             output::write_render(&out, &r, scene.fog.settings.resolution)?;
@@ -144,6 +149,10 @@ fn run() -> Result<bool, CliError> {
             }
             if let Some(t) = r.host_gpu_ms {
                 println!("{:<20} {:<9} {:>10.3} {:>10.3} {:>10.3}", "host total", "", t.median, t.min, t.max);
+            }
+            println!("plan: {} | variants: {}", r.plan.passes.join(" "), r.plan.variants.join(" "));
+            for (what, why) in &r.plan.omitted {
+                println!("  left out {what}: {why}");
             }
             println!("wrote {}", out.display());
             if r.validation {

@@ -17,6 +17,8 @@ pub fn timings_json(r: &RenderResult, resolution: [u32; 3], size: [u32; 2]) -> s
         "host_gpu_ms": r.host_gpu_ms,
         "validation": r.validation,
         "validation_errors": r.validation_errors,
+        "plan": r.plan,
+        "pipelines_created_after_warm_up": r.pipelines_created_after_warm_up,
     })
 }
 

@@ -29,6 +29,8 @@ pub struct RenderOptions {
     pub shadow_resolution: u32,
     /// Texels per side of each light shadow face. Default 512.
     pub light_shadow_resolution: u32,
+    /// Record every pass and shader path whatever the scene needs (the frame plan off).
+    pub full_plan: bool,
 }
 
 impl Default for RenderOptions {
@@ -41,6 +43,7 @@ impl Default for RenderOptions {
             progress: false,
             shadow_resolution: 1024,
             light_shadow_resolution: 512,
+            full_plan: false,
         }
     }
 }
@@ -81,6 +84,35 @@ pub struct RenderResult {
     pub validation_errors: u32,
     /// Whether validation was on.
     pub validation: bool,
+    /// The last frame's plan: passes, variant names, and what was left out and why.
+    pub plan: PlanReport,
+    /// Pipelines created during the timed frames (after the first): 0 once warm.
+    pub pipelines_created_after_warm_up: u64,
+}
+
+/// A frame plan as timings.json shows it.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct PlanReport {
+    /// Passes the fog recorded.
+    pub passes: Vec<String>,
+    /// Shader paths compiled in (variant bits by name; `all` when unspecialised).
+    pub variants: Vec<String>,
+    /// (what, why) of everything left out.
+    pub omitted: Vec<(String, String)>,
+}
+
+impl PlanReport {
+    fn of(plan: &brume_fog::FramePlan) -> PlanReport {
+        PlanReport {
+            passes: plan.passes.iter().map(|p| p.to_string()).collect(),
+            variants: if plan.variant == brume_fog::variant::V_ALL {
+                vec!["all".into()]
+            } else {
+                plan.variant_names().iter().map(|v| v.to_string()).collect()
+            },
+            omitted: plan.omitted.iter().map(|o| (o.what.to_string(), o.why.clone())).collect(),
+        }
+    }
 }
 
 fn rgb(image: &Image, device: &Arc<Device>) -> Result<RgbImage> {
@@ -142,6 +174,8 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         sun_atlas: Some(host.sun_atlas_desc()),
         debug_outputs: true,
     })?;
+    fog.force_full_plan(opts.full_plan);
+    let mut warm_pipelines = 0;
     let mut profiler = GpuProfiler::new(device, 32, IN_FLIGHT)?;
     let mut ring = FramesInFlight::new(device, device.graphics_queue().family, IN_FLIGHT)?;
     let mut stats = PassStats::default();
@@ -162,6 +196,9 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
             Ok(())
         };
     for f in 0..frames as u64 {
+        if f == 1 {
+            warm_pipelines = device.pipelines_created();
+        }
         let cmd = ring.begin()?;
         // The profiler slot this frame reuses belonged to frame f - IN_FLIGHT: read it first.
         resolve_until(&profiler, &ring, (f + 1).saturating_sub(IN_FLIGHT as u64), &mut stats)?;
@@ -203,6 +240,12 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         timed_frames: stats.frames(),
         validation_errors: 0,
         validation: false,
+        plan: fog.last_plan().map(PlanReport::of).unwrap_or_default(),
+        pipelines_created_after_warm_up: if frames > 1 {
+            device.pipelines_created() - warm_pipelines
+        } else {
+            0
+        },
     })
 }
 

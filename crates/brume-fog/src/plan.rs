@@ -1,0 +1,281 @@
+//! The frame plan: which passes run this frame and which shader paths they compile in,
+//! each omission with its reason. The density + lighting and apply shaders take the
+//! plan's [`FramePlan::variant`] as a specialization constant (`VARIANT` in
+//! fog_common.hlsli), so a path the scene does not need is not in the pipeline at all;
+//! the plugin builds each variant once and caches it by that key.
+use crate::{FogScene, FogSettings, SunShadowFilter};
+
+/// Sun term (direct sunlight in the fog).
+pub const V_SUN: u32 = 1 << 0;
+/// Sun shadow lookups (PCF or ESM).
+pub const V_SUN_SHADOWS: u32 = 1 << 1;
+/// The sun dimmed by the medium on its way in.
+pub const V_SUN_DIMMED: u32 = 1 << 2;
+/// The local-light loop.
+pub const V_LIGHTS: u32 = 1 << 3;
+/// Optical depth between each light and each node.
+pub const V_LIGHT_DIMMING: u32 = 1 << 4;
+/// Light shadow-map lookups.
+pub const V_LIGHT_SHADOWS: u32 = 1 << 5;
+/// Uniform sky (ambient) term.
+pub const V_AMBIENT: u32 = 1 << 6;
+/// Medium bounds (vacuum outside).
+pub const V_BOUNDED: u32 = 1 << 7;
+/// Exponential height falloff of the density.
+pub const V_FALLOFF: u32 = 1 << 8;
+/// The apply pass composites the fog; without it, it copies the surface through.
+pub const V_APPLY_FOG: u32 = 1 << 16;
+/// Every path: what the shaders do without specialization.
+pub const V_ALL: u32 = u32::MAX;
+
+/// Names of the variant bits, for logs and timings.json.
+pub const VARIANT_NAMES: &[(u32, &str)] = &[
+    (V_SUN, "sun"),
+    (V_SUN_SHADOWS, "sun_shadows"),
+    (V_SUN_DIMMED, "sun_dimmed"),
+    (V_LIGHTS, "lights"),
+    (V_LIGHT_DIMMING, "light_dimming"),
+    (V_LIGHT_SHADOWS, "light_shadows"),
+    (V_AMBIENT, "ambient"),
+    (V_BOUNDED, "bounded"),
+    (V_FALLOFF, "height_falloff"),
+    (V_APPLY_FOG, "apply_fog"),
+];
+
+/// Something the plan leaves out, and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Omission {
+    /// A pass name or a variant name.
+    pub what: &'static str,
+    /// Why the scene does not need it.
+    pub why: String,
+}
+
+/// What the host has this frame that a plan depends on.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PlanInputs {
+    /// The host handed sun cascades (a non-empty `ShadowCascades` and an atlas).
+    pub sun_cascades: bool,
+    /// Indices of the scene lights that have shadow faces this frame, as a predicate.
+    pub light_shadow_faces: bool,
+}
+
+/// Which passes run and which variant each uses.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FramePlan {
+    /// Passes in recording order.
+    pub passes: Vec<&'static str>,
+    /// The specialization key of density + lighting and apply (`V_*` bits).
+    pub variant: u32,
+    /// What was left out, with the reason.
+    pub omitted: Vec<Omission>,
+}
+
+impl FramePlan {
+    /// Every pass and path (the shaders unspecialised): the reference for tests, and what
+    /// `FogPlugin::force_full_plan` records.
+    pub fn full(settings: &FogSettings) -> FramePlan {
+        let mut passes = vec!["fog_constants"];
+        if settings.sun_shadow_filter == SunShadowFilter::Esm {
+            passes.extend(["shadow_downsample", "shadow_blur_x", "shadow_blur_y"]);
+        }
+        passes.extend(["density_lighting", "scatter", "apply"]);
+        FramePlan { passes, variant: V_ALL, omitted: Vec::new() }
+    }
+
+    /// The plan for `scene` this frame.
+    pub fn for_scene(scene: &FogScene, settings: &FogSettings, inputs: &PlanInputs) -> FramePlan {
+        let mut v = 0u32;
+        let mut omitted = Vec::new();
+        let mut omit = |what: &'static str, why: &str| omitted.push(Omission { what, why: why.to_string() });
+        let m = &scene.medium;
+        let fog = m.extinction().max_element() > 0.0;
+        if !fog {
+            omit("density_lighting", "no medium: sigma_t is 0 everywhere");
+            omit("scatter", "no medium");
+            omit("apply_fog", "no medium: apply copies the surface through");
+            return FramePlan { passes: vec!["fog_constants", "apply"], variant: 0, omitted };
+        }
+        v |= V_APPLY_FOG;
+        let scatters = m.scattering.max_element() > 0.0;
+        match &scene.sun {
+            None => omit("sun", "no sun"),
+            Some(s) if s.illuminance.max_element() <= 0.0 => omit("sun", "sun illuminance is 0"),
+            Some(_) if !scatters => omit("sun", "the medium only absorbs"),
+            Some(s) => {
+                v |= V_SUN;
+                if s.shadows && inputs.sun_cascades {
+                    v |= V_SUN_SHADOWS;
+                } else if s.shadows {
+                    omit("sun_shadows", "no cascades: nothing casts a shadow");
+                } else {
+                    omit("sun_shadows", "the sun casts no shadows");
+                }
+                if s.dimmed_by_medium {
+                    v |= V_SUN_DIMMED;
+                } else {
+                    omit("sun_dimmed", "the sun is not dimmed by the medium");
+                }
+            }
+        }
+        let lights: Vec<_> = scene.lights.iter().filter(|l| touches_volume(scene, settings, l)).collect();
+        if lights.is_empty() || !scatters {
+            omit("lights", "no atmosphere light reaches the volume");
+        } else {
+            v |= V_LIGHTS;
+            if lights.iter().any(|l| l.dimmed_by_medium) {
+                v |= V_LIGHT_DIMMING;
+            } else {
+                omit("light_dimming", "no light is dimmed by the medium");
+            }
+            if lights.iter().any(|l| l.shadows) && inputs.light_shadow_faces {
+                v |= V_LIGHT_SHADOWS;
+            } else {
+                omit("light_shadows", "no light has a shadow map");
+            }
+        }
+        if scene.ambient.max_element() > 0.0 && scatters {
+            v |= V_AMBIENT;
+        } else {
+            omit("ambient", "ambient radiance is 0");
+        }
+        if m.bounds.is_some() {
+            v |= V_BOUNDED;
+        } else {
+            omit("bounded", "the medium is unbounded");
+        }
+        if m.height_falloff != 0.0 {
+            v |= V_FALLOFF;
+        } else {
+            omit("height_falloff", "no height falloff");
+        }
+        let mut passes = vec!["fog_constants"];
+        let esm = v & V_SUN_SHADOWS != 0 && settings.sun_shadow_filter == SunShadowFilter::Esm;
+        if esm {
+            passes.extend(["shadow_downsample", "shadow_blur_x", "shadow_blur_y"]);
+        } else {
+            omit(
+                "shadow_downsample",
+                if v & V_SUN_SHADOWS == 0 { "no sun shadows" } else { "PCF reads the raw cascades" },
+            );
+        }
+        passes.extend(["density_lighting", "scatter", "apply"]);
+        FramePlan { passes, variant: v, omitted }
+    }
+
+    /// The names of the variant bits that are on.
+    pub fn variant_names(&self) -> Vec<&'static str> {
+        VARIANT_NAMES.iter().filter(|(bit, _)| self.variant & bit != 0).map(|(_, n)| *n).collect()
+    }
+}
+
+/// Whether a light lights the fog and its range sphere reaches the view frustum out to
+/// the fog range (lights without a range always do).
+pub fn touches_volume(scene: &FogScene, settings: &FogSettings, l: &crate::LocalLight) -> bool {
+    if !(l.atmosphere && l.volumetric_scale > 0.0 && l.intensity.max_element() > 0.0) {
+        return false;
+    }
+    let Some(range) = l.range else { return true };
+    let c = &scene.camera;
+    let (right, up, fwd) = c.basis();
+    let (tx, ty) = c.tan_half_fov();
+    let p = l.position - c.position;
+    // Signed distances (positive inside) to the four side planes and the far plane.
+    let z = p.dot(fwd);
+    let side = |axis: glam::Vec3, other: glam::Vec3, t: f32, o: f32, sign: f32| {
+        let edge = fwd + axis * (o + sign * t);
+        let mut n = other.cross(edge).normalize_or_zero();
+        if n.dot(fwd + axis * o) < 0.0 {
+            n = -n;
+        }
+        p.dot(n)
+    };
+    let (ox, oy) = (c.offset[0], c.offset[1]);
+    let distances = [
+        side(right, up, tx, ox, 1.0),
+        side(right, up, tx, ox, -1.0),
+        side(up, right, ty, oy, 1.0),
+        side(up, right, ty, oy, -1.0),
+        settings.far - z,
+        z,
+    ];
+    distances.iter().all(|&d| d > -range)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Aabb, LocalLight, Medium, Sun};
+    use glam::Vec3;
+
+    fn fog() -> FogScene {
+        FogScene {
+            medium: Medium { scattering: Vec3::splat(0.02), ..Default::default() },
+            ..Default::default()
+        }
+    }
+
+    fn plan(s: &FogScene, cascades: bool) -> FramePlan {
+        FramePlan::for_scene(s, &s.settings, &PlanInputs { sun_cascades: cascades, light_shadow_faces: true })
+    }
+
+    #[test]
+    fn an_empty_scene_runs_no_fog_pass_and_apply_copies() {
+        let p = plan(&FogScene::default(), false);
+        assert_eq!(p.passes, ["fog_constants", "apply"]);
+        assert_eq!(p.variant, 0);
+        assert!(p.omitted.iter().any(|o| o.what == "density_lighting"));
+    }
+
+    #[test]
+    fn a_sun_without_shadows_runs_no_shadow_pass_and_no_light_loop() {
+        let mut s = fog();
+        s.sun = Some(Sun { shadows: false, dimmed_by_medium: false, ..Default::default() });
+        s.settings.sun_shadow_filter = SunShadowFilter::Esm;
+        let p = plan(&s, true);
+        assert_eq!(p.passes, ["fog_constants", "density_lighting", "scatter", "apply"]);
+        assert_eq!(p.variant_names(), ["sun", "apply_fog"]);
+        for what in ["sun_shadows", "lights", "ambient", "shadow_downsample", "bounded", "height_falloff"] {
+            assert!(p.omitted.iter().any(|o| o.what == what), "{what} not omitted: {:?}", p.omitted);
+        }
+    }
+
+    #[test]
+    fn a_shadowed_sun_with_esm_runs_the_esm_passes_and_pcf_does_not() {
+        let mut s = fog();
+        s.sun = Some(Sun::default());
+        s.settings.sun_shadow_filter = SunShadowFilter::Esm;
+        let p = plan(&s, true);
+        assert_eq!(p.passes[1..4], ["shadow_downsample", "shadow_blur_x", "shadow_blur_y"]);
+        assert_eq!(p.variant_names(), ["sun", "sun_shadows", "sun_dimmed", "apply_fog"]);
+        s.settings.sun_shadow_filter = SunShadowFilter::Pcf;
+        assert_eq!(plan(&s, true).passes, ["fog_constants", "density_lighting", "scatter", "apply"]);
+        // No cascades (nothing casts shadows): no shadow path at all.
+        assert_eq!(plan(&s, false).variant & V_SUN_SHADOWS, 0);
+    }
+
+    #[test]
+    fn lights_only_and_everything() {
+        let mut s = fog();
+        s.camera.look_at = Vec3::new(0.0, 0.0, -1.0);
+        s.lights.push(LocalLight {
+            position: Vec3::new(0.0, 0.0, -5.0),
+            range: Some(3.0),
+            ..Default::default()
+        });
+        let p = plan(&s, false);
+        assert_eq!(p.variant_names(), ["lights", "light_dimming", "apply_fog"]);
+        // A light behind the camera, out of its range of the frustum, is culled.
+        s.lights[0].position = Vec3::new(0.0, 0.0, 10.0);
+        assert_eq!(plan(&s, false).variant & V_LIGHTS, 0);
+        s.lights[0].position = Vec3::new(0.0, 0.0, -5.0);
+        s.lights[0].shadows = true;
+        s.sun = Some(Sun::default());
+        s.ambient = Vec3::splat(0.1);
+        s.medium.bounds = Some(Aabb { min: Vec3::splat(-10.0), max: Vec3::splat(10.0) });
+        s.medium.height_falloff = 0.1;
+        let p = plan(&s, true);
+        assert_eq!(p.variant, VARIANT_NAMES.iter().fold(0, |a, (b, _)| a | b));
+        assert!(p.omitted.iter().all(|o| o.what == "shadow_downsample"), "{:?}", p.omitted);
+    }
+}
