@@ -15,6 +15,8 @@
 [[vk::binding(1, 0)]] StructuredBuffer<LocalLight> lights;
 [[vk::binding(4, 0)]] RWTexture3D<float4> out_source;     // rgb J (W/(m^3 sr)), a unused
 [[vk::binding(5, 0)]] RWTexture3D<float4> out_extinction; // rgb sigma_t (1/m)
+[[vk::binding(9, 0)]] StructuredBuffer<uint> bin_counts;  // per cluster (fog_light_bins)
+[[vk::binding(10, 0)]] StructuredBuffer<uint> bin_lights;
 
 // Gauss-Legendre on [0, 1]: 4 nodes for the sun, 3 per light.
 static const float SUN_X[4] = { 0.0694318442, 0.3300094782, 0.6699905218, 0.9305681558 };
@@ -136,8 +138,20 @@ void main(uint3 id : SV_DispatchThreadID)
     // cell's mean source is then at most sigma_s I pi / (s dz sec)).
     float ta = a * sec, tb = b * sec;
     uint light_count = HAS(V_LIGHTS) ? fog.volume.w : 0u;
-    for (uint i = 0; i < light_count; ++i)
+    uint bin = 0;
+    bool binned = false;
+    if (HAS(V_LIGHT_BINS) && light_count > 0u)
     {
+        uint3 clusters = light_clusters();
+        uint3 c = id / BIN_SIZE;
+        bin = c.x + clusters.x * (c.y + clusters.y * c.z);
+        uint n = bin_counts[bin];
+        binned = n <= BIN_CAPACITY;  // an overflowing cluster loops over every light
+        if (binned) light_count = n;
+    }
+    for (uint li = 0; li < light_count; ++li)
+    {
+        uint i = binned ? bin_lights[bin * BIN_CAPACITY + li] : li;
         LocalLight light = lights[i];
         float3 lp = light.pos_range.xyz;
         float tc = dot(lp - fog.cam_pos.xyz, view);

@@ -55,8 +55,13 @@ struct LocalLight
 #define V_AMBIENT       64u
 #define V_BOUNDED       128u
 #define V_FALLOFF       256u
+#define V_LIGHT_BINS    512u
 #define V_APPLY_FOG     65536u
 #define HAS(bit) ((VARIANT & (bit)) != 0u)
+
+// Light clusters (fog_light_bins.cs.hlsl): BIN_SIZE^3 froxels each, BIN_CAPACITY lights.
+#define BIN_SIZE 8u
+#define BIN_CAPACITY 128u
 
 // Binding 0 of set 0 in every pass that includes this file.
 [[vk::binding(0, 0)]] ConstantBuffer<FogConstants> fog;
@@ -123,6 +128,12 @@ float slice_of_depth(float z)
     float w = z / fog.cam_fwd.w;
     if (fog.slicing.z != 0.0) w = log1p_safe(w * fog.slicing.y) * fog.slicing.z;
     return w * float(fog.volume.z);
+}
+
+// Clusters across, down and in depth.
+uint3 light_clusters()
+{
+    return (fog.volume.xyz + BIN_SIZE - 1u) / BIN_SIZE;
 }
 
 // View depth (m) of a host depth value d: z = b / (d - a); 1e30 where nothing was drawn.

@@ -23,6 +23,12 @@ pub const V_AMBIENT: u32 = 1 << 6;
 pub const V_BOUNDED: u32 = 1 << 7;
 /// Exponential height falloff of the density.
 pub const V_FALLOFF: u32 = 1 << 8;
+/// Local lights through per-cluster lists (the `light_bins` pass) instead of one loop
+/// over all of them.
+pub const V_LIGHT_BINS: u32 = 1 << 9;
+/// From this many lights reaching the volume the plan bins them (measured crossover,
+/// docs/frame-plan.md).
+pub const LIGHT_BIN_CROSSOVER: usize = 2;
 /// The apply pass composites the fog; without it, it copies the surface through.
 pub const V_APPLY_FOG: u32 = 1 << 16;
 /// Every path: what the shaders do without specialization.
@@ -39,6 +45,7 @@ pub const VARIANT_NAMES: &[(u32, &str)] = &[
     (V_AMBIENT, "ambient"),
     (V_BOUNDED, "bounded"),
     (V_FALLOFF, "height_falloff"),
+    (V_LIGHT_BINS, "light_bins"),
     (V_APPLY_FOG, "apply_fog"),
 ];
 
@@ -79,7 +86,7 @@ impl FramePlan {
         if settings.sun_shadow_filter == SunShadowFilter::Esm {
             passes.extend(["shadow_downsample", "shadow_blur_x", "shadow_blur_y"]);
         }
-        passes.extend(["density_lighting", "scatter", "apply"]);
+        passes.extend(["light_bins", "density_lighting", "scatter", "apply"]);
         FramePlan { passes, variant: V_ALL, omitted: Vec::new() }
     }
 
@@ -128,6 +135,11 @@ impl FramePlan {
             } else {
                 omit("light_dimming", "no light is dimmed by the medium");
             }
+            if lights.len() >= LIGHT_BIN_CROSSOVER {
+                v |= V_LIGHT_BINS;
+            } else {
+                omit("light_bins", "fewer lights than the binning crossover: one plain loop");
+            }
             if lights.iter().any(|l| l.shadows) && inputs.light_shadow_faces {
                 v |= V_LIGHT_SHADOWS;
             } else {
@@ -158,6 +170,9 @@ impl FramePlan {
                 "shadow_downsample",
                 if v & V_SUN_SHADOWS == 0 { "no sun shadows" } else { "PCF reads the raw cascades" },
             );
+        }
+        if v & V_LIGHT_BINS != 0 {
+            passes.push("light_bins");
         }
         passes.extend(["density_lighting", "scatter", "apply"]);
         FramePlan { passes, variant: v, omitted }
@@ -275,7 +290,21 @@ mod tests {
         s.medium.bounds = Some(Aabb { min: Vec3::splat(-10.0), max: Vec3::splat(10.0) });
         s.medium.height_falloff = 0.1;
         let p = plan(&s, true);
-        assert_eq!(p.variant, VARIANT_NAMES.iter().fold(0, |a, (b, _)| a | b));
-        assert!(p.omitted.iter().all(|o| o.what == "shadow_downsample"), "{:?}", p.omitted);
+        assert_eq!(p.variant, VARIANT_NAMES.iter().fold(0, |a, (b, _)| a | b) & !V_LIGHT_BINS);
+        // Many lights: binned, with its own pass.
+        for k in 0..LIGHT_BIN_CROSSOVER {
+            s.lights.push(LocalLight {
+                position: Vec3::new(k as f32, 0.0, -6.0),
+                range: Some(2.0),
+                ..Default::default()
+            });
+        }
+        let p = plan(&s, true);
+        assert!(p.variant & V_LIGHT_BINS != 0 && p.passes.contains(&"light_bins"));
+        assert!(
+            p.omitted.iter().all(|o| o.what == "shadow_downsample" || o.what == "light_bins"),
+            "{:?}",
+            p.omitted
+        );
     }
 }

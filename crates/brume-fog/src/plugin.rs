@@ -62,7 +62,18 @@ const INJECT: &[Binding] = &[
     Binding::new(6, K::StorageBuffer),
     Binding::new(7, K::SampledImage),
     Binding::new(8, K::SampledImage),
+    Binding::new(9, K::StorageBuffer),
+    Binding::new(10, K::StorageBuffer),
 ];
+const BINS: &[Binding] = &[
+    Binding::new(0, K::UniformBuffer),
+    Binding::new(1, K::StorageBuffer),
+    Binding::new(2, K::StorageBuffer),
+    Binding::new(3, K::StorageBuffer),
+];
+/// Froxels per cluster side and lights per cluster (fog_common.hlsli BIN_SIZE, BIN_CAPACITY).
+const BIN_SIZE: u32 = 8;
+const BIN_CAPACITY: u64 = 128;
 const SCATTER: &[Binding] = &[
     Binding::new(0, K::UniformBuffer),
     Binding::new(1, K::SampledImage),
@@ -118,6 +129,7 @@ fn variant_pipeline(
 }
 
 struct Pipelines {
+    bins: ComputePipeline,
     downsample: ComputePipeline,
     blur: ComputePipeline,
     scatter: ComputePipeline,
@@ -177,6 +189,8 @@ pub struct FogPlugin {
     volumes: Volumes,
     esm: Option<Esm>,
     scatter_set: DescriptorSet,
+    /// Per-cluster light lists: (counts, indices) and the binning pass's set.
+    bins: (Buffer, Buffer, DescriptorSet),
     /// (S, T) when asked for.
     debug: Option<(Image, Image)>,
     /// 1×1 stand-in bound where an optional image is absent.
@@ -243,6 +257,7 @@ impl FogPlugin {
         }
         let device = desc.device;
         let pipelines = Pipelines {
+            bins: pipeline(device, "fog_light_bins.cs", BINS, 0, false)?,
             downsample: pipeline(device, "fog_shadow_downsample.cs", DOWNSAMPLE, 0, false)?,
             blur: pipeline(device, "fog_shadow_blur.cs", BLUR, 16, false)?,
             scatter: pipeline(device, "fog_scatter.cs", SCATTER, 0, false)?,
@@ -297,6 +312,15 @@ impl FogPlugin {
             }
             None => None,
         };
+        let clusters: u64 = r.iter().map(|&n| n.div_ceil(BIN_SIZE) as u64).product();
+        let bin_counts = storage("fog light bin counts", (clusters * 4) as usize)?;
+        let bin_lights = storage("fog light bins", (clusters * BIN_CAPACITY * 4) as usize)?;
+        let bins_set = pipelines.bins.descriptor_set(&[
+            (0, Resource::Buffer(&constants)),
+            (1, Resource::Buffer(&lights)),
+            (2, Resource::Buffer(&bin_counts)),
+            (3, Resource::Buffer(&bin_lights)),
+        ])?;
         let scatter_set = pipelines.scatter.descriptor_set(&[
             (0, Resource::Buffer(&constants)),
             (1, Resource::Image(&volumes.source, GENERAL)),
@@ -320,6 +344,7 @@ impl FogPlugin {
             volumes,
             esm,
             scatter_set,
+            bins: (bin_counts, bin_lights, bins_set),
             debug,
             stand_in,
             uninitialised: true,
@@ -529,6 +554,14 @@ impl FogPlugin {
         let (Some(inject), Some(apply)) = (inject, apply) else {
             return Err(FogError::invalid("variant", "pipelines not built"));
         };
+        if runs("light_bins") {
+            let clusters: u32 = self.settings.resolution.iter().map(|&n| n.div_ceil(BIN_SIZE)).product();
+            exec.pass("light_bins").compute(&self.pipelines.bins, &self.bins.2).dispatch([
+                groups(clusters, 64),
+                1,
+                1,
+            ])?;
+        }
         if runs("density_lighting") {
             exec.pass("density_lighting").compute(inject, &sets.inject).dispatch([
                 groups(x, 8),
@@ -600,6 +633,8 @@ impl FogPlugin {
             (6, Resource::Buffer(&self.light_faces)),
             (7, light_atlas),
             (8, sun_raw),
+            (9, Resource::Buffer(&self.bins.0)),
+            (10, Resource::Buffer(&self.bins.1)),
         ])?;
         let (s, t) = match &self.debug {
             Some((s, t)) => (Resource::Image(s, GENERAL), Resource::Image(t, GENERAL)),
