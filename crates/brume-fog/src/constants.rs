@@ -132,11 +132,12 @@ impl GpuLight {
     /// The atmosphere-flagged lights of `scene` that reach the view volume (range sphere
     /// against the frustum out to the fog range), packed, with their shadow faces.
     pub fn gather(scene: &FogScene, shadows: &LightShadows) -> Vec<GpuLight> {
+        let volume = crate::ViewVolume::new(scene, &scene.settings);
         scene
             .lights
             .iter()
             .enumerate()
-            .filter(|(_, l)| crate::touches_volume(scene, &scene.settings, l))
+            .filter(|(_, l)| volume.touches(l))
             .map(|(i, l)| {
                 let (spot, dir, cos_outer, cos_inner) = match &l.kind {
                     LightKind::Point => (0.0, glam::Vec3::Z, -1.0, -1.0),

@@ -125,7 +125,8 @@ impl FramePlan {
                 }
             }
         }
-        let lights: Vec<_> = scene.lights.iter().filter(|l| touches_volume(scene, settings, l)).collect();
+        let volume = ViewVolume::new(scene, settings);
+        let lights: Vec<_> = scene.lights.iter().filter(|l| volume.touches(l)).collect();
         if lights.is_empty() || !scatters {
             omit("lights", "no atmosphere light reaches the volume");
         } else {
@@ -184,37 +185,61 @@ impl FramePlan {
     }
 }
 
-/// Whether a light lights the fog and its range sphere reaches the view frustum out to
-/// the fog range (lights without a range always do).
-pub fn touches_volume(scene: &FogScene, settings: &FogSettings, l: &crate::LocalLight) -> bool {
-    if !(l.atmosphere && l.volumetric_scale > 0.0 && l.intensity.max_element() > 0.0) {
-        return false;
-    }
-    let Some(range) = l.range else { return true };
-    let c = &scene.camera;
-    let (right, up, fwd) = c.basis();
-    let (tx, ty) = c.tan_half_fov();
-    let p = l.position - c.position;
-    // Signed distances (positive inside) to the four side planes and the far plane.
-    let z = p.dot(fwd);
-    let side = |axis: glam::Vec3, other: glam::Vec3, t: f32, o: f32, sign: f32| {
-        let edge = fwd + axis * (o + sign * t);
-        let mut n = other.cross(edge).normalize_or_zero();
-        if n.dot(fwd + axis * o) < 0.0 {
-            n = -n;
+/// The view frustum out to the fog range, as planes (inward normals through the eye, and
+/// the fog range), for culling lights by their range sphere.
+#[derive(Clone, Debug)]
+pub struct ViewVolume {
+    eye: glam::Vec3,
+    fwd: glam::Vec3,
+    sides: [glam::Vec3; 4],
+    far: f32,
+}
+
+impl ViewVolume {
+    /// The volume `scene`'s camera sees out to `settings.far`.
+    pub fn new(scene: &FogScene, settings: &FogSettings) -> ViewVolume {
+        let c = &scene.camera;
+        let (right, up, fwd) = c.basis();
+        let (tx, ty) = c.tan_half_fov();
+        let (ox, oy) = (c.offset[0], c.offset[1]);
+        let side = |axis: glam::Vec3, other: glam::Vec3, t: f32, o: f32, sign: f32| {
+            let edge = fwd + axis * (o + sign * t);
+            let n = other.cross(edge).normalize_or_zero();
+            if n.dot(fwd + axis * o) < 0.0 {
+                -n
+            } else {
+                n
+            }
+        };
+        ViewVolume {
+            eye: c.position,
+            fwd,
+            sides: [
+                side(right, up, tx, ox, 1.0),
+                side(right, up, tx, ox, -1.0),
+                side(up, right, ty, oy, 1.0),
+                side(up, right, ty, oy, -1.0),
+            ],
+            far: settings.far,
         }
-        p.dot(n)
-    };
-    let (ox, oy) = (c.offset[0], c.offset[1]);
-    let distances = [
-        side(right, up, tx, ox, 1.0),
-        side(right, up, tx, ox, -1.0),
-        side(up, right, ty, oy, 1.0),
-        side(up, right, ty, oy, -1.0),
-        settings.far - z,
-        z,
-    ];
-    distances.iter().all(|&d| d > -range)
+    }
+
+    /// Whether a light lights the fog and its range sphere reaches this volume (lights
+    /// without a range always do).
+    pub fn touches(&self, l: &crate::LocalLight) -> bool {
+        if !(l.atmosphere && l.volumetric_scale > 0.0 && l.intensity.max_element() > 0.0) {
+            return false;
+        }
+        let Some(range) = l.range else { return true };
+        let p = l.position - self.eye;
+        let z = p.dot(self.fwd);
+        z > -range && z < self.far + range && self.sides.iter().all(|n| p.dot(*n) > -range)
+    }
+}
+
+/// Whether a light reaches `scene`'s view volume; see [`ViewVolume::touches`].
+pub fn touches_volume(scene: &FogScene, settings: &FogSettings, l: &crate::LocalLight) -> bool {
+    ViewVolume::new(scene, settings).touches(l)
 }
 
 #[cfg(test)]

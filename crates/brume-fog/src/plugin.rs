@@ -205,6 +205,8 @@ pub struct FogPlugin {
     last_plan: Option<FramePlan>,
     /// Record every pass and path whatever the scene needs (tests, comparisons).
     full_plan: bool,
+    /// Whether the device can store to a format, asked once per format.
+    storable: std::sync::Mutex<HashMap<vk::Format, bool>>,
 }
 
 fn storage_image(device: &Arc<Device>, name: &str, extent: [u32; 3], format: vk::Format) -> Result<Image> {
@@ -353,6 +355,7 @@ impl FogPlugin {
             retired: Vec::new(),
             last_plan: None,
             full_plan: false,
+            storable: std::sync::Mutex::new(HashMap::new()),
         })
     }
 
@@ -383,10 +386,19 @@ impl FogPlugin {
     }
 
     fn storable(&self, format: vk::Format) -> bool {
+        if let Ok(cache) = self.storable.lock() {
+            if let Some(&known) = cache.get(&format) {
+                return known;
+            }
+        }
         let instance = self.device.instance().raw();
         // SAFETY: valid physical device.
         let props = unsafe { instance.get_physical_device_format_properties(self.device.physical(), format) };
-        props.optimal_tiling_features.contains(vk::FormatFeatureFlags::STORAGE_IMAGE)
+        let ok = props.optimal_tiling_features.contains(vk::FormatFeatureFlags::STORAGE_IMAGE);
+        if let Ok(mut cache) = self.storable.lock() {
+            cache.insert(format, ok);
+        }
+        ok
     }
 
     /// Records the fog for `scene` into the executor's command buffer. Checks `inputs`

@@ -151,6 +151,10 @@ fn run() -> Result<bool, CliError> {
                 println!("{:<20} {:<9} {:>10.3} {:>10.3} {:>10.3}", "host total", "", t.median, t.min, t.max);
             }
             println!("plan: {} | variants: {}", r.plan.passes.join(" "), r.plan.variants.join(" "));
+            println!(
+                "record CPU time {:.1} us (median), pipelines created after warm-up: {}",
+                r.record_cpu_us, r.pipelines_created_after_warm_up
+            );
             for (what, why) in &r.plan.omitted {
                 println!("  left out {what}: {why}");
             }

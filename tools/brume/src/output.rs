@@ -19,6 +19,7 @@ pub fn timings_json(r: &RenderResult, resolution: [u32; 3], size: [u32; 2]) -> s
         "validation_errors": r.validation_errors,
         "plan": r.plan,
         "pipelines_created_after_warm_up": r.pipelines_created_after_warm_up,
+        "record_cpu_us": r.record_cpu_us,
     })
 }
 

@@ -88,6 +88,9 @@ pub struct RenderResult {
     pub plan: PlanReport,
     /// Pipelines created during the timed frames (after the first): 0 once warm.
     pub pipelines_created_after_warm_up: u64,
+    /// CPU time of `FogPlugin::record` (plan, checks, descriptor sets, recording), µs,
+    /// median over the timed frames.
+    pub record_cpu_us: f64,
 }
 
 /// A frame plan as timings.json shows it.
@@ -176,6 +179,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
     })?;
     fog.force_full_plan(opts.full_plan);
     let mut warm_pipelines = 0;
+    let mut record_us: Vec<f64> = Vec::new();
     let mut profiler = GpuProfiler::new(device, 32, IN_FLIGHT)?;
     let mut ring = FramesInFlight::new(device, device.graphics_queue().family, IN_FLIGHT)?;
     let mut stats = PassStats::default();
@@ -206,7 +210,12 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         {
             let mut exec = Executor::new(device, cmd, Some(&mut profiler), "graphics");
             let shadows = host.record(&mut exec, &scene.fog)?;
-            fog.record(&mut exec, &scene.fog, &host.frame_inputs(&shadows))?;
+            let inputs = host.frame_inputs(&shadows);
+            let t0 = std::time::Instant::now();
+            fog.record(&mut exec, &scene.fog, &inputs)?;
+            if f > 0 || frames == 1 {
+                record_us.push(t0.elapsed().as_secs_f64() * 1e6);
+            }
         }
         profiler.end_frame()?;
         ring.submit(device.graphics_queue())?;
@@ -245,6 +254,10 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
             device.pipelines_created() - warm_pipelines
         } else {
             0
+        },
+        record_cpu_us: {
+            record_us.sort_by(f64::total_cmp);
+            record_us.get(record_us.len() / 2).copied().unwrap_or(0.0)
         },
     })
 }
