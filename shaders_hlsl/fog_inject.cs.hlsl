@@ -17,6 +17,7 @@
 [[vk::binding(5, 0)]] RWTexture3D<float4> out_extinction; // rgb sigma_t (1/m)
 [[vk::binding(9, 0)]] StructuredBuffer<uint> bin_counts;  // per cluster (fog_light_bins)
 [[vk::binding(10, 0)]] StructuredBuffer<uint> bin_lights;
+[[vk::binding(11, 0)]] Texture2D<float> tile_depth;   // farthest visible depth (fog_depth_tiles)
 
 // Gauss-Legendre on [0, 1]: 4 nodes for the sun, 3 per light.
 static const float SUN_X[4] = { 0.0694318442, 0.3300094782, 0.6699905218, 0.9305681558 };
@@ -57,6 +58,13 @@ void main(uint3 id : SV_DispatchThreadID)
     float sec = length(dir);
     float3 view = dir / sec;
     float z0 = slice_boundary_depth(float(id.z));
+    // Early out: nothing the camera sees lies beyond this column's farthest opaque depth.
+    if (HAS(V_EARLY_OUT) && z0 > tile_depth.Load(int3(id.xy, 0)))
+    {
+        out_source[id] = 0.0;
+        out_extinction[id] = 0.0;
+        return;
+    }
     float z1 = slice_boundary_depth(float(id.z) + 1.0);
     float dz = max(z1 - z0, 1e-30);
     // The part of the segment inside the medium.

@@ -56,6 +56,7 @@ struct LocalLight
 #define V_BOUNDED       128u
 #define V_FALLOFF       256u
 #define V_LIGHT_BINS    512u
+#define V_EARLY_OUT     1024u
 #define V_APPLY_FOG     65536u
 #define HAS(bit) ((VARIANT & (bit)) != 0u)
 

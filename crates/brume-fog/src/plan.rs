@@ -26,6 +26,9 @@ pub const V_FALLOFF: u32 = 1 << 8;
 /// Local lights through per-cluster lists (the `light_bins` pass) instead of one loop
 /// over all of them.
 pub const V_LIGHT_BINS: u32 = 1 << 9;
+/// Cells beyond the farthest opaque depth of their column's neighbourhood are skipped
+/// (the `depth_tiles` pass reduces the host's depth).
+pub const V_EARLY_OUT: u32 = 1 << 10;
 /// From this many lights reaching the volume the plan bins them (measured crossover,
 /// docs/frame-plan.md).
 pub const LIGHT_BIN_CROSSOVER: usize = 2;
@@ -46,6 +49,7 @@ pub const VARIANT_NAMES: &[(u32, &str)] = &[
     (V_BOUNDED, "bounded"),
     (V_FALLOFF, "height_falloff"),
     (V_LIGHT_BINS, "light_bins"),
+    (V_EARLY_OUT, "early_out"),
     (V_APPLY_FOG, "apply_fog"),
 ];
 
@@ -76,18 +80,20 @@ pub struct FramePlan {
     pub variant: u32,
     /// What was left out, with the reason.
     pub omitted: Vec<Omission>,
+    /// This is [`FramePlan::full`]: every path, nothing left out.
+    pub full: bool,
 }
 
 impl FramePlan {
-    /// Every pass and path (the shaders unspecialised): the reference for tests, and what
-    /// `FogPlugin::force_full_plan` records.
+    /// Every pass and path, and no early out: every cell computed. The reference for
+    /// tests, and what `FogPlugin::force_full_plan` records.
     pub fn full(settings: &FogSettings) -> FramePlan {
         let mut passes = vec!["fog_constants"];
         if settings.sun_shadow_filter == SunShadowFilter::Esm {
             passes.extend(["shadow_downsample", "shadow_blur_x", "shadow_blur_y"]);
         }
         passes.extend(["light_bins", "density_lighting", "scatter", "apply"]);
-        FramePlan { passes, variant: V_ALL, omitted: Vec::new() }
+        FramePlan { passes, variant: V_ALL & !V_EARLY_OUT, omitted: Vec::new(), full: true }
     }
 
     /// The plan for `scene` this frame.
@@ -101,7 +107,7 @@ impl FramePlan {
             omit("density_lighting", "no medium: sigma_t is 0 everywhere");
             omit("scatter", "no medium");
             omit("apply_fog", "no medium: apply copies the surface through");
-            return FramePlan { passes: vec!["fog_constants", "apply"], variant: 0, omitted };
+            return FramePlan { passes: vec!["fog_constants", "apply"], variant: 0, omitted, full: false };
         }
         v |= V_APPLY_FOG;
         let scatters = m.scattering.max_element() > 0.0;
@@ -162,6 +168,14 @@ impl FramePlan {
         } else {
             omit("height_falloff", "no height falloff");
         }
+        // Early out (the host always hands its depth): on lavapipe a cell costs about as
+        // much as the tile-depth load and the two stores that skipping it still needs, so
+        // it pays only where cells are expensive: lights or shadow lookups.
+        if v & (V_LIGHTS | V_SUN_SHADOWS | V_LIGHT_SHADOWS) != 0 {
+            v |= V_EARLY_OUT;
+        } else {
+            omit("early_out", "cells are cheap here: skipping one costs as much as computing it");
+        }
         let mut passes = vec!["fog_constants"];
         let esm = v & V_SUN_SHADOWS != 0 && settings.sun_shadow_filter == SunShadowFilter::Esm;
         if esm {
@@ -172,11 +186,14 @@ impl FramePlan {
                 if v & V_SUN_SHADOWS == 0 { "no sun shadows" } else { "PCF reads the raw cascades" },
             );
         }
+        if v & V_EARLY_OUT != 0 {
+            passes.push("depth_tiles");
+        }
         if v & V_LIGHT_BINS != 0 {
             passes.push("light_bins");
         }
         passes.extend(["density_lighting", "scatter", "apply"]);
-        FramePlan { passes, variant: v, omitted }
+        FramePlan { passes, variant: v, omitted, full: false }
     }
 
     /// The names of the variant bits that are on.
@@ -287,9 +304,12 @@ mod tests {
         s.settings.sun_shadow_filter = SunShadowFilter::Esm;
         let p = plan(&s, true);
         assert_eq!(p.passes[1..4], ["shadow_downsample", "shadow_blur_x", "shadow_blur_y"]);
-        assert_eq!(p.variant_names(), ["sun", "sun_shadows", "sun_dimmed", "apply_fog"]);
+        assert_eq!(p.variant_names(), ["sun", "sun_shadows", "sun_dimmed", "early_out", "apply_fog"]);
         s.settings.sun_shadow_filter = SunShadowFilter::Pcf;
-        assert_eq!(plan(&s, true).passes, ["fog_constants", "density_lighting", "scatter", "apply"]);
+        assert_eq!(
+            plan(&s, true).passes,
+            ["fog_constants", "depth_tiles", "density_lighting", "scatter", "apply"]
+        );
         // No cascades (nothing casts shadows): no shadow path at all.
         assert_eq!(plan(&s, false).variant & V_SUN_SHADOWS, 0);
     }
@@ -304,7 +324,7 @@ mod tests {
             ..Default::default()
         });
         let p = plan(&s, false);
-        assert_eq!(p.variant_names(), ["lights", "light_dimming", "apply_fog"]);
+        assert_eq!(p.variant_names(), ["lights", "light_dimming", "early_out", "apply_fog"]);
         // A light behind the camera, out of its range of the frustum, is culled.
         s.lights[0].position = Vec3::new(0.0, 0.0, 10.0);
         assert_eq!(plan(&s, false).variant & V_LIGHTS, 0);
@@ -316,6 +336,11 @@ mod tests {
         s.medium.height_falloff = 0.1;
         let p = plan(&s, true);
         assert_eq!(p.variant, VARIANT_NAMES.iter().fold(0, |a, (b, _)| a | b) & !V_LIGHT_BINS);
+        assert_eq!(
+            FramePlan::full(&s.settings).variant & V_EARLY_OUT,
+            0,
+            "the full plan computes every cell"
+        );
         // Many lights: binned, with its own pass.
         for k in 0..LIGHT_BIN_CROSSOVER {
             s.lights.push(LocalLight {

@@ -64,6 +64,13 @@ const INJECT: &[Binding] = &[
     Binding::new(8, K::SampledImage),
     Binding::new(9, K::StorageBuffer),
     Binding::new(10, K::StorageBuffer),
+    Binding::new(11, K::SampledImage),
+];
+const TILES: &[Binding] = &[
+    Binding::new(0, K::UniformBuffer),
+    Binding::new(1, K::SampledImage),
+    Binding::new(2, K::StorageImage),
+    Binding::new(3, K::StorageImage),
 ];
 const BINS: &[Binding] = &[
     Binding::new(0, K::UniformBuffer),
@@ -129,6 +136,7 @@ fn variant_pipeline(
 }
 
 struct Pipelines {
+    tiles: ComputePipeline,
     bins: ComputePipeline,
     downsample: ComputePipeline,
     blur: ComputePipeline,
@@ -191,6 +199,8 @@ pub struct FogPlugin {
     scatter_set: DescriptorSet,
     /// Per-cluster light lists: (counts, indices) and the binning pass's set.
     bins: (Buffer, Buffer, DescriptorSet),
+    /// Early out: each column's farthest opaque depth, then its 3x3 maximum.
+    tile_depth: (Image, Image),
     /// (S, T) when asked for.
     debug: Option<(Image, Image)>,
     /// 1×1 stand-in bound where an optional image is absent.
@@ -259,6 +269,7 @@ impl FogPlugin {
         }
         let device = desc.device;
         let pipelines = Pipelines {
+            tiles: pipeline(device, "fog_depth_tiles.cs", TILES, 16, false)?,
             bins: pipeline(device, "fog_light_bins.cs", BINS, 0, false)?,
             downsample: pipeline(device, "fog_shadow_downsample.cs", DOWNSAMPLE, 0, false)?,
             blur: pipeline(device, "fog_shadow_blur.cs", BLUR, 16, false)?,
@@ -330,6 +341,10 @@ impl FogPlugin {
             (3, Resource::Image(&volumes.q, GENERAL)),
             (4, Resource::Image(&volumes.tau, GENERAL)),
         ])?;
+        let tile_depth = (
+            storage_image(device, "fog column depth", [r[0], r[1], 1], vk::Format::R32_SFLOAT)?,
+            storage_image(device, "fog tile depth", [r[0], r[1], 1], vk::Format::R32_SFLOAT)?,
+        );
         let debug =
             if desc.debug_outputs { Some(Self::debug_images(device, desc.output_size)?) } else { None };
         let stand_in = storage_image(device, "fog stand-in", [1, 1, 1], vk::Format::R32_SFLOAT)?;
@@ -347,6 +362,7 @@ impl FogPlugin {
             esm,
             scatter_set,
             bins: (bin_counts, bin_lights, bins_set),
+            tile_depth,
             debug,
             stand_in,
             uninitialised: true,
@@ -477,6 +493,8 @@ impl FogPlugin {
         let (host_stage, host_access) = inputs.last_uses();
         let first = std::mem::replace(&mut self.uninitialised, false);
         let own_images: Vec<&Image> = [
+            &self.tile_depth.0,
+            &self.tile_depth.1,
             &self.volumes.source,
             &self.volumes.extinction,
             &self.volumes.q,
@@ -566,6 +584,18 @@ impl FogPlugin {
         let (Some(inject), Some(apply)) = (inject, apply) else {
             return Err(FogError::invalid("variant", "pipelines not built"));
         };
+        if runs("depth_tiles") {
+            let g = [groups(x, 8), groups(y, 8), 1];
+            let mode = |m: u32| -> Vec<u8> { [m, 0, 0, 0].iter().flat_map(|v| v.to_le_bytes()).collect() };
+            exec.pass("depth_tiles")
+                .compute(&self.pipelines.tiles, &sets.tiles)
+                .push(&mode(0))
+                .dispatch(g)?;
+            exec.pass("depth_tiles_dilate")
+                .compute(&self.pipelines.tiles, &sets.tiles)
+                .push(&mode(1))
+                .dispatch(g)?;
+        }
         if runs("light_bins") {
             let clusters: u32 = self.settings.resolution.iter().map(|&n| n.div_ceil(BIN_SIZE)).product();
             exec.pass("light_bins").compute(&self.pipelines.bins, &self.bins.2).dispatch([
@@ -596,7 +626,7 @@ impl FogPlugin {
             (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE),
             (next.0 | vk::PipelineStageFlags2::COPY, next.1 | vk::AccessFlags2::TRANSFER_READ),
         );
-        self.ring[slot].extend([sets.inject, sets.apply]);
+        self.ring[slot].extend([sets.inject, sets.apply, sets.tiles]);
         self.ring[slot].extend(sets.downsample);
         self.frame += 1;
         self.last_plan = Some(plan);
@@ -647,6 +677,13 @@ impl FogPlugin {
             (8, sun_raw),
             (9, Resource::Buffer(&self.bins.0)),
             (10, Resource::Buffer(&self.bins.1)),
+            (11, Resource::Image(&self.tile_depth.1, GENERAL)),
+        ])?;
+        let tiles = self.pipelines.tiles.descriptor_set(&[
+            (0, Resource::Buffer(&self.constants)),
+            (1, view(&inputs.depth)),
+            (2, Resource::Image(&self.tile_depth.0, GENERAL)),
+            (3, Resource::Image(&self.tile_depth.1, GENERAL)),
         ])?;
         let (s, t) = match &self.debug {
             Some((s, t)) => (Resource::Image(s, GENERAL), Resource::Image(t, GENERAL)),
@@ -663,7 +700,7 @@ impl FogPlugin {
             (7, s),
             (8, t),
         ])?;
-        Ok(FrameSets { downsample, inject, apply })
+        Ok(FrameSets { downsample, inject, apply, tiles })
     }
 
     /// Rejects cascades and light shadow faces that do not fit what was handed in.
@@ -773,6 +810,7 @@ impl FogPlugin {
 }
 
 struct FrameSets {
+    tiles: DescriptorSet,
     downsample: Option<DescriptorSet>,
     inject: DescriptorSet,
     apply: DescriptorSet,

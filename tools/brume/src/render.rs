@@ -108,7 +108,7 @@ impl PlanReport {
     fn of(plan: &brume_fog::FramePlan) -> PlanReport {
         PlanReport {
             passes: plan.passes.iter().map(|p| p.to_string()).collect(),
-            variants: if plan.variant == brume_fog::variant::V_ALL {
+            variants: if plan.full {
                 vec!["all".into()]
             } else {
                 plan.variant_names().iter().map(|v| v.to_string()).collect()
