@@ -1,4 +1,4 @@
-// Light binning: one thread per cluster of 8x8 froxel columns by 8 slices. Each cluster
+// Light binning: one thread per cluster of 8x8 froxel columns by 4 slices (BIN_SIZE). Each cluster
 // lists the local lights whose range sphere touches its frustum, so the density
 // + lighting pass loops only over those (lights without a range touch every cluster).
 // A cluster with more than BIN_CAPACITY lights stores BIN_CAPACITY + 1: "use them all".

@@ -60,8 +60,9 @@ struct LocalLight
 #define V_APPLY_FOG     65536u
 #define HAS(bit) ((VARIANT & (bit)) != 0u)
 
-// Light clusters (fog_light_bins.cs.hlsl): BIN_SIZE^3 froxels each, BIN_CAPACITY lights.
-#define BIN_SIZE 8u
+// Light clusters (fog_light_bins.cs.hlsl): BIN_SIZE froxels (8 x 8 columns, 4 slices)
+// each, BIN_CAPACITY lights. Shallow in depth: the far slices are long.
+#define BIN_SIZE uint3(8u, 8u, 4u)
 #define BIN_CAPACITY 128u
 
 // Binding 0 of set 0 in every pass that includes this file.

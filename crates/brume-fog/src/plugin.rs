@@ -78,8 +78,9 @@ const BINS: &[Binding] = &[
     Binding::new(2, K::StorageBuffer),
     Binding::new(3, K::StorageBuffer),
 ];
-/// Froxels per cluster side and lights per cluster (fog_common.hlsli BIN_SIZE, BIN_CAPACITY).
-const BIN_SIZE: u32 = 8;
+/// Froxels per cluster along x, y, z and lights per cluster (fog_common.hlsli BIN_SIZE,
+/// BIN_CAPACITY).
+const BIN_SIZE: [u32; 3] = [8, 8, 4];
 const BIN_CAPACITY: u64 = 128;
 const SCATTER: &[Binding] = &[
     Binding::new(0, K::UniformBuffer),
@@ -325,7 +326,7 @@ impl FogPlugin {
             }
             None => None,
         };
-        let clusters: u64 = r.iter().map(|&n| n.div_ceil(BIN_SIZE) as u64).product();
+        let clusters: u64 = r.iter().zip(BIN_SIZE).map(|(&n, b)| n.div_ceil(b) as u64).product();
         let bin_counts = storage("fog light bin counts", (clusters * 4) as usize)?;
         let bin_lights = storage("fog light bins", (clusters * BIN_CAPACITY * 4) as usize)?;
         let bins_set = pipelines.bins.descriptor_set(&[
@@ -597,7 +598,8 @@ impl FogPlugin {
                 .dispatch(g)?;
         }
         if runs("light_bins") {
-            let clusters: u32 = self.settings.resolution.iter().map(|&n| n.div_ceil(BIN_SIZE)).product();
+            let clusters: u32 =
+                self.settings.resolution.iter().zip(BIN_SIZE).map(|(&n, b)| n.div_ceil(b)).product();
             exec.pass("light_bins").compute(&self.pipelines.bins, &self.bins.2).dispatch([
                 groups(clusters, 64),
                 1,
