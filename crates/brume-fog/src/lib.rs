@@ -6,7 +6,9 @@
 //! its shadow atlases, each with extent, format, layout and last use, plus that frame's
 //! [`FrameShadows`]) → [`FogPlugin::record`] checks them, then records through the
 //! [`Executor`] (debug label + profiler scope per pass) into the host's command buffer:
-//! 0. a leading barrier from the host's declared last uses, the frame constants;
+//! 0. the [`FramePlan`] (which passes, which shader variant, why the rest is left out),
+//!    a leading barrier from the host's declared last uses, the frame constants;
+//!    `depth_tiles` (early out) and `light_bins` (per-cluster light lists) when planned;
 //! 1. `shadow_downsample` + `shadow_blur` (ESM filter only): cascades → exponential shadow map;
 //! 2. `density_lighting`: per froxel, extinction σt and in-scattered source J averaged over
 //!    the froxel's depth segment (sun and lights shadowed and dimmed by the medium);
