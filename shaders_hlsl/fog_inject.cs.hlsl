@@ -112,23 +112,28 @@ void main(uint3 id : SV_DispatchThreadID)
         float absorbed = -expm1_safe1(-tau_cell);
         float3 sum = 0.0;
         float3 wsum = 0.0;
-        [unroll] for (int k = 0; k < 4; ++k)
+        // Distance LOD: beyond fog.bounds_max.w a cell takes one node at its transmittance
+        // midpoint (one shadow lookup instead of four).
+        bool lod = z0 > fog.bounds_max.w;
+        int sun_nodes = lod ? 1 : 4;
+        for (int k = 0; k < sun_nodes; ++k)
         {
+            float xk = lod ? 0.5 : SUN_X[k];
             float x;  // metres of z past a
             if (tau_cell > 1e-4)
             {
-                float tau = -log1p_safe(-SUN_X[k] * absorbed);          // channel mean
+                float tau = -log1p_safe(-xk * absorbed);          // channel mean
                 float r = tau * k_rho / e_avg;
                 x = abs(r) < 1e-4 ? tau / e_avg * (1.0 + 0.5 * r) : -log1p_safe(-r) / k_rho;
                 x = clamp(x, 0.0, b - a);
             }
             else
-                x = (b - a) * SUN_X[k];
+                x = (b - a) * xk;
             float z = a + x;
             float3 p = fog.cam_pos.xyz + dir * z;
             float tau_mean = (ext_a.x + ext_a.y + ext_a.z) / 3.0 * x * one_minus_exp_over_x1(k_rho * x);
             float3 tau_c = ext_a * x * one_minus_exp_over_x1(k_rho * x);
-            float3 w = SUN_W[k] * exp(tau_mean - tau_c);
+            float3 w = (lod ? 1.0 : SUN_W[k]) * exp(tau_mean - tau_c);
             // Exact at every node: interpolating the sun's optical depth between the
             // segment's ends saves 14 ms here but misses the kinks where the sun's exit
             // face changes (box scene 0.92% -> 1.38%).
@@ -175,7 +180,7 @@ void main(uint3 id : SV_DispatchThreadID)
         float width = atan2((tb - ta) * h, h * h + (ta - tc) * (tb - tc));
         // A segment that the light sees under less than 0.1 rad is smooth in the angle:
         // its midpoint is good to about width^2 / 24 relative. Nearer segments get 3 nodes.
-        int nodes = width < 0.1 ? 1 : 3;
+        int nodes = (width < 0.1 || z0 > fog.bounds_max.w) ? 1 : 3;
         float3 sum = 0.0;
         for (int k = 0; k < nodes; ++k)
         {

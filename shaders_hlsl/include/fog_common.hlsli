@@ -24,7 +24,7 @@ struct FogConstants
     float4 scattering;     // rgb sigma_s (1/m), w = Henyey-Greenstein g
     float4 extinction;     // rgb sigma_t (1/m), w = height falloff (1/m)
     float4 bounds_min;     // xyz medium bounds (m), w = base height (m)
-    float4 bounds_max;     // xyz medium bounds (m)
+    float4 bounds_max;     // xyz medium bounds (m), w = distance LOD: view depth past which cells take one node
     float4 sun_dir;        // xyz unit vector toward the sun, w = depth encoding a
     float4 sun_illum;      // rgb illuminance (W/m^2), w = depth encoding b (d = a + b / z)
     float4 ambient;        // rgb uniform sky radiance (W/(m^2 sr)), w = ESM exponent

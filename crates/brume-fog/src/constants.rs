@@ -76,7 +76,7 @@ impl FogConstants {
         d[7] = v4(m.scattering, m.anisotropy);
         d[8] = v4(m.extinction(), m.height_falloff);
         d[9] = v4(bounds.min, m.base_height);
-        d[10] = v4(bounds.max, 0.0);
+        d[10] = v4(bounds.max, s.lod_distance.unwrap_or(f32::MAX));
         let depth = cam.depth_encoding();
         d[11] = v4(sun_dir, depth.a);
         d[12] = v4(sun_illum, depth.b);

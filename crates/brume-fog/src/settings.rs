@@ -22,6 +22,10 @@ pub struct FogSettings {
     pub sun_shadow_filter: SunShadowFilter,
     /// How the scatter pass integrates each slice. Default [`Integration::EnergyConserving`].
     pub integration: Integration,
+    /// Distance LOD, metres of view depth: cells starting beyond it take one sun node
+    /// (one shadow lookup) instead of four and one node per light instead of three.
+    /// Default `None`: off (docs/frame-plan.md has what each distance costs in error).
+    pub lod_distance: Option<f32>,
 }
 
 /// The scatter pass's slice integral.
@@ -57,6 +61,7 @@ impl Default for FogSettings {
             esm_sharpness: 4.0,
             sun_shadow_filter: SunShadowFilter::default(),
             integration: Integration::default(),
+            lod_distance: None,
         }
     }
 }
@@ -87,6 +92,11 @@ impl FogSettings {
                 "fog.depth_concentration",
                 format!("{} is not in [0, 40]", self.depth_concentration),
             ));
+        }
+        if let Some(d) = self.lod_distance {
+            if !(d.is_finite() && d >= 0.0) {
+                return Err(FogError::invalid("fog.lod_distance", format!("{d} is not a distance >= 0")));
+            }
         }
         if !(self.esm_sharpness.is_finite() && self.esm_sharpness > 0.0 && self.esm_sharpness <= 1000.0) {
             return Err(FogError::invalid(

@@ -86,6 +86,7 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
             .map(|v| ck.positive("fog.esm_sharpness", v))
             .transpose()?
             .unwrap_or(d.esm_sharpness),
+        lod_distance: f.fog.lod_distance.map(|v| ck.finite("fog.lod_distance", v)).transpose()?,
         integration: match f.fog.integration.as_deref() {
             None => d.integration,
             Some("energy_conserving") => brume_fog::Integration::EnergyConserving,

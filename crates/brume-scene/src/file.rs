@@ -63,6 +63,7 @@ pub struct FogFile {
     pub esm_sharpness: Option<f32>,
     pub sun_shadow_filter: Option<String>,
     pub integration: Option<String>,
+    pub lod_distance: Option<f32>,
 }
 
 #[derive(Deserialize, Debug)]
