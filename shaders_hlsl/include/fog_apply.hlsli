@@ -14,16 +14,6 @@ struct FogSample
     float3 transmittance;
 };
 
-void fog_boundary(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, SamplerState s,
-                  float2 uv, int b, out float3 q, out float3 tau)
-{
-    // Boundary b is stored in slice b - 1; boundary 0 is the camera (tau = 0).
-    int slice = max(b - 1, 0);
-    float3 coord = float3(uv, (float(slice) + 0.5) / float(fog.volume.z));
-    q = q_vol.SampleLevel(s, coord, 0).rgb;
-    tau = b == 0 ? 0.0 : tau_vol.SampleLevel(s, coord, 0).rgb;
-}
-
 FogSample fog_lookup(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, SamplerState s,
                      float2 uv, float view_depth)
 {
@@ -33,14 +23,18 @@ FogSample fog_lookup(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, Sampler
     float z0 = slice_boundary_depth(float(b0));
     float z1 = slice_boundary_depth(float(b0 + 1));
     float f = saturate((z - z0) / max(z1 - z0, 1e-30));  // linear in depth: exact for tau
-    float3 q0, tau0, q1, tau1;
-    fog_boundary(q_vol, tau_vol, s, uv, b0, q0, tau0);
-    fog_boundary(q_vol, tau_vol, s, uv, b0 + 1, q1, tau1);
+    // Boundary b is stored in slice b - 1, so the volume's own linear filter between
+    // slices b0 - 1 and b0 at weight f is exactly lerp(boundary b0, boundary b0 + 1, f):
+    // one sample per volume. Boundary 0 is the camera (tau = 0, q = boundary 1's).
+    float zc = b0 == 0 ? 0.5 : float(b0 - 1) + f + 0.5;
+    float3 coord = float3(uv, zc / float(fog.volume.z));
+    float3 q = q_vol.SampleLevel(s, coord, 0).rgb;
+    float3 tau_z = tau_vol.SampleLevel(s, coord, 0).rgb * (b0 == 0 ? f : 1.0);
     float sec = length(ray_dir(uv));
-    float3 tau = lerp(tau0, tau1, f) * sec;
+    float3 tau = tau_z * sec;
     FogSample r;
     r.transmittance = exp(-tau);
-    r.inscatter = lerp(q0, q1, f) * one_minus_exp(tau);
+    r.inscatter = q * one_minus_exp(tau);
     return r;
 }
 #endif

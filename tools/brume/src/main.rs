@@ -52,6 +52,10 @@ enum Command {
         /// Record every pass and shader path (the frame plan off), for comparison.
         #[arg(long)]
         full_plan: bool,
+        /// Time apply as an engine runs it (no S and T outputs) against a plain copy of
+        /// the same size (`reference_copy`).
+        #[arg(long)]
+        apply_benchmark: bool,
     },
     /// Render the CPU float64 reference of a scene (S and T, with an error estimate).
     Reference {
@@ -104,6 +108,7 @@ fn run() -> Result<bool, CliError> {
             light_shadow_resolution,
             sun_shadow_filter,
             full_plan,
+            apply_benchmark,
         } => {
             let mut scene = brume_scene::Scene::load(&scene)?;
             if let Some(f) = sun_shadow_filter {
@@ -128,6 +133,7 @@ fn run() -> Result<bool, CliError> {
                 shadow_resolution,
                 light_shadow_resolution,
                 full_plan,
+                apply_benchmark,
             };
             let r = render(&scene, &opts)?;
             output::write_render(&out, &r, scene.fog.settings.resolution)?;

@@ -27,8 +27,11 @@ pub fn timings_json(r: &RenderResult, resolution: [u32; 3], size: [u32; 2]) -> s
 pub fn write_render(dir: &Path, r: &RenderResult, resolution: [u32; 3]) -> Result<()> {
     std::fs::create_dir_all(dir)
         .map_err(|e| CliError::Io { path: dir.display().to_string(), problem: e.to_string() })?;
-    write_exr(&dir.join("inscatter.exr"), &r.inscatter)?;
-    write_exr(&dir.join("transmittance.exr"), &r.transmittance)?;
+    // S and T are absent when the plugin was made without debug outputs.
+    if r.inscatter.width > 0 {
+        write_exr(&dir.join("inscatter.exr"), &r.inscatter)?;
+        write_exr(&dir.join("transmittance.exr"), &r.transmittance)?;
+    }
     write_exr(&dir.join("final.exr"), &r.final_color)?;
     write_png(&dir.join("final.png"), &r.final_color, tonemap)?;
     let json = timings_json(r, resolution, [r.final_color.width, r.final_color.height]);

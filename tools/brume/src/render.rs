@@ -10,7 +10,7 @@ use std::sync::Arc;
 
 /// Passes the host records (the rest are the fog's).
 pub const HOST_PASSES: &[&str] =
-    &["host_constants", "sun_cascades", "light_shadows", "depth_prepass", "surface"];
+    &["host_constants", "sun_cascades", "light_shadows", "depth_prepass", "surface", "reference_copy"];
 
 /// How to render.
 #[derive(Clone, Debug)]
@@ -31,6 +31,10 @@ pub struct RenderOptions {
     pub light_shadow_resolution: u32,
     /// Record every pass and shader path whatever the scene needs (the frame plan off).
     pub full_plan: bool,
+    /// Measure apply as an engine runs it (no S and T images, which are then not read
+    /// back) against a plain copy of the host's colour image of the same size, timed as
+    /// `reference_copy`.
+    pub apply_benchmark: bool,
 }
 
 impl Default for RenderOptions {
@@ -44,6 +48,7 @@ impl Default for RenderOptions {
             shadow_resolution: 1024,
             light_shadow_resolution: 512,
             full_plan: false,
+            apply_benchmark: false,
         }
     }
 }
@@ -175,9 +180,19 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         output_size: size,
         frames_in_flight: IN_FLIGHT as u32,
         sun_atlas: Some(host.sun_atlas_desc()),
-        debug_outputs: true,
+        debug_outputs: !opts.apply_benchmark,
     })?;
     fog.force_full_plan(opts.full_plan);
+    let scratch = if opts.apply_benchmark {
+        // (Sampled only because every brume-vk image gets a view.)
+        let usage = vk::ImageUsageFlags::TRANSFER_DST | vk::ImageUsageFlags::SAMPLED;
+        Some(Image::new(
+            device,
+            &brume_vk::ImageDesc::d2("reference copy", size[0], size[1], host.color().format(), usage),
+        )?)
+    } else {
+        None
+    };
     let mut warm_pipelines = 0;
     let mut record_us: Vec<f64> = Vec::new();
     let mut profiler = GpuProfiler::new(device, 32, IN_FLIGHT)?;
@@ -216,6 +231,9 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
             if f > 0 || frames == 1 {
                 record_us.push(t0.elapsed().as_secs_f64() * 1e6);
             }
+            if let Some(dst) = &scratch {
+                reference_copy(device, &mut exec, host.color(), dst)?;
+            }
         }
         profiler.end_frame()?;
         ring.submit(device.graphics_queue())?;
@@ -226,9 +244,11 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
     }
     ring.wait_all()?;
     let final_image = host.final_color();
-    let (s_image, t_image) = fog
-        .debug_outputs()
-        .ok_or_else(|| brume_fog::FogError::invalid("fog", "made without debug outputs"))?;
+    let empty = || RgbImage { width: 0, height: 0, pixels: Vec::new() };
+    let (inscatter, transmittance) = match fog.debug_outputs() {
+        Some((s_image, t_image)) => (rgb(s_image, device)?, rgb(t_image, device)?),
+        None => (empty(), empty()),
+    };
     let passes: Vec<PassTiming> = stats
         .passes()
         .into_iter()
@@ -240,8 +260,8 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
     let (host_series, fog_series) = per_frame_sums(&stats, &passes);
     Ok(RenderResult {
         device: String::new(),
-        inscatter: rgb(s_image, device)?,
-        transmittance: rgb(t_image, device)?,
+        inscatter,
+        transmittance,
         final_color: rgb(final_image, device)?,
         passes,
         total_gpu_ms: Summary::of(&fog_series),
@@ -260,6 +280,51 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
             record_us.get(record_us.len() / 2).copied().unwrap_or(0.0)
         },
     })
+}
+
+/// A plain copy of `src` (the host's colour, SHADER_READ_ONLY) into `dst`: what apply is
+/// measured against.
+fn reference_copy(device: &Arc<Device>, exec: &mut Executor, src: &Image, dst: &Image) -> Result<()> {
+    use brume_vk::barrier;
+    let ro = vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL;
+    let reads = (
+        vk::PipelineStageFlags2::COMPUTE_SHADER | vk::PipelineStageFlags2::FRAGMENT_SHADER,
+        vk::AccessFlags2::SHADER_SAMPLED_READ,
+    );
+    let copy_read = (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_READ);
+    let copy_write = (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_WRITE);
+    exec.scoped("reference_copy", |cmd| {
+        barrier::image(device, cmd, src, (ro, vk::ImageLayout::TRANSFER_SRC_OPTIMAL), reads, copy_read);
+        barrier::image(
+            device,
+            cmd,
+            dst,
+            (vk::ImageLayout::UNDEFINED, vk::ImageLayout::TRANSFER_DST_OPTIMAL),
+            copy_write,
+            copy_write,
+        );
+        let [w, h, _] = src.extent();
+        let layers =
+            vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1);
+        let region = vk::ImageCopy::default()
+            .src_subresource(layers)
+            .dst_subresource(layers)
+            .extent(vk::Extent3D { width: w, height: h, depth: 1 });
+        // SAFETY: recording; both images are in the layouts named.
+        unsafe {
+            device.raw().cmd_copy_image(
+                cmd,
+                src.raw(),
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                dst.raw(),
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &[region],
+            )
+        };
+        barrier::image(device, cmd, src, (vk::ImageLayout::TRANSFER_SRC_OPTIMAL, ro), copy_read, reads);
+        Ok(())
+    })?;
+    Ok(())
 }
 
 /// Per-frame sums of host and fog passes.
