@@ -277,6 +277,37 @@ mod tests {
     }
 
     #[test]
+    fn the_variant_bits_match_fog_common_hlsli() {
+        let hlsl = include_str!("../../../shaders_hlsl/include/fog_common.hlsli");
+        let bit = |name: &str| -> u32 {
+            let line = hlsl
+                .lines()
+                .find(|l| l.split_whitespace().nth(1) == Some(name) && l.starts_with("#define"))
+                .unwrap_or_else(|| panic!("{name} not defined in fog_common.hlsli"));
+            line.split_whitespace()
+                .nth(2)
+                .and_then(|v| v.trim_end_matches('u').parse().ok())
+                .expect("a number")
+        };
+        for (name, value) in [
+            ("V_SUN", V_SUN),
+            ("V_SUN_SHADOWS", V_SUN_SHADOWS),
+            ("V_SUN_DIMMED", V_SUN_DIMMED),
+            ("V_LIGHTS", V_LIGHTS),
+            ("V_LIGHT_DIMMING", V_LIGHT_DIMMING),
+            ("V_LIGHT_SHADOWS", V_LIGHT_SHADOWS),
+            ("V_AMBIENT", V_AMBIENT),
+            ("V_BOUNDED", V_BOUNDED),
+            ("V_FALLOFF", V_FALLOFF),
+            ("V_LIGHT_BINS", V_LIGHT_BINS),
+            ("V_EARLY_OUT", V_EARLY_OUT),
+            ("V_APPLY_FOG", V_APPLY_FOG),
+        ] {
+            assert_eq!(bit(name), value, "{name}");
+        }
+    }
+
+    #[test]
     fn an_empty_scene_runs_no_fog_pass_and_apply_copies() {
         let p = plan(&FogScene::default(), false);
         assert_eq!(p.passes, ["fog_constants", "apply"]);
