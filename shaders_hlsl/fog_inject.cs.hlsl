@@ -189,7 +189,8 @@ void main(uint3 id : SV_DispatchThreadID)
             float th = th_a + width * xk;
             float t = tc + h * tan(th);
             float3 p = fog.cam_pos.xyz + view * t;
-            float3 l = normalize(lp - p);
+            float3 to_light = lp - p;
+            float3 l = to_light / max(length(to_light), 1e-20);  // a node on the light: no NaN
             float x = clamp(t / sec, a, b) - a;
             float3 w = wk * density_unbounded(p.y) * exp(-ext_a * x * one_minus_exp_over_x1(k_rho * x));
             sum += w * phase_hg_dirs(g, -l, -view) * light_factor(light, p);

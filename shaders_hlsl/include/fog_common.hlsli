@@ -218,7 +218,9 @@ bool inside_bounds(float3 p)
 float density_unbounded(float y)
 {
     if (!HAS(V_FALLOFF) || fog.extinction.w == 0.0) return 1.0;  // no falloff: no exp
-    return exp(min(-fog.extinction.w * (y - fog.bounds_min.w), 60.0));
+    // Also capped below (1e-35, still a normal float): a 0 here times an overflowing
+    // segment integral would be 0 * inf = NaN.
+    return exp(clamp(-fog.extinction.w * (y - fog.bounds_min.w), -80.0, 60.0));
 }
 
 // Relative density at p: 0 outside the bounds.

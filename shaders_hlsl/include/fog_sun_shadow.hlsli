@@ -44,7 +44,9 @@ float sun_visibility_esm(uint i, float3 s)
     [unroll] for (int k = 0; k < 4; ++k) { o[k] = esm_atlas.Load(int3(t[k], 0)); m = max(m, o[k]); }
     float sum = 0.0;
     [unroll] for (int j = 0; j < 4; ++j) sum += w[j] * exp(c * (o[j] - m));
-    return saturate(exp(c * (m - min(s.z, 1.0))) * sum);
+    // Capped exponent: e^(c (m - z)) may overflow while sum underflows (inf * 0 = NaN);
+    // e^80 times any sum of at least e^-80 already saturates.
+    return saturate(exp(min(c * (m - min(s.z, 1.0)), 80.0)) * sum);
 }
 
 float sun_visibility_pcf(uint i, float3 s)

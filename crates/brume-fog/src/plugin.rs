@@ -206,8 +206,10 @@ pub struct FogPlugin {
     debug: Option<(Image, Image)>,
     /// 1×1 stand-in bound where an optional image is absent.
     stand_in: Image,
-    /// Plugin images not yet moved out of UNDEFINED (done in the next recorded frame).
+    /// Plugin images not yet moved out of UNDEFINED (done in the next recorded frame):
+    /// all of them before the first frame, the debug S/T after a resize.
     uninitialised: bool,
+    debug_uninitialised: bool,
     /// Per frame slot, the descriptor sets its last frame used.
     ring: Vec<Vec<DescriptorSet>>,
     frame: u64,
@@ -367,6 +369,7 @@ impl FogPlugin {
             debug,
             stand_in,
             uninitialised: true,
+            debug_uninitialised: true,
             ring: (0..desc.frames_in_flight).map(|_| Vec::new()).collect(),
             frame: 0,
             retired: Vec::new(),
@@ -396,7 +399,7 @@ impl FogPlugin {
             if let Some((s, t)) = self.debug.replace(new) {
                 self.retired.push(Retired { frame: self.frame, _images: vec![s, t] });
             }
-            self.uninitialised = true;
+            self.debug_uninitialised = true;
         }
         self.output_size = output_size;
         Ok(())
@@ -492,22 +495,29 @@ impl FogPlugin {
         let device = self.device.clone();
         let (cbuf, lbuf, fbuf) = (self.constants.raw(), self.lights.raw(), self.light_faces.raw());
         let (host_stage, host_access) = inputs.last_uses();
-        let first = std::mem::replace(&mut self.uninitialised, false);
-        let own_images: Vec<&Image> = [
-            &self.tile_depth.0,
-            &self.tile_depth.1,
-            &self.volumes.source,
-            &self.volumes.extinction,
-            &self.volumes.q,
-            &self.volumes.tau,
-            &self.stand_in,
-        ]
-        .into_iter()
-        .chain(self.esm.iter().flat_map(|e| [&e.a, &e.b]))
-        .chain(self.debug.iter().flat_map(|(s, t)| [s, t]))
-        .collect();
+        // Images still in UNDEFINED: everything before the first frame, the new debug
+        // S/T after a resize (the rest keep their contents and layout).
+        let mut own_images: Vec<&Image> = Vec::new();
+        if self.uninitialised {
+            own_images.extend([
+                &self.tile_depth.0,
+                &self.tile_depth.1,
+                &self.volumes.source,
+                &self.volumes.extinction,
+                &self.volumes.q,
+                &self.volumes.tau,
+                &self.stand_in,
+            ]);
+            own_images.extend(self.esm.iter().flat_map(|e| [&e.a, &e.b]));
+        }
+        if self.uninitialised || self.debug_uninitialised {
+            own_images.extend(self.debug.iter().flat_map(|(s, t)| [s, t]));
+        }
+        // vkCmdUpdateBuffer runs in the CLEAR stage.
         let fog_work = (
-            vk::PipelineStageFlags2::COMPUTE_SHADER | vk::PipelineStageFlags2::COPY,
+            vk::PipelineStageFlags2::COMPUTE_SHADER
+                | vk::PipelineStageFlags2::COPY
+                | vk::PipelineStageFlags2::CLEAR,
             vk::AccessFlags2::SHADER_READ
                 | vk::AccessFlags2::SHADER_WRITE
                 | vk::AccessFlags2::TRANSFER_WRITE
@@ -523,17 +533,15 @@ impl FogPlugin {
                 (host_stage | fog_work.0, host_access | fog_work.1),
                 (fog_work.0, fog_work.1 | vk::AccessFlags2::UNIFORM_READ),
             );
-            if first {
-                for image in &own_images {
-                    barrier::image(
-                        &device,
-                        cmd,
-                        image,
-                        (vk::ImageLayout::UNDEFINED, GENERAL),
-                        (vk::PipelineStageFlags2::NONE, vk::AccessFlags2::NONE),
-                        fog_work,
-                    );
-                }
+            for image in &own_images {
+                barrier::image(
+                    &device,
+                    cmd,
+                    image,
+                    (vk::ImageLayout::UNDEFINED, GENERAL),
+                    fog_work,
+                    fog_work,
+                );
             }
             // SAFETY: recording; sizes are multiples of 4 and below 64 KiB. Writing in the
             // command stream orders the update after the previous frame's reads.
@@ -553,8 +561,9 @@ impl FogPlugin {
                     vk::PipelineStageFlags2::COPY | vk::PipelineStageFlags2::CLEAR,
                     vk::AccessFlags2::TRANSFER_WRITE,
                 ),
+                // Compute, and the host's transparents reading the constants.
                 (
-                    vk::PipelineStageFlags2::COMPUTE_SHADER,
+                    vk::PipelineStageFlags2::COMPUTE_SHADER | vk::PipelineStageFlags2::FRAGMENT_SHADER,
                     vk::AccessFlags2::UNIFORM_READ | vk::AccessFlags2::SHADER_STORAGE_READ,
                 ),
             );
@@ -628,6 +637,8 @@ impl FogPlugin {
             (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE),
             (next.0 | vk::PipelineStageFlags2::COPY, next.1 | vk::AccessFlags2::TRANSFER_READ),
         );
+        self.uninitialised = false;
+        self.debug_uninitialised = false;
         self.ring[slot].extend([sets.inject, sets.apply, sets.tiles]);
         self.ring[slot].extend(sets.downsample);
         self.frame += 1;

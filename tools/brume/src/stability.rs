@@ -286,6 +286,21 @@ fn cases(full: bool) -> Vec<Case> {
         [32, 18],
         exact(2e-4),
     );
+    // Thin ground fog seen from a hill far above it, 2 km of range: the density at the
+    // segment starts underflows while the segment integrals overflow (0 * inf hazards).
+    gpu(
+        "steep ground fog 300 m below, range 2 km".into(),
+        ec,
+        text(
+            "position = [0.0, 300.0, 0.0]\nlook_at = [0.0, 0.0, -1000.0]",
+            "resolution = [32, 18, 64]\nfar = 2000.0",
+            "scattering = [0.5, 0.5, 0.5]\nabsorption = [0.1, 0.1, 0.1]\nheight_falloff = 1.5",
+            "[sun]\ndirection_to_sun = [0.3, 0.8, -0.5196]\nilluminance = [6.0, 5.5, 4.8]\nshadows = false\n\
+             [[light]]\nkind = \"point\"\nposition = [0.0, 250.0, -300.0]\nintensity = [1e4, 1e4, 1e4]\n",
+        ),
+        [32, 18],
+        Expect::default(),
+    );
     // The camera inside a very dense bounded medium.
     gpu(
         "camera inside sigma_t = 1e4 bounds".into(),
