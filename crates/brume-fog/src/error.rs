@@ -31,6 +31,12 @@ impl FogError {
     }
 }
 
+impl From<brume_data::InputError> for FogError {
+    fn from(e: brume_data::InputError) -> Self {
+        FogError::Invalid { field: e.field, problem: e.problem }
+    }
+}
+
 impl From<brume_vk::vk::Result> for FogError {
     fn from(e: brume_vk::vk::Result) -> Self {
         FogError::Vk(e.into())

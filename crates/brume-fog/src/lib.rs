@@ -16,7 +16,8 @@
 //! 4. `apply`: per pixel, `target = surface·T + S` at the pixel's depth; a trailing barrier
 //!    to the target's declared next use.
 //!
-//! Nothing here submits or waits; descriptor sets live in a ring of `frames_in_flight`
+//! The plain data (`FogScene`, `FogSettings`, shadow descriptions) lives in brume-data,
+//! which needs no Vulkan, and is re-exported here. Nothing here submits or waits; descriptor sets live in a ring of `frames_in_flight`
 //! slots. The scatter volume ([`FogPlugin::scatter_volume`]) is what forward-shaded
 //! transparents read through `shaders_hlsl/include/fog_apply.hlsli`.
 //!
@@ -48,14 +49,11 @@ mod executor;
 mod inputs;
 mod plan;
 mod plugin;
-mod scene;
-mod settings;
-mod shadows;
 
+pub use brume_data::glam;
 pub use constants::{FogConstants, GpuLight};
 pub use error::{FogError, Result};
 pub use executor::{Executor, PassScopes};
-pub use glam;
 pub use inputs::{FrameInputs, HostImage, HostTarget};
 pub use plan::{touches_volume, FramePlan, Omission, PlanInputs, ViewVolume};
 /// The variant bits of a [`FramePlan`].
@@ -65,11 +63,11 @@ pub mod variant {
         V_LIGHT_SHADOWS, V_SUN, V_SUN_DIMMED, V_SUN_SHADOWS,
     };
 }
-pub use plugin::{FogPlugin, FogPluginDesc, SunAtlasDesc, MAX_LIGHTS};
-pub use scene::{Aabb, Camera, DepthEncoding, FogScene, LightKind, LocalLight, Medium, Sun};
-pub use settings::{
+pub use brume_data::{
     check_output_size, slice_boundary_depth, FogSettings, Integration, SunShadowFilter, MAX_OUTPUT_SIZE,
 };
-pub use shadows::{
+pub use brume_data::{Aabb, Camera, DepthEncoding, FogScene, InputError, LightKind, LocalLight, Medium, Sun};
+pub use brume_data::{
     Cascade, FrameShadows, LightShadowFace, LightShadows, ShadowCascades, MAX_LIGHT_SHADOW_FACES,
 };
+pub use plugin::{FogPlugin, FogPluginDesc, SunAtlasDesc, MAX_LIGHTS};

@@ -18,7 +18,7 @@ use crate::closed_form::phase_hg;
 use crate::geometry::Bvh;
 use crate::medium::MediumModel;
 use crate::quadrature::gauss_legendre;
-use brume_fog::{FogScene, LightKind, LocalLight};
+use brume_data::{FogScene, LightKind, LocalLight};
 use brume_scene::Scene;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -173,7 +173,7 @@ impl Context<'_> {
         (s, transmittance)
     }
 
-    fn sun(&self, o: DVec3, d: DVec3, ta: f64, tb: f64, sun: &brume_fog::Sun) -> [f64; 3] {
+    fn sun(&self, o: DVec3, d: DVec3, ta: f64, tb: f64, sun: &brume_data::Sun) -> [f64; 3] {
         let m = &self.medium;
         let l = sun.direction_to_sun.as_dvec3().normalize();
         let e = sun.illuminance.as_dvec3();

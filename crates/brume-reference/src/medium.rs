@@ -4,7 +4,7 @@
 //! optional bounds (vacuum outside), density × e^(−b (y − base)).
 use crate::closed_form::one_minus_exp_over_x;
 use crate::geometry::slab;
-use brume_fog::Medium;
+use brume_data::Medium;
 use glam::DVec3;
 
 /// The medium in f64.

@@ -1,7 +1,7 @@
 //! File structs → checked plain data, with errors that name the key.
 use crate::file::*;
 use crate::{BoxShape, Geometry, Scene, SceneError, Triangle};
-use brume_fog::{Aabb, Camera, FogScene, FogSettings, LightKind, LocalLight, Medium, Sun};
+use brume_data::{Aabb, Camera, FogScene, FogSettings, LightKind, LocalLight, Medium, Sun};
 use glam::Vec3;
 use std::path::Path;
 
@@ -57,8 +57,8 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         );
     }
     let c = &f.camera;
-    if brume_fog::check_output_size([c.width, c.height]).is_err() {
-        let max = brume_fog::MAX_OUTPUT_SIZE;
+    if brume_data::check_output_size([c.width, c.height]).is_err() {
+        let max = brume_data::MAX_OUTPUT_SIZE;
         return Err(ck.err("camera.width", format!("{}x{} is outside 1..={max}", c.width, c.height)));
     }
     let camera = Camera {
@@ -89,8 +89,8 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         lod_distance: f.fog.lod_distance.map(|v| ck.finite("fog.lod_distance", v)).transpose()?,
         integration: match f.fog.integration.as_deref() {
             None => d.integration,
-            Some("energy_conserving") => brume_fog::Integration::EnergyConserving,
-            Some("riemann") => brume_fog::Integration::Riemann,
+            Some("energy_conserving") => brume_data::Integration::EnergyConserving,
+            Some("riemann") => brume_data::Integration::Riemann,
             Some(other) => {
                 return Err(ck.err(
                     "fog.integration",
@@ -100,8 +100,8 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         },
         sun_shadow_filter: match f.fog.sun_shadow_filter.as_deref() {
             None => d.sun_shadow_filter,
-            Some("pcf") => brume_fog::SunShadowFilter::Pcf,
-            Some("esm") => brume_fog::SunShadowFilter::Esm,
+            Some("pcf") => brume_data::SunShadowFilter::Pcf,
+            Some("esm") => brume_data::SunShadowFilter::Esm,
             Some(other) => {
                 return Err(ck.err("fog.sun_shadow_filter", format!("{other:?} is not \"pcf\" or \"esm\"")))
             }
@@ -196,10 +196,7 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         settings,
     };
     // The plugin's own checks (ranges, angles, camera degeneracy) with the file named.
-    fog.validate().map_err(|e| match e {
-        brume_fog::FogError::Invalid { field, problem } => ck.err(field, problem),
-        other => ck.err("", other.to_string()),
-    })?;
+    fog.validate().map_err(|e| ck.err(e.field, e.problem))?;
     Ok(Scene { path: path.to_owned(), fog, geometry, width: c.width, height: c.height })
 }
 

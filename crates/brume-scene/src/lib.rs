@@ -2,7 +2,7 @@
 //!
 //! Data flow: a `.toml` file → [`file`] (serde structs that mirror the file, unknown keys
 //! rejected) → checks that name the key (finite numbers, non-negative coefficients,
-//! non-zero directions) → [`Scene`]: the plain-data [`brume_fog::FogScene`] plus the
+//! non-zero directions) → [`Scene`]: the plain-data [`brume_data::FogScene`] plus the
 //! opaque [`Geometry`] (boxes, and triangles loaded from OBJ files with tobj) and the
 //! default output size.
 
@@ -24,7 +24,7 @@ pub struct Scene {
     /// The file it came from.
     pub path: PathBuf,
     /// What the fog needs.
-    pub fog: brume_fog::FogScene,
+    pub fog: brume_data::FogScene,
     /// Opaque geometry.
     pub geometry: Geometry,
     /// Default output width, pixels.

@@ -44,5 +44,11 @@ pub enum CliError {
     Usage(String),
 }
 
+impl From<brume_fog::InputError> for CliError {
+    fn from(e: brume_fog::InputError) -> Self {
+        CliError::Fog(e.into())
+    }
+}
+
 /// The command line's result type.
 pub type Result<T> = std::result::Result<T, CliError>;

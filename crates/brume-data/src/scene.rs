@@ -1,6 +1,6 @@
 //! The plain-data scene the plugin (and the CPU reference) consume. Conventions: right-
 //! handed, Y up, metres; coefficients per linear-RGB channel.
-use crate::{FogError, FogSettings, Result};
+use crate::{FogSettings, InputError, Result};
 use glam::Vec3;
 
 /// An axis-aligned box, metres.
@@ -96,18 +96,18 @@ impl Camera {
     pub fn from_matrices(view: glam::Mat4, projection: glam::Mat4) -> Result<Camera> {
         let inv = view.inverse();
         if !inv.is_finite() {
-            return Err(FogError::invalid("camera.view", "is not invertible"));
+            return Err(InputError::invalid("camera.view", "is not invertible"));
         }
         let p = projection;
         if p.col(2).w != -1.0 || p.col(3).w != 0.0 {
-            return Err(FogError::invalid(
+            return Err(InputError::invalid(
                 "camera.projection",
                 "is not a right-handed perspective projection (orthographic is not supported)",
             ));
         }
         let (p00, p11) = (p.col(0).x, p.col(1).y);
         if !(p00 > 0.0 && p11 < 0.0 && p00.is_finite() && p11.is_finite()) {
-            return Err(FogError::invalid(
+            return Err(InputError::invalid(
                 "camera.projection",
                 format!("needs x scale > 0 and y scale < 0 (Vulkan clip space, y down); got {p00}, {p11}"),
             ));
@@ -117,7 +117,7 @@ impl Camera {
         let depth = DepthEncoding { a: -p.col(2).z, b: p.col(3).z };
         let near = [0.0f32, 1.0].iter().filter_map(|&d| depth.view_depth(d)).fold(f32::INFINITY, f32::min);
         if !near.is_finite() {
-            return Err(FogError::invalid("camera.projection", "its depth range has no near plane"));
+            return Err(InputError::invalid("camera.projection", "its depth range has no near plane"));
         }
         let position = inv.col(3).truncate();
         let fwd = -inv.col(2).truncate().normalize();
@@ -305,53 +305,53 @@ impl FogScene {
         self.settings.validate()?;
         let c = &self.camera;
         if !(finite3(c.position) && finite3(c.look_at) && finite3(c.up)) {
-            return Err(FogError::invalid("camera", "position, look_at and up must be finite"));
+            return Err(InputError::invalid("camera", "position, look_at and up must be finite"));
         }
         let fwd = c.look_at - c.position;
         if fwd.length() < 1e-6 {
-            return Err(FogError::invalid("camera.look_at", "equals the camera position"));
+            return Err(InputError::invalid("camera.look_at", "equals the camera position"));
         }
         if fwd.normalize().cross(c.up.normalize_or_zero()).length() < 1e-4 {
-            return Err(FogError::invalid("camera.up", "is zero or parallel to the view direction"));
+            return Err(InputError::invalid("camera.up", "is zero or parallel to the view direction"));
         }
         if !(c.fov_y_deg.is_finite() && c.fov_y_deg > 0.1 && c.fov_y_deg < 179.0) {
-            return Err(FogError::invalid(
+            return Err(InputError::invalid(
                 "camera.fov_y_deg",
                 format!("{} is not in (0.1, 179)", c.fov_y_deg),
             ));
         }
         if !(c.near.is_finite() && c.near > 0.0 && c.near < self.settings.far) {
-            return Err(FogError::invalid("camera.near", format!("{} is not in (0, fog.far)", c.near)));
+            return Err(InputError::invalid("camera.near", format!("{} is not in (0, fog.far)", c.near)));
         }
         if !(c.offset[0].is_finite() && c.offset[1].is_finite()) {
-            return Err(FogError::invalid("camera.offset", "must be finite"));
+            return Err(InputError::invalid("camera.offset", "must be finite"));
         }
         if let Some(e) = c.depth {
             if !(e.a.is_finite() && e.b.is_finite() && e.b != 0.0) {
-                return Err(FogError::invalid("camera.depth", format!("{e:?} does not encode a depth")));
+                return Err(InputError::invalid("camera.depth", format!("{e:?} does not encode a depth")));
             }
         }
         if !(c.aspect.is_finite() && c.aspect > 0.0) {
-            return Err(FogError::invalid("camera.aspect", format!("{} is not positive", c.aspect)));
+            return Err(InputError::invalid("camera.aspect", format!("{} is not positive", c.aspect)));
         }
         let m = &self.medium;
         for (name, v) in [("medium.scattering", m.scattering), ("medium.absorption", m.absorption)] {
             if !finite3(v) || v.min_element() < 0.0 {
-                return Err(FogError::invalid(name, format!("{v:?} must be finite and >= 0")));
+                return Err(InputError::invalid(name, format!("{v:?} must be finite and >= 0")));
             }
         }
         if !(m.anisotropy.is_finite() && m.anisotropy.abs() < 1.0) {
-            return Err(FogError::invalid(
+            return Err(InputError::invalid(
                 "medium.anisotropy",
                 format!("{} is not in (-1, 1)", m.anisotropy),
             ));
         }
         if !m.height_falloff.is_finite() || !m.base_height.is_finite() {
-            return Err(FogError::invalid("medium.height_falloff", "must be finite"));
+            return Err(InputError::invalid("medium.height_falloff", "must be finite"));
         }
         if let Some(b) = &m.bounds {
             if !(finite3(b.min) && finite3(b.max)) || b.min.cmpge(b.max).any() {
-                return Err(FogError::invalid(
+                return Err(InputError::invalid(
                     "medium.bounds",
                     "min must be below max on every axis, all finite",
                 ));
@@ -359,38 +359,38 @@ impl FogScene {
         }
         if let Some(s) = &self.sun {
             if !finite3(s.direction_to_sun) || (s.direction_to_sun.length() - 1.0).abs() > 1e-3 {
-                return Err(FogError::invalid("sun.direction_to_sun", "must be a finite unit vector"));
+                return Err(InputError::invalid("sun.direction_to_sun", "must be a finite unit vector"));
             }
             if !finite3(s.illuminance) || s.illuminance.min_element() < 0.0 {
-                return Err(FogError::invalid("sun.illuminance", "must be finite and >= 0"));
+                return Err(InputError::invalid("sun.illuminance", "must be finite and >= 0"));
             }
         }
         if !finite3(self.ambient) || self.ambient.min_element() < 0.0 {
-            return Err(FogError::invalid("ambient.radiance", "must be finite and >= 0"));
+            return Err(InputError::invalid("ambient.radiance", "must be finite and >= 0"));
         }
         for (i, l) in self.lights.iter().enumerate() {
             let f = |k: &str| format!("light[{i}].{k}");
             if !finite3(l.position) {
-                return Err(FogError::invalid(f("position"), "must be finite"));
+                return Err(InputError::invalid(f("position"), "must be finite"));
             }
             if !finite3(l.intensity) || l.intensity.min_element() < 0.0 {
-                return Err(FogError::invalid(f("intensity"), "must be finite and >= 0"));
+                return Err(InputError::invalid(f("intensity"), "must be finite and >= 0"));
             }
             if let Some(r) = l.range {
                 if !(r.is_finite() && r > 0.0) {
-                    return Err(FogError::invalid(f("range"), format!("{r} must be > 0")));
+                    return Err(InputError::invalid(f("range"), format!("{r} must be > 0")));
                 }
             }
             if !(l.volumetric_scale.is_finite() && l.volumetric_scale >= 0.0) {
-                return Err(FogError::invalid(f("volumetric_scale"), "must be finite and >= 0"));
+                return Err(InputError::invalid(f("volumetric_scale"), "must be finite and >= 0"));
             }
             if let LightKind::Spot { direction, inner_angle_deg, outer_angle_deg } = &l.kind {
                 if !finite3(*direction) || (direction.length() - 1.0).abs() > 1e-3 {
-                    return Err(FogError::invalid(f("direction"), "must be a finite unit vector"));
+                    return Err(InputError::invalid(f("direction"), "must be a finite unit vector"));
                 }
                 if !(0.0 <= *inner_angle_deg && inner_angle_deg < outer_angle_deg && *outer_angle_deg < 90.0)
                 {
-                    return Err(FogError::invalid(
+                    return Err(InputError::invalid(
                         f("outer_angle_deg"),
                         "need 0 <= inner < outer < 90 degrees",
                     ));

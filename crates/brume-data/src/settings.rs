@@ -1,5 +1,5 @@
 //! The froxel volume's settings and its depth slicing.
-use crate::{FogError, Result};
+use crate::{InputError, Result};
 
 /// Settings of the froxel volume.
 #[derive(Clone, Debug, PartialEq)]
@@ -71,7 +71,7 @@ impl FogSettings {
     pub fn validate(&self) -> Result<()> {
         for (axis, &n) in ["x", "y", "z"].iter().zip(&self.resolution) {
             if n == 0 || n > 1024 {
-                return Err(FogError::invalid(
+                return Err(InputError::invalid(
                     format!("fog.resolution.{axis}"),
                     format!("{n} is outside 1..=1024"),
                 ));
@@ -79,27 +79,27 @@ impl FogSettings {
         }
         let cells: u64 = self.resolution.iter().map(|&n| n as u64).product();
         if cells > 32 << 20 {
-            return Err(FogError::invalid(
+            return Err(InputError::invalid(
                 "fog.resolution",
                 format!("{cells} froxels is more than 33554432"),
             ));
         }
         if !(self.far.is_finite() && self.far > 0.0 && self.far <= 1.0e5) {
-            return Err(FogError::invalid("fog.far", format!("{} is not in (0, 100000] m", self.far)));
+            return Err(InputError::invalid("fog.far", format!("{} is not in (0, 100000] m", self.far)));
         }
         if !(self.depth_concentration.is_finite() && (0.0..=40.0).contains(&self.depth_concentration)) {
-            return Err(FogError::invalid(
+            return Err(InputError::invalid(
                 "fog.depth_concentration",
                 format!("{} is not in [0, 40]", self.depth_concentration),
             ));
         }
         if let Some(d) = self.lod_distance {
             if !(d.is_finite() && d >= 0.0) {
-                return Err(FogError::invalid("fog.lod_distance", format!("{d} is not a distance >= 0")));
+                return Err(InputError::invalid("fog.lod_distance", format!("{d} is not a distance >= 0")));
             }
         }
         if !(self.esm_sharpness.is_finite() && self.esm_sharpness > 0.0 && self.esm_sharpness <= 1000.0) {
-            return Err(FogError::invalid(
+            return Err(InputError::invalid(
                 "fog.esm_sharpness",
                 format!("{} is not in (0, 1000] 1/m", self.esm_sharpness),
             ));
@@ -114,7 +114,7 @@ pub const MAX_OUTPUT_SIZE: u32 = 16384;
 /// Rejects an output size outside 1..=[`MAX_OUTPUT_SIZE`] on either axis.
 pub fn check_output_size([w, h]: [u32; 2]) -> Result<()> {
     if w == 0 || h == 0 || w > MAX_OUTPUT_SIZE || h > MAX_OUTPUT_SIZE {
-        return Err(FogError::invalid("output_size", format!("{w}x{h} is outside 1..={MAX_OUTPUT_SIZE}")));
+        return Err(InputError::invalid("output_size", format!("{w}x{h} is outside 1..={MAX_OUTPUT_SIZE}")));
     }
     Ok(())
 }
