@@ -5,8 +5,8 @@
 //! them into one depth atlas, renders the shadowed point and spot lights' faces
 //! ([`light_shadows`]) into a second atlas, runs a reversed-Z depth prepass and a surface pass
 //! (albedo/π · E_sun · cos · shadow + albedo · L_ambient) into an RGBA32F target, and
-//! leaves depth, colour and atlas readable → [`Host::inputs`] hands their views to
-//! `brume_fog::FogPlugin::set_host_inputs`.
+//! leaves depth, colour and atlases readable → [`Host::frame_inputs`] describes them (and
+//! the host's target for the composite) to `brume_fog::FogPlugin::record`.
 
 #![warn(missing_docs)]
 
