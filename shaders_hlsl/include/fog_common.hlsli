@@ -206,12 +206,6 @@ uint esm_tile(uint x)
     return min(x / tile_width, max(fog.screen.w, 1u) - 1u);
 }
 
-bool inside_bounds(float3 p)
-{
-    if (!HAS(V_BOUNDED) || (fog.screen.z & FLAG_BOUNDED) == 0u) return true;
-    return all(p >= fog.bounds_min.xyz) && all(p <= fog.bounds_max.xyz);
-}
-
 // Relative density at height y ignoring the bounds: e^(-falloff (y - base)). The
 // exponent is capped at 60 (density 1e26: opaque either way) so float32 never overflows
 // to inf and turns the scatter march into inf * 0 = NaN.
@@ -223,12 +217,6 @@ float density_unbounded(float y)
     return exp(clamp(-fog.extinction.w * (y - fog.bounds_min.w), -80.0, 60.0));
 }
 
-// Relative density at p: 0 outside the bounds.
-float density_at(float3 p)
-{
-    if (!inside_bounds(p)) return 0.0;
-    return density_unbounded(p.y);
-}
 
 // Optical depth per channel of the straight segment from a to b (either end may lie
 // outside the bounds), in closed form: the part inside the bounds, and the exact
@@ -252,12 +240,12 @@ float3 optical_depth_between(float3 a, float3 b)
     return choose3(fog.extinction.rgb > 0.0, fog.extinction.rgb * depth, 0.0);
 }
 
-// Optical depth of the medium along the sun's path from p, per channel (0 when the sun
+// Transmittance of the medium along the sun's path from p, per channel (1 when the sun
 // is not dimmed). For a point outside a bounded medium (a surface below the fog box, say)
 // the path starts where the sun ray enters the box.
-float3 sun_optical_depth(float3 p)
+float3 sun_transmittance(float3 p)
 {
-    if (!HAS(V_SUN_DIMMED) || (fog.screen.z & FLAG_SUN_DIMMED) == 0u) return 0.0;
+    if (!HAS(V_SUN_DIMMED) || (fog.screen.z & FLAG_SUN_DIMMED) == 0u) return 1.0;
     float3 l = fog.sun_dir.xyz;
     float k = fog.extinction.w * l.y;  // density exponent change per metre toward the sun
     float3 sigma_t = fog.extinction.rgb;
@@ -267,22 +255,19 @@ float3 sun_optical_depth(float3 p)
     {
         float2 t = ray_box(p, l, fog.bounds_min.xyz, fog.bounds_max.xyz);
         float enter = max(t.x, 0.0);
-        if (t.y <= enter) return 0.0;
+        if (t.y <= enter) return 1.0;
         start = p + l * enter;
         path = t.y - enter;
     }
     else
         path = 1e30;
     float rel = density_unbounded(start.y);
+    float3 tau;
     if (path >= 1e29)  // unbounded: converges only when the density falls toward the sun
-        return k > 0.0 ? sigma_t * rel / k : choose3(sigma_t > 0.0, 1e30, 0.0);
-    return sigma_t * rel * path * one_minus_exp_over_x1(k * path);
-}
-
-// Transmittance of the medium along the sun's path from p, per channel.
-float3 sun_transmittance(float3 p)
-{
-    return exp(-sun_optical_depth(p));
+        tau = k > 0.0 ? sigma_t * rel / k : choose3(sigma_t > 0.0, 1e30, 0.0);
+    else
+        tau = sigma_t * rel * path * one_minus_exp_over_x1(k * path);
+    return exp(-tau);
 }
 
 #endif

@@ -55,7 +55,7 @@ pub use constants::{FogConstants, GpuLight};
 pub use error::{FogError, Result};
 pub use executor::{Executor, PassScopes};
 pub use inputs::{FrameInputs, HostImage, HostTarget};
-pub use plan::{touches_volume, FramePlan, Omission, PlanInputs, ViewVolume};
+pub use plan::{FramePlan, Omission, PlanInputs, ViewVolume};
 /// The variant bits of a [`FramePlan`].
 pub mod variant {
     pub use crate::plan::{

@@ -254,11 +254,6 @@ impl ViewVolume {
     }
 }
 
-/// Whether a light reaches `scene`'s view volume; see [`ViewVolume::touches`].
-pub fn touches_volume(scene: &FogScene, settings: &FogSettings, l: &crate::LocalLight) -> bool {
-    ViewVolume::new(scene, settings).touches(l)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -235,6 +235,11 @@ fn volume(device: &Arc<Device>, name: &str, extent: [u32; 3]) -> Result<Image> {
     Ok(Image::new(device, &ImageDesc::d3(name, extent, F32X4, usage))?)
 }
 
+/// Light clusters of a volume of `resolution` froxels.
+fn cluster_count(resolution: [u32; 3]) -> u32 {
+    resolution.iter().zip(BIN_SIZE).map(|(&n, b)| n.div_ceil(b)).product()
+}
+
 fn check_sun_atlas(a: &SunAtlasDesc) -> Result<()> {
     let ([aw, ah], tiles) = (a.size, a.tiles);
     // Even tile sizes: a 2x2 downsample block must never straddle two cascades.
@@ -328,7 +333,7 @@ impl FogPlugin {
             }
             None => None,
         };
-        let clusters: u64 = r.iter().zip(BIN_SIZE).map(|(&n, b)| n.div_ceil(b) as u64).product();
+        let clusters = cluster_count(r) as u64;
         let bin_counts = storage("fog light bin counts", (clusters * 4) as usize)?;
         let bin_lights = storage("fog light bins", (clusters * BIN_CAPACITY * 4) as usize)?;
         let bins_set = pipelines.bins.descriptor_set(&[
@@ -607,8 +612,7 @@ impl FogPlugin {
                 .dispatch(g)?;
         }
         if runs("light_bins") {
-            let clusters: u32 =
-                self.settings.resolution.iter().zip(BIN_SIZE).map(|(&n, b)| n.div_ceil(b)).product();
+            let clusters = cluster_count(self.settings.resolution);
             exec.pass("light_bins").compute(&self.pipelines.bins, &self.bins.2).dispatch([
                 groups(clusters, 64),
                 1,

@@ -63,8 +63,8 @@ enum Kind {
         size: [u32; 2],
         field: &'static str,
     },
-    /// A Rust-API check: Ok(note) passes, Err(note) fails.
-    Api(fn() -> std::result::Result<String, String>),
+    /// A Rust-API call that must be refused with an error naming the field.
+    Api(fn() -> std::result::Result<(), brume_fog::InputError>, &'static str),
 }
 
 struct Case {
@@ -381,41 +381,40 @@ fn cases(full: bool) -> Vec<Case> {
         [64, 36],
         "medium.scattering",
     ));
-    out.push(Case { name: "Rust API: NaN camera".into(), scheme: "input", kind: Kind::Api(api_nan_camera) });
+    out.push(Case {
+        name: "Rust API: NaN camera".into(),
+        scheme: "input",
+        kind: Kind::Api(api_nan_camera, "camera"),
+    });
     out.push(Case {
         name: "Rust API: singular view matrix".into(),
         scheme: "input",
-        kind: Kind::Api(api_singular_view),
+        kind: Kind::Api(api_singular_view, "camera.view"),
     });
-    out.push(Case { name: "Rust API: NaN light".into(), scheme: "input", kind: Kind::Api(api_nan_light) });
+    out.push(Case {
+        name: "Rust API: NaN light".into(),
+        scheme: "input",
+        kind: Kind::Api(api_nan_light, "light[0].intensity"),
+    });
     out
 }
 
-fn api_nan_camera() -> std::result::Result<String, String> {
+fn api_nan_camera() -> std::result::Result<(), brume_fog::InputError> {
     let mut s = FogScene::default();
     s.camera.position.x = f32::NAN;
-    match s.validate() {
-        Err(e) if e.to_string().contains("camera") => Ok(e.to_string()),
-        other => Err(format!("{other:?}")),
-    }
+    s.validate()
 }
 
-fn api_singular_view() -> std::result::Result<String, String> {
+fn api_singular_view() -> std::result::Result<(), brume_fog::InputError> {
     let proj = glam::Mat4::perspective_infinite_reverse_rh(1.0, 1.0, 0.1);
-    match brume_fog::Camera::from_matrices(glam::Mat4::ZERO, proj) {
-        Err(e) if e.to_string().contains("camera.view") => Ok(e.to_string()),
-        other => Err(format!("{other:?}")),
-    }
+    brume_fog::Camera::from_matrices(glam::Mat4::ZERO, proj).map(|_| ())
 }
 
-fn api_nan_light() -> std::result::Result<String, String> {
+fn api_nan_light() -> std::result::Result<(), brume_fog::InputError> {
     let mut s = FogScene::default();
     s.lights
         .push(brume_fog::LocalLight { intensity: glam::Vec3::new(1.0, f32::NAN, 1.0), ..Default::default() });
-    match s.validate() {
-        Err(e) if e.to_string().contains("light[0].intensity") => Ok(e.to_string()),
-        other => Err(format!("{other:?}")),
-    }
+    s.validate()
 }
 
 /// The closed form (S, T) of a pixel: homogeneous medium, undimmed unshadowed sun,
@@ -478,9 +477,10 @@ fn run_case(case: &Case) -> Row {
         note,
     };
     match &case.kind {
-        Kind::Api(f) => match f() {
-            Ok(note) => row(None, None, 0, true, 0, true, note),
-            Err(note) => row(None, None, 0, true, 0, false, format!("accepted: {note}")),
+        Kind::Api(f, field) => match f() {
+            Err(e) if e.field.starts_with(field) => row(None, None, 0, true, 0, true, e.to_string()),
+            Err(e) => row(None, None, 0, true, 0, false, format!("error does not name {field}: {e}")),
+            Ok(()) => row(None, None, 0, true, 0, false, "accepted".into()),
         },
         Kind::Refuse { text, size, field } => {
             let result = brume_scene::Scene::parse(text, std::path::Path::new("stability.toml"))
