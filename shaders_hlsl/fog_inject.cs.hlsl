@@ -167,6 +167,8 @@ void main(uint3 id : SV_DispatchThreadID)
         uint i = binned ? bin_lights[bin * BIN_CAPACITY + li] : li;
         LocalLight light = lights[i];
         float3 lp = light.pos_range.xyz;
+        // An empty or unflagged slot of the host's light table (LightChanges).
+        if (light.pos_range.w < 0.0) continue;
         float tc = dot(lp - fog.cam_pos.xyz, view);
         // Outside the light's range sphere the whole segment gets nothing.
         if (light.pos_range.w > 0.0

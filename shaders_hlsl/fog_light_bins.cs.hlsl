@@ -1,6 +1,7 @@
 // Light binning: one thread per cluster of 8x8 froxel columns by 4 slices (BIN_SIZE). Each cluster
 // lists the local lights whose range sphere touches its frustum, so the density
 // + lighting pass loops only over those (lights without a range touch every cluster).
+// Empty slots of the light table (range < 0) are never listed.
 // A cluster with more than BIN_CAPACITY lights stores BIN_CAPACITY + 1: "use them all".
 #include "fog_common.hlsli"
 
@@ -36,6 +37,7 @@ void main(uint3 id : SV_DispatchThreadID)
     for (uint i = 0; i < fog.volume.w; ++i)
     {
         float range = lights[i].pos_range.w;
+        if (range < 0.0) continue;  // an empty or unflagged slot
         bool touches = true;
         if (range > 0.0)
         {

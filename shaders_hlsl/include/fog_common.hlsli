@@ -35,7 +35,7 @@ struct FogConstants
 
 struct LocalLight
 {
-    float4 pos_range;      // xyz position (m), w = range (m, 0 = unlimited)
+    float4 pos_range;      // xyz position (m), w = range (m, 0 = unlimited, < 0 = empty slot)
     float4 intensity;      // rgb intensity (W/sr) times the volumetric scale, w = 1 for spot
     float4 spot_dir;       // xyz unit spot direction, w = cos(outer angle)
     float4 spot_extra;     // x = cos(inner angle), y = first shadow face (-1: none),

@@ -218,6 +218,19 @@ pub struct Sun {
     pub dimmed_by_medium: bool,
 }
 
+impl Sun {
+    /// Rejects a sun that cannot be rendered, naming the field.
+    pub fn validate(&self) -> Result<()> {
+        if !finite3(self.direction_to_sun) || (self.direction_to_sun.length() - 1.0).abs() > 1e-3 {
+            return Err(InputError::invalid("sun.direction_to_sun", "must be a finite unit vector"));
+        }
+        if !finite3(self.illuminance) || self.illuminance.min_element() < 0.0 {
+            return Err(InputError::invalid("sun.illuminance", "must be finite and >= 0"));
+        }
+        Ok(())
+    }
+}
+
 impl Default for Sun {
     fn default() -> Self {
         Sun { direction_to_sun: Vec3::Y, illuminance: Vec3::ONE, shadows: true, dimmed_by_medium: true }
@@ -278,6 +291,46 @@ impl Default for LocalLight {
     }
 }
 
+impl LocalLight {
+    /// Rejects values that cannot be rendered; `name` prefixes the field in the error
+    /// (`light[3]`, or an entity's name in the ECS bridge).
+    pub fn validate(&self, name: impl std::fmt::Display) -> Result<()> {
+        let l = self;
+        let f = |k: &str| format!("{name}.{k}");
+        if !finite3(l.position) {
+            return Err(InputError::invalid(f("position"), "must be finite"));
+        }
+        if !finite3(l.intensity) || l.intensity.min_element() < 0.0 {
+            return Err(InputError::invalid(f("intensity"), "must be finite and >= 0"));
+        }
+        if let Some(r) = l.range {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(InputError::invalid(f("range"), format!("{r} must be > 0")));
+            }
+        }
+        if !(l.volumetric_scale.is_finite() && l.volumetric_scale >= 0.0) {
+            return Err(InputError::invalid(f("volumetric_scale"), "must be finite and >= 0"));
+        }
+        if let LightKind::Spot { direction, inner_angle_deg, outer_angle_deg } = &l.kind {
+            if !finite3(*direction) || (direction.length() - 1.0).abs() > 1e-3 {
+                return Err(InputError::invalid(f("direction"), "must be a finite unit vector"));
+            }
+            if !(0.0 <= *inner_angle_deg && inner_angle_deg < outer_angle_deg && *outer_angle_deg < 90.0) {
+                return Err(InputError::invalid(
+                    f("outer_angle_deg"),
+                    "need 0 <= inner < outer < 90 degrees",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether it adds anything to the fog: flagged, with a positive scale and intensity.
+    pub fn lights_fog(&self) -> bool {
+        self.atmosphere && self.volumetric_scale > 0.0 && self.intensity.max_element() > 0.0
+    }
+}
+
 /// Everything the fog needs for one frame.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FogScene {
@@ -302,6 +355,16 @@ fn finite3(v: Vec3) -> bool {
 impl FogScene {
     /// Rejects what cannot be rendered, naming the field.
     pub fn validate(&self) -> Result<()> {
+        self.validate_view()?;
+        for (i, l) in self.lights.iter().enumerate() {
+            l.validate(format_args!("light[{i}]"))?;
+        }
+        Ok(())
+    }
+
+    /// [`FogScene::validate`] without the local lights: settings, camera, medium, sun and
+    /// ambient.
+    pub fn validate_view(&self) -> Result<()> {
         self.settings.validate()?;
         let c = &self.camera;
         if !(finite3(c.position) && finite3(c.look_at) && finite3(c.up)) {
@@ -358,44 +421,10 @@ impl FogScene {
             }
         }
         if let Some(s) = &self.sun {
-            if !finite3(s.direction_to_sun) || (s.direction_to_sun.length() - 1.0).abs() > 1e-3 {
-                return Err(InputError::invalid("sun.direction_to_sun", "must be a finite unit vector"));
-            }
-            if !finite3(s.illuminance) || s.illuminance.min_element() < 0.0 {
-                return Err(InputError::invalid("sun.illuminance", "must be finite and >= 0"));
-            }
+            s.validate()?;
         }
         if !finite3(self.ambient) || self.ambient.min_element() < 0.0 {
             return Err(InputError::invalid("ambient.radiance", "must be finite and >= 0"));
-        }
-        for (i, l) in self.lights.iter().enumerate() {
-            let f = |k: &str| format!("light[{i}].{k}");
-            if !finite3(l.position) {
-                return Err(InputError::invalid(f("position"), "must be finite"));
-            }
-            if !finite3(l.intensity) || l.intensity.min_element() < 0.0 {
-                return Err(InputError::invalid(f("intensity"), "must be finite and >= 0"));
-            }
-            if let Some(r) = l.range {
-                if !(r.is_finite() && r > 0.0) {
-                    return Err(InputError::invalid(f("range"), format!("{r} must be > 0")));
-                }
-            }
-            if !(l.volumetric_scale.is_finite() && l.volumetric_scale >= 0.0) {
-                return Err(InputError::invalid(f("volumetric_scale"), "must be finite and >= 0"));
-            }
-            if let LightKind::Spot { direction, inner_angle_deg, outer_angle_deg } = &l.kind {
-                if !finite3(*direction) || (direction.length() - 1.0).abs() > 1e-3 {
-                    return Err(InputError::invalid(f("direction"), "must be a finite unit vector"));
-                }
-                if !(0.0 <= *inner_angle_deg && inner_angle_deg < outer_angle_deg && *outer_angle_deg < 90.0)
-                {
-                    return Err(InputError::invalid(
-                        f("outer_angle_deg"),
-                        "need 0 <= inner < outer < 90 degrees",
-                    ));
-                }
-            }
         }
         Ok(())
     }

@@ -1,5 +1,6 @@
 //! The frame constants and light records exactly as `fog_common.hlsli` declares them.
-use crate::{FogScene, LightKind, LightShadows, ShadowCascades, SunShadowFilter};
+use crate::{FogScene, LightKind, LightShadows, LocalLight, ShadowCascades, SunShadowFilter};
+use std::ops::Range;
 
 /// `FogConstants` of fog_common.hlsli: 28 float4s.
 #[repr(C)]
@@ -129,44 +130,46 @@ pub struct GpuLight {
 }
 
 impl GpuLight {
-    /// The atmosphere-flagged lights of `scene` that reach the view volume (range sphere
-    /// against the frustum out to the fog range), packed, with their shadow faces.
-    pub fn gather(scene: &FogScene, shadows: &LightShadows) -> Vec<GpuLight> {
-        let volume = crate::ViewVolume::new(scene, &scene.settings);
-        scene
-            .lights
-            .iter()
-            .enumerate()
-            .filter(|(_, l)| volume.touches(l))
-            .map(|(i, l)| {
-                let (spot, dir, cos_outer, cos_inner) = match &l.kind {
-                    LightKind::Point => (0.0, glam::Vec3::Z, -1.0, -1.0),
-                    LightKind::Spot { direction, inner_angle_deg, outer_angle_deg } => (
-                        1.0,
-                        *direction,
-                        outer_angle_deg.to_radians().cos(),
-                        inner_angle_deg.to_radians().cos(),
-                    ),
-                };
-                let first_face = match shadows.first_face.get(i) {
-                    Some(Some(f)) if l.shadows => *f as f32,
-                    _ => -1.0,
-                };
-                let dimmed = if l.dimmed_by_medium { 1.0 } else { 0.0 };
-                GpuLight {
-                    data: [
-                        v4(l.position, l.range.unwrap_or(0.0)),
-                        v4(l.intensity * l.volumetric_scale, spot),
-                        v4(dir, cos_outer),
-                        [cos_inner, first_face, dimmed, 0.0],
-                    ],
-                }
-            })
-            .collect()
+    /// An empty or unflagged slot: range −1, skipped by the binning and lighting passes.
+    pub const EMPTY: GpuLight =
+        GpuLight { data: [[0.0, 0.0, 0.0, -1.0], [0.0; 4], [0.0; 4], [0.0, -1.0, 0.0, 0.0]] };
+
+    /// Packs one slot of the light table: `first_face` is its first shadow face this
+    /// frame, if it has one. A light that adds nothing to the fog packs as [`GpuLight::EMPTY`].
+    pub fn pack(l: &LocalLight, first_face: Option<u32>) -> GpuLight {
+        if !l.lights_fog() {
+            return GpuLight::EMPTY;
+        }
+        let (spot, dir, cos_outer, cos_inner) = match &l.kind {
+            LightKind::Point => (0.0, glam::Vec3::Z, -1.0, -1.0),
+            LightKind::Spot { direction, inner_angle_deg, outer_angle_deg } => {
+                (1.0, *direction, outer_angle_deg.to_radians().cos(), inner_angle_deg.to_radians().cos())
+            }
+        };
+        let first_face = match first_face {
+            Some(f) if l.shadows => f as f32,
+            _ => -1.0,
+        };
+        let dimmed = if l.dimmed_by_medium { 1.0 } else { 0.0 };
+        GpuLight {
+            data: [
+                v4(l.position, l.range.unwrap_or(0.0)),
+                v4(l.intensity * l.volumetric_scale, spot),
+                v4(dir, cos_outer),
+                [cos_inner, first_face, dimmed, 0.0],
+            ],
+        }
     }
 
-    /// Bytes of a light list.
-    pub fn bytes(lights: &[GpuLight]) -> Vec<u8> {
-        lights.iter().flat_map(|l| l.data.iter().flatten().flat_map(|f| f.to_le_bytes())).collect()
+    /// Appends the packed bytes of slots `range` of `lights` to `out` (no allocation once
+    /// `out` has grown to the largest upload).
+    pub fn pack_slots(lights: &[LocalLight], shadows: &LightShadows, range: Range<usize>, out: &mut Vec<u8>) {
+        for i in range {
+            let face = shadows.first_face.get(i).copied().flatten();
+            let packed = GpuLight::pack(&lights[i], face);
+            for f in packed.data.iter().flatten() {
+                out.extend_from_slice(&f.to_le_bytes());
+            }
+        }
     }
 }

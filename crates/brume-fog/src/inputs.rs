@@ -47,6 +47,24 @@ pub struct FrameInputs<'a> {
     pub light_atlas: Option<HostImage>,
     /// This frame's cascades and light shadow faces.
     pub shadows: &'a FrameShadows,
+    /// Which slots of `FogScene::lights` changed since the last frame recorded.
+    pub light_changes: LightChanges<'a>,
+}
+
+/// Which slots of `FogScene::lights` changed since the last frame the plugin recorded.
+///
+/// The plugin's light buffer mirrors `FogScene::lights` slot for slot (a slot whose light
+/// is unflagged or dark is stored empty and skipped on the GPU). With `Ranges` it packs and
+/// uploads only those slots; the ECS bridge keeps its lights in stable slots and reports
+/// exactly these ranges. The plugin uploads everything anyway on its first frame, after a
+/// `record` that failed, and when the lights' shadow faces moved.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LightChanges<'a> {
+    /// Any slot may have changed: upload them all (a few µs per hundred lights).
+    #[default]
+    All,
+    /// Only these slot ranges changed; slots past the end of `FogScene::lights` are ignored.
+    Ranges(&'a [std::ops::Range<u32>]),
 }
 
 const READ_LAYOUTS: &[vk::ImageLayout] = &[

@@ -54,7 +54,7 @@ pub use brume_data::glam;
 pub use constants::{FogConstants, GpuLight};
 pub use error::{FogError, Result};
 pub use executor::{Executor, PassScopes};
-pub use inputs::{FrameInputs, HostImage, HostTarget};
+pub use inputs::{FrameInputs, HostImage, HostTarget, LightChanges};
 pub use plan::{FramePlan, Omission, PlanInputs, ViewVolume};
 /// The variant bits of a [`FramePlan`].
 pub mod variant {

@@ -29,8 +29,7 @@ pub const V_LIGHT_BINS: u32 = 1 << 9;
 /// Cells beyond the farthest opaque depth of their column's neighbourhood are skipped
 /// (the `depth_tiles` pass reduces the host's depth).
 pub const V_EARLY_OUT: u32 = 1 << 10;
-/// From this many lights reaching the volume the plan bins them (measured crossover,
-/// docs/frame-plan.md).
+/// From this many light slots the plan bins them (measured crossover, docs/frame-plan.md).
 pub const LIGHT_BIN_CROSSOVER: usize = 2;
 /// The apply pass composites the fog; without it, it copies the surface through.
 pub const V_APPLY_FOG: u32 = 1 << 16;
@@ -142,10 +141,12 @@ impl FramePlan {
             } else {
                 omit("light_dimming", "no light is dimmed by the medium");
             }
-            if lights.len() >= LIGHT_BIN_CROSSOVER {
+            // The light buffer holds every slot of scene.lights (those outside the view
+            // too): binning is what skips them per cluster.
+            if scene.lights.len() >= LIGHT_BIN_CROSSOVER {
                 v |= V_LIGHT_BINS;
             } else {
-                omit("light_bins", "fewer lights than the binning crossover: one plain loop");
+                omit("light_bins", "fewer light slots than the binning crossover: one plain loop");
             }
             if lights.iter().any(|l| l.shadows) && inputs.light_shadow_faces {
                 v |= V_LIGHT_SHADOWS;
@@ -244,7 +245,7 @@ impl ViewVolume {
     /// Whether a light lights the fog and its range sphere reaches this volume (lights
     /// without a range always do).
     pub fn touches(&self, l: &crate::LocalLight) -> bool {
-        if !(l.atmosphere && l.volumetric_scale > 0.0 && l.intensity.max_element() > 0.0) {
+        if !l.lights_fog() {
             return false;
         }
         let Some(range) = l.range else { return true };

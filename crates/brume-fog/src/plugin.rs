@@ -8,8 +8,8 @@
 use crate::constants::FLAG_DEBUG_OUTPUTS;
 use crate::plan::{FramePlan, PlanInputs, V_APPLY_FOG};
 use crate::{
-    Executor, FogConstants, FogError, FogScene, FogSettings, FrameInputs, FrameShadows, GpuLight, Result,
-    ShadowCascades, MAX_LIGHT_SHADOW_FACES,
+    Executor, FogConstants, FogError, FogScene, FogSettings, FrameInputs, FrameShadows, GpuLight,
+    LightChanges, LightShadows, Result, ShadowCascades, MAX_LIGHT_SHADOW_FACES,
 };
 use brume_vk::{
     barrier, vk, Binding, BindingKind as K, Buffer, BufferDesc, ComputePipeline, ComputePipelineDesc,
@@ -18,9 +18,11 @@ use brume_vk::{
 use std::collections::HashMap;
 use std::sync::Arc;
 
-/// Most atmosphere-flagged local lights per frame (the light buffer is written with
-/// vkCmdUpdateBuffer, which takes at most 64 KiB).
-pub const MAX_LIGHTS: usize = 1024;
+/// Most slots in `FogScene::lights` (the light buffer, 64 bytes a slot, is 1 MiB).
+pub const MAX_LIGHTS: usize = 16384;
+
+/// Slots per vkCmdUpdateBuffer, which takes at most 64 KiB.
+const LIGHTS_PER_UPDATE: usize = 65536 / std::mem::size_of::<GpuLight>();
 
 /// The sun-cascade atlas the plugin is made for: its size is fixed for the plugin's life.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -192,7 +194,16 @@ pub struct FogPlugin {
     frames_in_flight: u32,
     pipelines: Pipelines,
     constants: Buffer,
+    /// The light table, slot for slot as `FogScene::lights` (see [`crate::LightChanges`]).
     lights: Buffer,
+    /// Whether `lights` holds every slot of the last recorded frame (false before the
+    /// first frame and after a failed `record`: the next one uploads them all).
+    lights_current: bool,
+    /// The shadow faces the uploaded slots were packed with.
+    light_faces_packed: Vec<Option<u32>>,
+    /// Scratch for this frame's packed slots and the (first slot, slots) of each upload.
+    light_bytes: Vec<u8>,
+    light_uploads: Vec<(usize, usize)>,
     light_faces: Buffer,
     sampler: Sampler,
     volumes: Volumes,
@@ -364,6 +375,10 @@ impl FogPlugin {
             pipelines,
             constants,
             lights,
+            lights_current: false,
+            light_faces_packed: Vec::new(),
+            light_bytes: Vec::new(),
+            light_uploads: Vec::new(),
             light_faces,
             sampler,
             volumes,
@@ -443,13 +458,14 @@ impl FogPlugin {
         inputs.check(self.output_size, |f| self.storable(f))?;
         let shadows = inputs.shadows;
         self.check_shadows(scene, inputs)?;
-        let lights = GpuLight::gather(scene, &shadows.lights);
-        if lights.len() > MAX_LIGHTS {
+        if scene.lights.len() > MAX_LIGHTS {
             return Err(FogError::invalid(
                 "lights",
-                format!("{} atmosphere lights, at most {MAX_LIGHTS}", lights.len()),
+                format!("{} light slots, at most {MAX_LIGHTS}", scene.lights.len()),
             ));
         }
+        let light_slots = scene.lights.len();
+        self.pack_light_changes(scene, &shadows.lights, inputs.light_changes);
         let cascades = &shadows.cascades;
         // A shadow-casting sun over a scene with nothing to cast shadows has no cascades:
         // it is simply unshadowed.
@@ -475,7 +491,7 @@ impl FogPlugin {
             self.output_size,
             if use_shadows { cascades } else { &no_cascades },
             esm_size,
-            lights.len() as u32,
+            light_slots as u32,
         );
         if self.debug.is_some() {
             constants.set_flag(FLAG_DEBUG_OUTPUTS);
@@ -499,6 +515,8 @@ impl FogPlugin {
 
         let device = self.device.clone();
         let (cbuf, lbuf, fbuf) = (self.constants.raw(), self.lights.raw(), self.light_faces.raw());
+        let (light_bytes, light_uploads) = (&self.light_bytes, &self.light_uploads);
+        let slot_bytes = std::mem::size_of::<GpuLight>();
         let (host_stage, host_access) = inputs.last_uses();
         // Images still in UNDEFINED: everything before the first frame, the new debug
         // S/T after a resize (the rest keep their contents and layout).
@@ -552,8 +570,11 @@ impl FogPlugin {
             // command stream orders the update after the previous frame's reads.
             unsafe {
                 device.raw().cmd_update_buffer(cmd, cbuf, 0, &constants.bytes());
-                if !lights.is_empty() {
-                    device.raw().cmd_update_buffer(cmd, lbuf, 0, &GpuLight::bytes(&lights));
+                let mut at = 0;
+                for &(first, count) in light_uploads {
+                    let bytes = &light_bytes[at..at + count * slot_bytes];
+                    device.raw().cmd_update_buffer(cmd, lbuf, (first * slot_bytes) as u64, bytes);
+                    at += bytes.len();
                 }
                 if !faces.is_empty() {
                     device.raw().cmd_update_buffer(cmd, fbuf, 0, &faces);
@@ -643,11 +664,42 @@ impl FogPlugin {
         );
         self.uninitialised = false;
         self.debug_uninitialised = false;
+        self.lights_current = true;
         self.ring[slot].extend([sets.inject, sets.apply, sets.tiles]);
         self.ring[slot].extend(sets.downsample);
         self.frame += 1;
         self.last_plan = Some(plan);
         Ok(())
+    }
+
+    /// Packs the light slots this frame uploads into `light_bytes`, split into
+    /// `light_uploads` of at most 64 KiB: all of them unless the host named the changed
+    /// ranges and the buffer holds every other slot (same shadow faces, last record good).
+    fn pack_light_changes(&mut self, scene: &FogScene, shadows: &LightShadows, changes: LightChanges) {
+        let n = scene.lights.len();
+        let faces_moved = self.light_faces_packed != shadows.first_face;
+        if faces_moved {
+            self.light_faces_packed.clone_from(&shadows.first_face);
+        }
+        let all = 0..n as u32;
+        let everything = std::slice::from_ref(&all);
+        let ranges = match changes {
+            LightChanges::Ranges(r) if self.lights_current && !faces_moved => r,
+            _ => everything,
+        };
+        // Until this frame is recorded, the buffer may miss what it uploads.
+        self.lights_current = false;
+        self.light_bytes.clear();
+        self.light_uploads.clear();
+        for r in ranges {
+            let (mut first, end) = ((r.start as usize).min(n), (r.end as usize).min(n));
+            while first < end {
+                let count = (end - first).min(LIGHTS_PER_UPDATE);
+                GpuLight::pack_slots(&scene.lights, shadows, first..first + count, &mut self.light_bytes);
+                self.light_uploads.push((first, count));
+                first += count;
+            }
+        }
     }
 
     /// The plan of the last recorded frame: passes, variant, omissions with reasons.

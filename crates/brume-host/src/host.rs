@@ -230,6 +230,7 @@ impl Host {
             vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
         );
         FrameInputs {
+            light_changes: brume_fog::LightChanges::All,
             depth: image(&self.depth, DEPTH_READ, depth_write),
             color: image(
                 &self.color,

@@ -388,6 +388,7 @@ impl Slot {
     fn inputs<'a>(&self, shadows: &'a FrameShadows) -> FrameInputs<'a> {
         let cleared = (vk::PipelineStageFlags2::CLEAR, vk::AccessFlags2::TRANSFER_WRITE);
         FrameInputs {
+            light_changes: brume_fog::LightChanges::All,
             depth: self.depth.host_image(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL, cleared),
             color: self.color.host_image(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL, cleared),
             target: HostTarget {
