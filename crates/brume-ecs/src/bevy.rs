@@ -74,10 +74,7 @@ type ChangedFlagged<'w, 's, L> =
     Query<'w, 's, (Entity, &'static L, &'static AtmosphereLight), Or<(Changed<L>, Changed<AtmosphereLight>)>>;
 
 /// Flagged lights of type `L` that were added, changed or flagged since the last run.
-pub fn gather_lights<L: FogLightSource + Component>(
-    lights: ChangedFlagged<L>,
-    mut fog: ResMut<BrumeFog>,
-) {
+pub fn gather_lights<L: FogLightSource + Component>(lights: ChangedFlagged<L>, mut fog: ResMut<BrumeFog>) {
     for (entity, light, marker) in &lights {
         fog.gathered.set_light(entity, &flagged_light(light, marker));
     }
