@@ -11,6 +11,9 @@ pub struct HecsBridge {
     pub gathered: GatheredScene<hecs::Entity>,
     /// Per slot, the frame its entity was last seen.
     seen: Vec<u32>,
+    /// Per entity index (`Entity::id`), the slot it had: lets an unchanged light skip the
+    /// map lookup (checked against the slot's owner, so a reused index cannot alias).
+    hint: Vec<u32>,
     frame: u32,
 }
 
@@ -40,13 +43,23 @@ impl HecsBridge {
     /// Gathers the flagged lights of type `L`.
     pub fn gather_lights<L: FogLightSource + hecs::Component>(&mut self, world: &hecs::World) {
         for (entity, light, marker) in world.query::<(hecs::Entity, &L, &AtmosphereLight)>().iter() {
-            self.gathered.set_light(entity, &flagged_light(light, marker));
-            if let Some(slot) = self.gathered.slot(entity) {
+            let light = flagged_light(light, marker);
+            let id = entity.id() as usize;
+            let hinted = self.hint.get(id).copied().filter(|&s| self.gathered.owner(s) == Some(entity));
+            let slot = match hinted {
+                Some(s) if self.gathered.scene().lights[s as usize] == light => Some(s),
+                _ => self.gathered.set_light(entity, &light),
+            };
+            if let Some(slot) = slot {
                 let s = slot as usize;
                 if s >= self.seen.len() {
                     self.seen.resize(s + 1, 0);
                 }
                 self.seen[s] = self.frame;
+                if id >= self.hint.len() {
+                    self.hint.resize(id + 1, u32::MAX);
+                }
+                self.hint[id] = slot;
             }
         }
     }

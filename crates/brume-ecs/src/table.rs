@@ -2,7 +2,7 @@
 //! a free list and the dirty slot ranges the renderer uploads.
 use brume_data::{FogScene, InputError, LocalLight};
 use std::collections::HashMap;
-use std::hash::Hash;
+use std::hash::{BuildHasherDefault, Hash, Hasher};
 use std::ops::Range;
 
 /// What a free slot holds: unflagged and dark, so every consumer skips it (the fog
@@ -10,6 +10,30 @@ use std::ops::Range;
 pub fn empty_slot() -> LocalLight {
     LocalLight { intensity: brume_data::glam::Vec3::ZERO, atmosphere: false, ..Default::default() }
 }
+
+/// A multiply-rotate hash for entity keys (a few integers): the map is looked up once per
+/// gathered light, and SipHash made that most of the hecs gather's time.
+#[derive(Default, Clone, Copy)]
+pub struct EntityHasher(u64);
+
+impl Hasher for EntityHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+    fn write_u32(&mut self, v: u32) {
+        self.write_u64(v as u64);
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+type EntityMap<K, V> = HashMap<K, V, BuildHasherDefault<EntityHasher>>;
 
 /// A [`FogScene`] kept up to date from an ECS world, keyed by entity `K`.
 ///
@@ -21,14 +45,14 @@ pub fn empty_slot() -> LocalLight {
 #[derive(Debug)]
 pub struct GatheredScene<K> {
     scene: FogScene,
-    slot_of: HashMap<K, u32>,
+    slot_of: EntityMap<K, u32>,
     owner: Vec<Option<K>>,
     free: Vec<u32>,
     /// One bit per slot.
     dirty: Vec<u64>,
     ranges: Vec<Range<u32>>,
     ranges_stale: bool,
-    invalid: HashMap<K, InputError>,
+    invalid: EntityMap<K, InputError>,
     has_camera: bool,
 }
 
@@ -36,13 +60,13 @@ impl<K> Default for GatheredScene<K> {
     fn default() -> Self {
         GatheredScene {
             scene: FogScene::default(),
-            slot_of: HashMap::new(),
+            slot_of: EntityMap::default(),
             owner: Vec::new(),
             free: Vec::new(),
             dirty: Vec::new(),
             ranges: Vec::new(),
             ranges_stale: false,
-            invalid: HashMap::new(),
+            invalid: EntityMap::default(),
             has_camera: false,
         }
     }
@@ -99,24 +123,30 @@ impl<K: Copy + Eq + Hash + std::fmt::Debug> GatheredScene<K> {
         self.invalid.iter()
     }
 
-    /// Sets `key`'s light, giving it a slot if it has none. A light that fails
-    /// validation is not stored: its slot, if any, is freed, a warning names the entity
-    /// once, and it is listed by [`GatheredScene::skipped`]. Marks the slot dirty only
-    /// when the stored light changes.
-    pub fn set_light(&mut self, key: K, light: &LocalLight) {
+    /// Sets `key`'s light, giving it a slot if it has none, and returns the slot. A light
+    /// that fails validation is not stored: its slot, if any, is freed, a warning names
+    /// the entity once, and it is listed by [`GatheredScene::skipped`]. Marks the slot
+    /// dirty only when the stored light changes.
+    pub fn set_light(&mut self, key: K, light: &LocalLight) -> Option<u32> {
+        let slot = self.slot_of.get(&key).copied();
+        if let Some(s) = slot {
+            if self.scene.lights[s as usize] == *light {
+                return slot; // unchanged (and stored, so valid)
+            }
+        }
         if let Err(e) = light.validate(format_args!("entity {key:?}")) {
             self.remove_light(key);
             if let std::collections::hash_map::Entry::Vacant(v) = self.invalid.entry(key) {
                 log::warn!("brume-ecs: skipping the light of entity {key:?}: {e}");
                 v.insert(e);
             }
-            return;
+            return None;
         }
         if !self.invalid.is_empty() {
             self.invalid.remove(&key);
         }
-        let slot = match self.slot_of.get(&key) {
-            Some(&s) => s as usize,
+        let slot = match slot {
+            Some(s) => s as usize,
             None => {
                 let s = match self.free.pop() {
                     Some(s) => s as usize,
@@ -131,10 +161,9 @@ impl<K: Copy + Eq + Hash + std::fmt::Debug> GatheredScene<K> {
                 s
             }
         };
-        if self.scene.lights[slot] != *light {
-            self.scene.lights[slot].clone_from(light);
-            self.mark(slot);
-        }
+        self.scene.lights[slot].clone_from(light);
+        self.mark(slot);
+        Some(slot as u32)
     }
 
     /// Frees `key`'s slot (it becomes [`empty_slot`] and dirty). Returns the slot.
@@ -197,6 +226,13 @@ impl<K: Copy + Eq + Hash + std::fmt::Debug> GatheredScene<K> {
             self.ranges_stale = false;
         }
         &self.ranges
+    }
+
+    /// What the renderer records a frame with: the scene and its dirty slot ranges (for
+    /// `LightChanges::Ranges`). Call [`GatheredScene::mark_uploaded`] once it is recorded.
+    pub fn frame(&mut self) -> (&FogScene, &[Range<u32>]) {
+        self.dirty_ranges();
+        (&self.scene, &self.ranges)
     }
 
     /// The renderer recorded a frame with every dirty slot: clear them.
