@@ -19,12 +19,15 @@ fn floats(image: &Image, device: &Arc<Device>) -> Vec<f32> {
     bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
 }
 
+/// One frame: the scene and the light slots to upload (`None`: all).
+type Frame = (FogScene, Option<Vec<Range<u32>>>);
+
 /// Renders one frame per item of `frames` (scene and the light slots to upload, `None`:
 /// all) with two frames in flight, and returns the last frame's S and T.
 fn render(
     device: &Arc<Device>,
     geometry: &brume_scene::Geometry,
-    frames: &mut dyn FnMut(u32) -> Option<(FogScene, Option<Vec<Range<u32>>>)>,
+    frames: &mut dyn FnMut(u32) -> Option<Frame>,
 ) -> (Vec<f32>, Vec<f32>) {
     let first = frames(0).expect("a first frame");
     let host = Host::new(&HostDesc {

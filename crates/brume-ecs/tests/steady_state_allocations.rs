@@ -38,7 +38,12 @@ fn light(i: usize, t: f32) -> PointLight {
 fn pack(lights: &[brume_data::LocalLight], ranges: &[std::ops::Range<u32>], bytes: &mut Vec<u8>) {
     bytes.clear();
     for r in ranges {
-        brume_fog::GpuLight::pack_slots(lights, &LightShadows::default(), r.start as usize..r.end as usize, bytes);
+        brume_fog::GpuLight::pack_slots(
+            lights,
+            &LightShadows::default(),
+            r.start as usize..r.end as usize,
+            bytes,
+        );
     }
 }
 

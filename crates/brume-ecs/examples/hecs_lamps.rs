@@ -1,0 +1,63 @@
+//! The same street in a hecs world: `HecsBridge::gather` each frame, then the headless
+//! renderer uploads only the changed slots and writes the last frame's PNG.
+//!
+//! `cargo run --release -p brume-ecs --example hecs_lamps -- [FRAMES] [OUT.png]`
+#[path = "headless/mod.rs"]
+mod headless;
+
+use brume_ecs::brume_data::glam::Vec3;
+use brume_ecs::{AtmosphereLight, DirectionalLight, GatheredScene, HecsBridge, PointLight};
+
+/// Which lamp an entity is.
+struct Lamp(usize);
+
+struct Street {
+    world: hecs::World,
+    bridge: HecsBridge,
+    frames: u32,
+}
+
+impl headless::App for Street {
+    type Key = hecs::Entity;
+    fn step(&mut self, frame: u32) -> bool {
+        let t = frame as f32 / 30.0;
+        for (lamp, light) in self.world.query_mut::<(&Lamp, &mut PointLight)>() {
+            light.position = headless::lamp_position(lamp.0, t);
+        }
+        self.bridge.gather(&self.world);
+        frame < self.frames
+    }
+    fn gathered(&mut self) -> &mut GatheredScene<hecs::Entity> {
+        &mut self.bridge.gathered
+    }
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let frames = args.next().map(|f| f.parse()).transpose()?.unwrap_or(12);
+    let out = args.next().unwrap_or_else(|| "hecs_lamps.png".into());
+    let mut world = hecs::World::new();
+    world.spawn((headless::fog_camera(),));
+    world.spawn((
+        DirectionalLight {
+            direction_to_sun: Vec3::new(0.5, 0.25, -0.83).normalize(),
+            illuminance: Vec3::new(1.2, 0.8, 0.5),
+            ..Default::default()
+        },
+        AtmosphereLight::default(),
+    ));
+    for k in 0..12 {
+        let light = PointLight {
+            position: headless::lamp_position(k, 0.0),
+            intensity: headless::lamp_colour(k),
+            range: Some(9.0),
+            ..Default::default()
+        };
+        if k < 8 {
+            world.spawn((Lamp(k), light, AtmosphereLight::default()));
+        } else {
+            world.spawn((Lamp(k), light));
+        }
+    }
+    headless::run(std::path::Path::new(&out), &mut Street { world, bridge: HecsBridge::default(), frames })
+}
