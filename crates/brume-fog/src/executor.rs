@@ -24,6 +24,10 @@ impl PassScopes for brume_profiler::GpuProfiler {
     }
 }
 
+/// A scope opened by [`Executor::open_scope`], to hand back to [`Executor::close_scope`].
+#[must_use = "close it with Executor::close_scope"]
+pub struct OpenScope(Option<usize>);
+
 /// Records passes into one command buffer.
 pub struct Executor<'a> {
     device: &'a Arc<Device>,
@@ -71,6 +75,25 @@ impl<'a> Executor<'a> {
     /// Starts declaring a pass.
     pub fn pass<'e>(&'e mut self, name: &'e str) -> PassBuilder<'e, 'a> {
         PassBuilder { exec: self, name }
+    }
+
+    /// Opens a scope (and label) that later passes nest inside, e.g. a queue submission or
+    /// the whole fog; close it with [`Executor::close_scope`].
+    pub fn open_scope(&mut self, name: &str) -> Result<OpenScope> {
+        self.device.begin_label(self.cmd, name);
+        let id = match self.profiler.as_deref_mut() {
+            Some(p) => Some(p.begin(self.cmd, name, self.queue)?),
+            None => None,
+        };
+        Ok(OpenScope(id))
+    }
+
+    /// Closes a scope from [`Executor::open_scope`].
+    pub fn close_scope(&mut self, scope: OpenScope) {
+        if let (Some(p), Some(id)) = (self.profiler.as_deref_mut(), scope.0) {
+            p.end(self.cmd, id);
+        }
+        self.device.end_label(self.cmd);
     }
 
     /// Runs arbitrary recording (e.g. a host's raster pass) inside a label and a scope.

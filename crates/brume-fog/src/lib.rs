@@ -53,7 +53,7 @@ mod plugin;
 pub use brume_data::glam;
 pub use constants::{FogConstants, GpuLight};
 pub use error::{FogError, Result};
-pub use executor::{Executor, PassScopes};
+pub use executor::{Executor, OpenScope, PassScopes};
 pub use inputs::{FrameInputs, HostImage, HostTarget, LightChanges};
 pub use plan::{FramePlan, Omission, PlanInputs, ViewVolume};
 /// The variant bits of a [`FramePlan`].

@@ -9,6 +9,7 @@
 
 #![warn(missing_docs)]
 
+pub mod budget;
 pub mod compare;
 pub mod image_io;
 pub mod output;
@@ -42,6 +43,12 @@ pub enum CliError {
     /// Bad arguments.
     #[error("{0}")]
     Usage(String),
+    /// A budget file.
+    #[error(transparent)]
+    Budget(#[from] brume_profiler::BudgetError),
+    /// Anything else, said plainly.
+    #[error("{0}")]
+    Other(String),
 }
 
 impl From<brume_fog::InputError> for CliError {

@@ -56,6 +56,31 @@ enum Command {
         /// the same size (`reference_copy`).
         #[arg(long)]
         apply_benchmark: bool,
+        /// Write every timed frame's GPU scopes as a Chrome trace (Perfetto,
+        /// chrome://tracing) here, and as CSV beside it (same name, .csv).
+        #[arg(long)]
+        trace: Option<PathBuf>,
+        /// Budget tables (TOML) for timings.json's budget_ms (default: AC4's, scaled).
+        #[arg(long)]
+        budget: Option<PathBuf>,
+    },
+    /// Render a scene and check each pass's median GPU time against the device's budget
+    /// table: exits 0 within budget, 1 when any pass or the total is over, 2 on error.
+    Budget {
+        /// The scene file.
+        scene: PathBuf,
+        /// Budget tables (TOML); default the built-in AC4 table, scaled by calibration.
+        #[arg(long)]
+        budget: Option<PathBuf>,
+        /// Frames to render (the first is not timed).
+        #[arg(long, default_value_t = 8)]
+        frames: u32,
+        /// Output width (default: the scene's).
+        #[arg(long)]
+        width: Option<u32>,
+        /// Output height (default: the scene's).
+        #[arg(long)]
+        height: Option<u32>,
     },
     /// Render the CPU float64 reference of a scene (S and T, with an error estimate).
     Reference {
@@ -98,8 +123,9 @@ enum Command {
     },
 }
 
-fn run() -> Result<bool, CliError> {
-    match Cli::parse().command {
+fn run(command: Command) -> Result<ExitCode, CliError> {
+    let ok = |good: bool| if good { ExitCode::SUCCESS } else { ExitCode::FAILURE };
+    match command {
         Command::Render {
             target: SceneArgs { scene, out, width, height },
             frames,
@@ -109,6 +135,8 @@ fn run() -> Result<bool, CliError> {
             sun_shadow_filter,
             full_plan,
             apply_benchmark,
+            trace,
+            budget,
         } => {
             let mut scene = brume_scene::Scene::load(&scene)?;
             if let Some(f) = sun_shadow_filter {
@@ -134,20 +162,28 @@ fn run() -> Result<bool, CliError> {
                 light_shadow_resolution,
                 full_plan,
                 apply_benchmark,
+                budgets: brume_cli::budget::budgets(budget.as_deref())?,
             };
             let r = render(&scene, &opts)?;
             output::write_render(&out, &r, scene.fog.settings.resolution)?;
+            if let Some(path) = &trace {
+                output::write_trace(path, &r)?;
+            }
             let [x, y, z] = scene.fog.settings.resolution;
             println!("device: {}", r.device);
             println!(
                 "volume {x}x{y}x{z}, output {}x{}, {} timed frame(s)",
                 r.final_color.width, r.final_color.height, r.timed_frames
             );
-            println!("{:<20} {:<9} {:>10} {:>10} {:>10}", "pass", "queue", "median ms", "min ms", "max ms");
+            println!(
+                "{:<20} {:<9} {:>10} {:>10} {:>10} {:>10}",
+                "pass", "queue", "median ms", "min ms", "max ms", "budget ms"
+            );
             for p in &r.passes {
+                let budget = p.budget_ms.map(|b| format!("{b:.3}")).unwrap_or_default();
                 println!(
-                    "{:<20} {:<9} {:>10.3} {:>10.3} {:>10.3}",
-                    p.name, p.queue, p.gpu_ms.median, p.gpu_ms.min, p.gpu_ms.max
+                    "{:<20} {:<9} {:>10.3} {:>10.3} {:>10.3} {:>10}",
+                    p.name, p.queue, p.gpu_ms.median, p.gpu_ms.min, p.gpu_ms.max, budget
                 );
             }
             if let Some(t) = r.total_gpu_ms {
@@ -164,11 +200,35 @@ fn run() -> Result<bool, CliError> {
             for (what, why) in &r.plan.omitted {
                 println!("  left out {what}: {why}");
             }
+            if let Some(b) = &r.budget {
+                print!("{b}");
+            }
             println!("wrote {}", out.display());
+            if let Some(path) = &trace {
+                println!("wrote {} (and .csv)", path.display());
+            }
             if r.validation {
                 println!("validation errors: {}", r.validation_errors);
             }
-            Ok(r.validation_errors == 0)
+            Ok(ok(r.validation_errors == 0))
+        }
+        Command::Budget { scene, budget, frames, width, height } => {
+            let scene = brume_scene::Scene::load(&scene)?;
+            let opts = RenderOptions {
+                width,
+                height,
+                frames: frames.max(2),
+                progress: true,
+                budgets: brume_cli::budget::budgets(budget.as_deref())?,
+                ..Default::default()
+            };
+            let (r, report) = brume_cli::budget::check(&scene, &opts)?;
+            println!("device: {}, {} timed frame(s)", r.device, r.timed_frames);
+            if let Some(c) = r.calibration_ms {
+                println!("calibration dispatch: {c:.3} ms (median)");
+            }
+            print!("{report}");
+            Ok(if report.within() { ExitCode::SUCCESS } else { ExitCode::from(1) })
         }
         Command::Reference { target: SceneArgs { scene, out, width, height } } => {
             let scene = brume_scene::Scene::load(&scene)?;
@@ -188,7 +248,7 @@ fn run() -> Result<bool, CliError> {
                 run.error.transmittance_max_abs
             );
             println!("wrote {}", out.display());
-            Ok(true)
+            Ok(ExitCode::SUCCESS)
         }
         Command::Stability { out, full } => {
             let rows = brume_cli::stability::run(full, true);
@@ -206,14 +266,14 @@ fn run() -> Result<bool, CliError> {
             }
             let failed = rows.iter().filter(|r| r.gating && !r.pass).count();
             println!("{} rows, {failed} default-scheme failures", rows.len());
-            Ok(failed == 0)
+            Ok(ok(failed == 0))
         }
         Command::Png { input, output, exposure } => {
             let image = brume_cli::image_io::read_exr(&input)?;
             brume_cli::image_io::write_png(&output, &image, |p| {
                 brume_cli::image_io::tonemap(p.map(|v| v * exposure))
             })?;
-            Ok(true)
+            Ok(ExitCode::SUCCESS)
         }
         Command::Compare { a, b, diff_png, scene } => {
             let (s, t) = brume_cli::compare::compare_dirs(&a, &b, diff_png.as_deref())?;
@@ -248,21 +308,20 @@ fn run() -> Result<bool, CliError> {
                     100.0 * c.silhouette_fraction
                 );
             }
-            Ok(true)
+            Ok(ExitCode::SUCCESS)
         }
     }
 }
 
 fn main() -> ExitCode {
-    match run() {
-        Ok(true) => ExitCode::SUCCESS,
-        Ok(false) => {
-            eprintln!("error: the validation layer reported errors");
-            ExitCode::FAILURE
-        }
+    let command = Cli::parse().command;
+    // `brume budget` keeps 1 for "over budget"; its errors exit 2.
+    let error_code = if matches!(command, Command::Budget { .. }) { 2 } else { 1 };
+    match run(command) {
+        Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::FAILURE
+            ExitCode::from(error_code)
         }
     }
 }

@@ -20,7 +20,21 @@ pub fn timings_json(r: &RenderResult, resolution: [u32; 3], size: [u32; 2]) -> s
         "plan": r.plan,
         "pipelines_created_after_warm_up": r.pipelines_created_after_warm_up,
         "record_cpu_us": r.record_cpu_us,
+        "calibration_ms": r.calibration_ms,
+        "budget": r.budget,
     })
+}
+
+/// Writes the Chrome trace JSON to `path` and the CSV beside it (`.csv`).
+pub fn write_trace(path: &Path, r: &RenderResult) -> Result<()> {
+    let io =
+        |p: &Path, e: std::io::Error| CliError::Io { path: p.display().to_string(), problem: e.to_string() };
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    }
+    std::fs::write(path, r.trace.chrome_trace_json(&r.device)).map_err(|e| io(path, e))?;
+    let csv = path.with_extension("csv");
+    std::fs::write(&csv, r.trace.csv()).map_err(|e| io(&csv, e))
 }
 
 /// Writes every output of a render into `dir` (created if missing).

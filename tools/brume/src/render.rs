@@ -3,7 +3,9 @@ use crate::image_io::RgbImage;
 use crate::Result;
 use brume_fog::{Executor, FogPlugin, FogPluginDesc};
 use brume_host::{Host, HostDesc};
-use brume_profiler::{GpuProfiler, PassStats, Summary};
+use brume_profiler::{
+    BudgetReport, Budgets, Calibration, GpuProfiler, PassStats, Summary, TraceRecorder, CALIBRATION_SCOPE,
+};
 use brume_scene::Scene;
 use brume_vk::{vk, Device, DeviceDesc, FramesInFlight, Image, InstanceDesc};
 use std::sync::Arc;
@@ -11,6 +13,11 @@ use std::sync::Arc;
 /// Passes the host records (the rest are the fog's).
 pub const HOST_PASSES: &[&str] =
     &["host_constants", "sun_cascades", "light_shadows", "depth_prepass", "surface", "reference_copy"];
+
+/// The scope around each frame's queue submission, and the one around the fog's passes.
+pub const SUBMIT_SCOPE: &str = "graphics_submit";
+/// The scope around everything `FogPlugin::record` records.
+pub const FOG_SCOPE: &str = "fog";
 
 /// How to render.
 #[derive(Clone, Debug)]
@@ -35,6 +42,9 @@ pub struct RenderOptions {
     /// back) against a plain copy of the host's colour image of the same size, timed as
     /// `reference_copy`.
     pub apply_benchmark: bool,
+    /// Budget tables to check the medians against (default: AC4's, scaled by the
+    /// calibration dispatch timed in each frame).
+    pub budgets: Budgets,
 }
 
 impl Default for RenderOptions {
@@ -49,6 +59,7 @@ impl Default for RenderOptions {
             light_shadow_resolution: 512,
             full_plan: false,
             apply_benchmark: false,
+            budgets: Budgets::default(),
         }
     }
 }
@@ -60,10 +71,13 @@ pub struct PassTiming {
     pub name: String,
     /// Queue it ran on.
     pub queue: String,
-    /// `"host"` or `"fog"`.
+    /// `"host"`, `"fog"` or `"profiler"` (the calibration dispatch).
     pub owner: String,
     /// Milliseconds over the timed frames.
     pub gpu_ms: Summary,
+    /// Its budget row's time on this device (the row covers this and the row's other
+    /// passes), when the budget table has one.
+    pub budget_ms: Option<f64>,
 }
 
 /// What a render produced.
@@ -96,6 +110,14 @@ pub struct RenderResult {
     /// CPU time of `FogPlugin::record` (plan, checks, descriptor sets, recording), µs,
     /// median over the timed frames.
     pub record_cpu_us: f64,
+    /// The calibration dispatch's median time on this device, ms.
+    pub calibration_ms: Option<f64>,
+    /// The medians against the budget table for this device (none without a table or a
+    /// calibration).
+    pub budget: Option<BudgetReport>,
+    /// Every timed frame's scopes (nested: the submission, the fog, its passes), for
+    /// `--trace`.
+    pub trace: TraceRecorder,
 }
 
 /// A frame plan as timings.json shows it.
@@ -195,50 +217,75 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
     };
     let mut warm_pipelines = 0;
     let mut record_us: Vec<f64> = Vec::new();
-    let mut profiler = GpuProfiler::new(device, 32, IN_FLIGHT)?;
+    let mut profiler = GpuProfiler::new(device, 48, IN_FLIGHT)?;
+    let mut calibration = Calibration::new(device)?;
     let mut ring = FramesInFlight::new(device, device.graphics_queue().family, IN_FLIGHT)?;
     let mut stats = PassStats::default();
+    let mut trace = TraceRecorder::default();
     let mut resolved = 0u64;
-    let mut resolve_until =
-        |profiler: &GpuProfiler, ring: &FramesInFlight, end: u64, stats: &mut PassStats| -> Result<()> {
-            while resolved < end {
-                ring.wait_frame(resolved)?;
-                let timings = profiler.resolve(resolved)?;
-                if resolved > 0 || frames == 1 {
-                    stats.add_frame(&timings);
-                }
-                resolved += 1;
-                if progress {
-                    eprint!("\rframe {resolved}/{frames}");
-                }
+    let mut resolve_until = |profiler: &mut GpuProfiler,
+                             ring: &FramesInFlight,
+                             end: u64,
+                             stats: &mut PassStats,
+                             trace: &mut TraceRecorder|
+     -> Result<()> {
+        while resolved < end {
+            ring.wait_frame(resolved)?;
+            // The frame's fence has signalled: its timestamps must be available.
+            let timings = profiler.try_resolve(resolved)?.ok_or_else(|| {
+                crate::CliError::Other(format!("frame {resolved}: timestamps not available"))
+            })?;
+            if resolved > 0 || frames == 1 {
+                stats.add_frame(&timings);
+                trace.add_frame(resolved, &timings);
             }
-            Ok(())
-        };
+            resolved += 1;
+            if progress {
+                eprint!("\rframe {resolved}/{frames}");
+            }
+        }
+        Ok(())
+    };
     for f in 0..frames as u64 {
         if f == 1 {
             warm_pipelines = device.pipelines_created();
         }
         let cmd = ring.begin()?;
         // The profiler slot this frame reuses belonged to frame f - IN_FLIGHT: read it first.
-        resolve_until(&profiler, &ring, (f + 1).saturating_sub(IN_FLIGHT as u64), &mut stats)?;
-        profiler.begin_frame(cmd);
+        resolve_until(
+            &mut profiler,
+            &ring,
+            (f + 1).saturating_sub(IN_FLIGHT as u64),
+            &mut stats,
+            &mut trace,
+        )?;
+        profiler.begin_frame()?;
         {
             let mut exec = Executor::new(device, cmd, Some(&mut profiler), "graphics");
+            let submit = exec.open_scope(SUBMIT_SCOPE)?;
             let shadows = host.record(&mut exec, &scene.fog)?;
             let inputs = host.frame_inputs(&shadows);
             let t0 = std::time::Instant::now();
+            let fog_scope = exec.open_scope(FOG_SCOPE)?;
             fog.record(&mut exec, &scene.fog, &inputs)?;
+            exec.close_scope(fog_scope);
             if f > 0 || frames == 1 {
                 record_us.push(t0.elapsed().as_secs_f64() * 1e6);
             }
             if let Some(dst) = &scratch {
                 reference_copy(device, &mut exec, host.color(), dst)?;
             }
+            // The budget scaling rule's calibration: the same run, the same queue.
+            exec.scoped(CALIBRATION_SCOPE, |cmd| {
+                calibration.record(cmd);
+                Ok(())
+            })?;
+            exec.close_scope(submit);
         }
         profiler.end_frame()?;
         ring.submit(device.graphics_queue())?;
     }
-    resolve_until(&profiler, &ring, frames as u64, &mut stats)?;
+    resolve_until(&mut profiler, &ring, frames as u64, &mut stats, &mut trace)?;
     if progress {
         eprintln!();
     }
@@ -249,12 +296,29 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         Some((s_image, t_image)) => (rgb(s_image, device)?, rgb(t_image, device)?),
         None => (empty(), empty()),
     };
+    let calibration_ms = stats.passes().iter().find(|p| p.0 == CALIBRATION_SCOPE).map(|p| p.2.median);
+    let table = opts.budgets.for_device(device.name());
+    let budget = table.and_then(|t| {
+        let scale = t.scale(calibration_ms)?;
+        let medians: Vec<(String, f64)> = stats.passes().into_iter().map(|(n, _, s)| (n, s.median)).collect();
+        Some(t.check(scale, &medians))
+    });
     let passes: Vec<PassTiming> = stats
         .passes()
         .into_iter()
         .map(|(name, queue, gpu_ms)| {
-            let owner = if HOST_PASSES.contains(&name.as_str()) { "host" } else { "fog" }.to_string();
-            PassTiming { name, queue, owner, gpu_ms }
+            let owner = if HOST_PASSES.contains(&name.as_str()) {
+                "host"
+            } else if name == CALIBRATION_SCOPE {
+                "profiler"
+            } else {
+                "fog"
+            };
+            let budget_ms = match (table, &budget) {
+                (Some(t), Some(b)) => b.budget_of(t, &name),
+                _ => None,
+            };
+            PassTiming { name, queue, owner: owner.to_string(), gpu_ms, budget_ms }
         })
         .collect();
     let (host_series, fog_series) = per_frame_sums(&stats, &passes);
@@ -279,6 +343,9 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
             record_us.sort_by(f64::total_cmp);
             record_us.get(record_us.len() / 2).copied().unwrap_or(0.0)
         },
+        calibration_ms,
+        budget,
+        trace,
     })
 }
 
@@ -333,7 +400,11 @@ fn per_frame_sums(stats: &PassStats, passes: &[PassTiming]) -> (Vec<f64>, Vec<f6
     let mut fog = vec![0.0; stats.frames()];
     for p in passes {
         let series = stats.series(&p.name, &p.queue);
-        let target = if p.owner == "host" { &mut host } else { &mut fog };
+        let target = match p.owner.as_str() {
+            "host" => &mut host,
+            "fog" => &mut fog,
+            _ => continue,
+        };
         for (i, v) in series.iter().enumerate().take(target.len()) {
             target[i] += v;
         }
