@@ -11,6 +11,7 @@
 #include "fog_common.hlsli"
 #include "fog_light_shadow.hlsli"
 #include "fog_sun_shadow.hlsli"
+#include "fog_light.hlsli"
 
 [[vk::binding(1, 0)]] StructuredBuffer<LocalLight> lights;
 [[vk::binding(4, 0)]] RWTexture3D<float4> out_source;     // rgb J (W/(m^3 sr)), a unused
@@ -25,29 +26,6 @@ static const float SUN_W[4] = { 0.1739274226, 0.3260725774, 0.3260725774, 0.1739
 static const float LIGHT_X[3] = { 0.1127016654, 0.5, 0.8872983346 };
 static const float LIGHT_W[3] = { 0.2777777778, 0.4444444444, 0.2777777778 };
 
-// Radiance-per-intensity factor of light `light` at p without 1/r^2: range window, spot
-// cone, shadow, and the medium's extinction between the light and p, per channel.
-float3 light_factor(LocalLight light, float3 p)
-{
-    float3 to_light = light.pos_range.xyz - p;
-    float r = length(to_light);
-    float att = 1.0;
-    if (light.pos_range.w > 0.0)
-    {
-        float x = r * r / (light.pos_range.w * light.pos_range.w);
-        float window = saturate(1.0 - x * x);
-        att *= window * window;
-    }
-    float3 l = to_light / max(r, 1e-20);
-    if (light.intensity.w > 0.5)
-        att *= smoothstep(light.spot_dir.w, light.spot_extra.x, dot(light.spot_dir.xyz, -l));
-    if (att <= 0.0) return 0.0;
-    if (HAS(V_LIGHT_SHADOWS)) att *= light_visibility(light, p);
-    float3 transmittance = 1.0;
-    if (HAS(V_LIGHT_DIMMING) && light.spot_extra.z > 0.5)
-        transmittance = exp(-optical_depth_between(light.pos_range.xyz, p));
-    return att * transmittance;
-}
 
 [numthreads(8, 8, 1)]
 void main(uint3 id : SV_DispatchThreadID)

@@ -70,4 +70,4 @@ pub use brume_data::{Aabb, Camera, DepthEncoding, FogScene, InputError, LightKin
 pub use brume_data::{
     Cascade, FrameShadows, LightShadowFace, LightShadows, ShadowCascades, MAX_LIGHT_SHADOW_FACES,
 };
-pub use plugin::{FogPlugin, FogPluginDesc, SunAtlasDesc, MAX_LIGHTS};
+pub use plugin::{FogPlugin, FogPluginDesc, RayMarchSettings, SunAtlasDesc, MAX_LIGHTS};

@@ -231,7 +231,35 @@ pub struct FogPlugin {
     full_plan: bool,
     /// Whether the device can store to a format, asked once per format.
     storable: std::sync::Mutex<HashMap<vk::Format, bool>>,
+    /// The per-pixel ray march instead of the froxel passes (`brume report`'s peer).
+    ray_march: Option<(RayMarchSettings, ComputePipeline)>,
 }
+
+/// The per-pixel ray march that [`FogPlugin::set_ray_march`] switches to: the peer the
+/// froxel path is measured against (fog_raymarch.cs.hlsl).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RayMarchSettings {
+    /// Samples per pixel, 1 to 4096.
+    pub steps: u32,
+    /// One random offset per pixel shared by its steps (interleaved gradient noise), as
+    /// Bevy's volumetric fog; false: each step sampled at its midpoint (stratified).
+    pub jitter: bool,
+}
+
+const MARCH: &[Binding] = &[
+    Binding::new(0, K::UniformBuffer),
+    Binding::new(1, K::StorageBuffer),
+    Binding::new(2, K::SampledImage),
+    Binding::new(3, K::Sampler),
+    Binding::new(6, K::StorageBuffer),
+    Binding::new(7, K::SampledImage),
+    Binding::new(8, K::SampledImage),
+    Binding::new(12, K::SampledImage),
+    Binding::new(13, K::SampledImage),
+    Binding::new(14, K::StorageImage),
+    Binding::new(15, K::StorageImage),
+    Binding::new(16, K::StorageImage),
+];
 
 fn storage_image(device: &Arc<Device>, name: &str, extent: [u32; 3], format: vk::Format) -> Result<Image> {
     let usage =
@@ -396,6 +424,7 @@ impl FogPlugin {
             last_plan: None,
             full_plan: false,
             storable: std::sync::Mutex::new(HashMap::new()),
+            ray_march: None,
         })
     }
 
@@ -481,6 +510,19 @@ impl FogPlugin {
                 &scene.settings,
                 &PlanInputs { sun_cascades: use_shadows, light_shadow_faces: faces },
             )
+        };
+        let plan = match &self.ray_march {
+            // The march reads the same constants, lights and shadow maps (the ESM passes
+            // too, for an ESM sun) and replaces everything else.
+            Some(_) => {
+                let mut p = FramePlan::full(&scene.settings);
+                p.passes.retain(|q| {
+                    ["fog_constants", "shadow_downsample", "shadow_blur_x", "shadow_blur_y"].contains(q)
+                });
+                p.passes.push("ray_march");
+                p
+            }
+            None => plan,
         };
         let runs = |pass: &str| plan.passes.contains(&pass);
         let use_esm = use_shadows && runs("shadow_downsample");
@@ -613,6 +655,93 @@ impl FogPlugin {
                 .push(&blur(0, 1))
                 .dispatch(g)?;
         }
+        let [w, h] = self.output_size;
+        if let Some((m, pipeline)) = &self.ray_march {
+            let set = self.march_set(pipeline, inputs, use_esm)?;
+            let push: Vec<u8> =
+                [m.steps, m.jitter as u32, 0, 0].iter().flat_map(|v| v.to_le_bytes()).collect();
+            exec.pass("ray_march").compute(pipeline, &set).push(&push).dispatch([
+                groups(w, 8),
+                groups(h, 8),
+                1,
+            ])?;
+            self.ring[slot].push(set);
+        } else {
+            self.record_froxels(exec, &plan, &sets)?;
+        }
+        let next = inputs.target.next_use;
+        barrier::memory(
+            &device,
+            exec.cmd(),
+            (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE),
+            (next.0 | vk::PipelineStageFlags2::COPY, next.1 | vk::AccessFlags2::TRANSFER_READ),
+        );
+        self.uninitialised = false;
+        self.debug_uninitialised = false;
+        self.lights_current = true;
+        self.ring[slot].extend([sets.inject, sets.apply, sets.tiles]);
+        self.ring[slot].extend(sets.downsample);
+        self.frame += 1;
+        self.last_plan = Some(plan);
+        Ok(())
+    }
+
+    /// Switches to the per-pixel ray march (`Some`) or back to the froxel passes.
+    pub fn set_ray_march(&mut self, march: Option<RayMarchSettings>) -> Result<()> {
+        self.ray_march = match march {
+            None => None,
+            Some(m) if !(1..=4096).contains(&m.steps) => {
+                return Err(FogError::invalid("ray_march.steps", format!("{} is not in 1..=4096", m.steps)))
+            }
+            Some(m) => {
+                let pipeline = match self.ray_march.take() {
+                    Some((_, p)) => p,
+                    None => pipeline(&self.device, "fog_raymarch.cs", MARCH, 16, true)?,
+                };
+                Some((m, pipeline))
+            }
+        };
+        Ok(())
+    }
+
+    /// The ray march's descriptor set for this frame's host images.
+    fn march_set(
+        &self,
+        pipeline: &ComputePipeline,
+        inputs: &FrameInputs,
+        use_esm: bool,
+    ) -> Result<DescriptorSet> {
+        let stand_in = Resource::Image(&self.stand_in, GENERAL);
+        let view = |i: &crate::HostImage| Resource::View(i.view, i.layout);
+        let esm = match (use_esm, &self.esm) {
+            (true, Some(e)) => Resource::Image(&e.a, GENERAL),
+            _ => stand_in,
+        };
+        let (s, t) = match &self.debug {
+            Some((s, t)) => (Resource::Image(s, GENERAL), Resource::Image(t, GENERAL)),
+            None => (stand_in, stand_in),
+        };
+        Ok(pipeline.descriptor_set(&[
+            (0, Resource::Buffer(&self.constants)),
+            (1, Resource::Buffer(&self.lights)),
+            (2, esm),
+            (3, Resource::Sampler(&self.sampler)),
+            (6, Resource::Buffer(&self.light_faces)),
+            (7, inputs.light_atlas.as_ref().map(view).unwrap_or(stand_in)),
+            (8, inputs.sun_atlas.as_ref().map(view).unwrap_or(stand_in)),
+            (12, view(&inputs.depth)),
+            (13, view(&inputs.color)),
+            (14, view(&inputs.target.image)),
+            (15, s),
+            (16, t),
+        ])?)
+    }
+
+    /// The froxel passes after the ESM filter: early-out tiles, light bins, density +
+    /// lighting, scatter, apply.
+    fn record_froxels(&self, exec: &mut Executor, plan: &FramePlan, sets: &FrameSets) -> Result<()> {
+        let runs = |pass: &str| plan.passes.contains(&pass);
+        let groups = |n: u32, g: u32| n.div_ceil(g);
         let [x, y, z] = self.settings.resolution;
         let [w, h] = self.output_size;
         let inject = self.pipelines.inject.get(&(plan.variant & !V_APPLY_FOG));
@@ -655,20 +784,6 @@ impl FogPlugin {
             ])?;
         }
         exec.pass("apply").compute(apply, &sets.apply).dispatch([groups(w, 8), groups(h, 8), 1])?;
-        let next = inputs.target.next_use;
-        barrier::memory(
-            &device,
-            exec.cmd(),
-            (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE),
-            (next.0 | vk::PipelineStageFlags2::COPY, next.1 | vk::AccessFlags2::TRANSFER_READ),
-        );
-        self.uninitialised = false;
-        self.debug_uninitialised = false;
-        self.lights_current = true;
-        self.ring[slot].extend([sets.inject, sets.apply, sets.tiles]);
-        self.ring[slot].extend(sets.downsample);
-        self.frame += 1;
-        self.last_plan = Some(plan);
         Ok(())
     }
 

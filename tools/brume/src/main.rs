@@ -63,6 +63,12 @@ enum Command {
         /// Budget tables (TOML) for timings.json's budget_ms (default: AC4's, scaled).
         #[arg(long)]
         budget: Option<PathBuf>,
+        /// Render with the per-pixel ray march of this many steps instead of the froxels.
+        #[arg(long)]
+        march: Option<u32>,
+        /// With --march: one random offset per pixel instead of step midpoints.
+        #[arg(long)]
+        jitter: bool,
     },
     /// Render a scene and check each pass's median GPU time against the device's budget
     /// table: exits 0 within budget, 1 when any pass or the total is over, 2 on error.
@@ -137,6 +143,8 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             apply_benchmark,
             trace,
             budget,
+            march,
+            jitter,
         } => {
             let mut scene = brume_scene::Scene::load(&scene)?;
             if let Some(f) = sun_shadow_filter {
@@ -163,6 +171,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
                 full_plan,
                 apply_benchmark,
                 budgets: brume_cli::budget::budgets(budget.as_deref())?,
+                ray_march: march.map(|steps| brume_fog::RayMarchSettings { steps, jitter }),
             };
             let r = render(&scene, &opts)?;
             output::write_render(&out, &r, scene.fog.settings.resolution)?;

@@ -45,6 +45,8 @@ pub struct RenderOptions {
     /// Budget tables to check the medians against (default: AC4's, scaled by the
     /// calibration dispatch timed in each frame).
     pub budgets: Budgets,
+    /// Render with the per-pixel ray march instead of the froxel passes.
+    pub ray_march: Option<brume_fog::RayMarchSettings>,
 }
 
 impl Default for RenderOptions {
@@ -60,6 +62,7 @@ impl Default for RenderOptions {
             full_plan: false,
             apply_benchmark: false,
             budgets: Budgets::default(),
+            ray_march: None,
         }
     }
 }
@@ -205,6 +208,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         debug_outputs: !opts.apply_benchmark,
     })?;
     fog.force_full_plan(opts.full_plan);
+    fog.set_ray_march(opts.ray_march)?;
     let scratch = if opts.apply_benchmark {
         // (Sampled only because every brume-vk image gets a view.)
         let usage = vk::ImageUsageFlags::TRANSFER_DST | vk::ImageUsageFlags::SAMPLED;

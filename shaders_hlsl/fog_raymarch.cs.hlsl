@@ -1,0 +1,92 @@
+// The per-pixel ray march: the peer a user would otherwise pick (brume report). One
+// thread per output pixel marches its own view ray from the camera to the opaque depth
+// (or the fog range) in N steps and evaluates the lighting at every step: the same sun
+// shadows, local lights, shadow maps, dimming and medium as density + lighting, with no
+// froxel volume. Steps are equal in view depth over the part of the ray inside the
+// medium; each step's sample sits at its midpoint (stratified) or at one per-pixel random
+// offset shared by all steps (jittered, interleaved gradient noise, as Bevy's volumetric
+// fog does). Each step is integrated as a homogeneous segment (energy conserving).
+#include "fog_common.hlsli"
+#include "fog_light_shadow.hlsli"
+#include "fog_sun_shadow.hlsli"
+#include "fog_light.hlsli"
+
+[[vk::binding(1, 0)]] StructuredBuffer<LocalLight> lights;
+[[vk::binding(12, 0)]] Texture2D<float> scene_depth;
+[[vk::binding(13, 0)]] Texture2D<float4> scene_color;
+[[vk::binding(14, 0)]] RWTexture2D<float4> out_final;
+[[vk::binding(15, 0)]] RWTexture2D<float4> out_inscatter;
+[[vk::binding(16, 0)]] RWTexture2D<float4> out_transmittance;
+
+struct March
+{
+    uint steps;   // samples per pixel
+    uint jitter;  // 0 stratified (midpoints), 1 jittered per pixel
+    uint2 pad;
+};
+[[vk::push_constant]] ConstantBuffer<March> march;
+
+// Jimenez's interleaved gradient noise in [0, 1).
+float ign(float2 p)
+{
+    return frac(52.9829189 * frac(dot(p, float2(0.06711056, 0.00583715))));
+}
+
+[numthreads(8, 8, 1)]
+void main(uint3 id : SV_DispatchThreadID)
+{
+    if (any(id.xy >= fog.screen.xy)) return;
+    float2 uv = (float2(id.xy) + 0.5) / float2(fog.screen.xy);
+    float3 dir = ray_dir(uv);
+    float sec = length(dir);
+    float3 view = dir / sec;
+    float z_end = min(view_depth_of(scene_depth.Load(int3(id.xy, 0))), fog.cam_fwd.w);
+    float a = 0.0, b = z_end;
+    if ((fog.screen.z & FLAG_BOUNDED) != 0u)
+    {
+        float2 t = ray_box(fog.cam_pos.xyz, dir, fog.bounds_min.xyz, fog.bounds_max.xyz);
+        a = max(a, t.x);
+        b = min(b, t.y);
+    }
+    float3 S = 0.0;
+    float3 T = 1.0;
+    float g = fog.scattering.w;
+    if (b > a && any(fog.extinction.rgb > 0.0))
+    {
+        uint n = max(march.steps, 1u);
+        float dz = (b - a) / float(n);
+        float xi = march.jitter != 0u ? ign(float2(id.xy)) : 0.5;
+        for (uint k = 0; k < n; ++k)
+        {
+            float z = a + (float(k) + xi) * dz;
+            float3 p = fog.cam_pos.xyz + dir * z;
+            float rho = density_unbounded(p.y);
+            float3 sigma_t = fog.extinction.rgb * rho;
+            float3 radiance = fog.ambient.rgb;
+            if ((fog.screen.z & FLAG_SUN) != 0u)
+                radiance += fog.sun_illum.rgb * phase_hg_dirs(g, -fog.sun_dir.xyz, -view)
+                          * sun_visibility(p, z) * sun_transmittance(p);
+            for (uint i = 0; i < fog.volume.w; ++i)
+            {
+                LocalLight light = lights[i];
+                if (light.pos_range.w < 0.0) continue;  // an empty slot
+                float3 to_light = light.pos_range.xyz - p;
+                float r2 = max(dot(to_light, to_light), 1e-8);
+                float3 l = to_light * rsqrt(r2);
+                radiance += light.intensity.rgb / r2 * phase_hg_dirs(g, -l, -view) * light_factor(light, p);
+            }
+            // The step as a homogeneous segment of length dz * sec: exact for constant
+            // coefficients and source, finite as sigma_t -> 0.
+            float3 tau = sigma_t * dz * sec;
+            S += T * fog.scattering.rgb * rho * radiance * dz * sec * one_minus_exp_over_x(tau);
+            T *= exp(-tau);
+        }
+    }
+    float3 surface = scene_color.Load(int3(id.xy, 0)).rgb;
+    out_final[id.xy] = float4(surface * T + S, 1.0);
+    if ((fog.screen.z & FLAG_DEBUG_OUTPUTS) != 0u)
+    {
+        out_inscatter[id.xy] = float4(S, 1.0);
+        out_transmittance[id.xy] = float4(T, 1.0);
+    }
+}

@@ -1,0 +1,31 @@
+// A local light's attenuation at a point, shared by density + lighting and the
+// per-pixel ray march: range window, spot cone, shadow map, dimming by the medium.
+#ifndef BRUME_FOG_LIGHT
+#define BRUME_FOG_LIGHT
+#include "fog_common.hlsli"
+#include "fog_light_shadow.hlsli"
+
+// Radiance-per-intensity factor of light `light` at p without 1/r^2: range window, spot
+// cone, shadow, and the medium's extinction between the light and p, per channel.
+float3 light_factor(LocalLight light, float3 p)
+{
+    float3 to_light = light.pos_range.xyz - p;
+    float r = length(to_light);
+    float att = 1.0;
+    if (light.pos_range.w > 0.0)
+    {
+        float x = r * r / (light.pos_range.w * light.pos_range.w);
+        float window = saturate(1.0 - x * x);
+        att *= window * window;
+    }
+    float3 l = to_light / max(r, 1e-20);
+    if (light.intensity.w > 0.5)
+        att *= smoothstep(light.spot_dir.w, light.spot_extra.x, dot(light.spot_dir.xyz, -l));
+    if (att <= 0.0) return 0.0;
+    if (HAS(V_LIGHT_SHADOWS)) att *= light_visibility(light, p);
+    float3 transmittance = 1.0;
+    if (HAS(V_LIGHT_DIMMING) && light.spot_extra.z > 0.5)
+        transmittance = exp(-optical_depth_between(light.pos_range.xyz, p));
+    return att * transmittance;
+}
+#endif
