@@ -13,8 +13,10 @@ pub mod budget;
 pub mod compare;
 pub mod image_io;
 pub mod output;
+pub mod plot;
 pub mod reference;
 pub mod render;
+pub mod report;
 pub mod stability;
 
 /// Errors of the command line, each naming what failed.

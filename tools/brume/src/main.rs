@@ -88,6 +88,23 @@ enum Command {
         #[arg(long)]
         height: Option<u32>,
     },
+    /// Error against run time: sweep the froxel settings and the per-pixel ray march over
+    /// the scenes, time each, measure it against the cached CPU reference; writes
+    /// report.csv, report.json, report.md and error_vs_time.{svg,png}.
+    Report {
+        /// Scene files.
+        #[arg(required = true)]
+        scenes: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// The short sweep at 640x360 (timing) and 288x162 (error): a few minutes a scene.
+        #[arg(long)]
+        quick: bool,
+        /// Output width and height the GPU times are taken at (default 1920x1080; quick 640x360).
+        #[arg(long, num_args = 2, value_names = ["W", "H"])]
+        timing_size: Option<Vec<u32>>,
+    },
     /// Render the CPU float64 reference of a scene (S and T, with an error estimate).
     Reference {
         #[command(flatten)]
@@ -238,6 +255,23 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             }
             print!("{report}");
             Ok(if report.within() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+        }
+        Command::Report { scenes, out, quick, timing_size } => {
+            let mut opts = brume_cli::report::ReportOptions::new(quick, &out);
+            if let Some(s) = timing_size {
+                opts.timing_size = [s[0], s[1]];
+            }
+            let start = std::time::Instant::now();
+            let rows = brume_cli::report::run(&scenes, &opts)?;
+            brume_cli::report::write(&out, &rows, &opts)?;
+            print!("{}", brume_cli::report::summary(&rows, &opts));
+            println!(
+                "{} configurations in {:.0} s; wrote {}",
+                rows.len(),
+                start.elapsed().as_secs_f64(),
+                out.display()
+            );
+            Ok(ExitCode::SUCCESS)
         }
         Command::Reference { target: SceneArgs { scene, out, width, height } } => {
             let scene = brume_scene::Scene::load(&scene)?;

@@ -1,0 +1,110 @@
+//! error_vs_time.{svg,png}: one log-log panel per scene, S relative RMSE against GPU time,
+//! one series per method, the Pareto front drawn (plotters; text in the Ubuntu font egui
+//! ships, so no system font is needed).
+use crate::report::Row;
+use crate::{CliError, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+
+const SERIES: &[(&str, RGBColor)] = &[
+    ("froxel", RGBColor(40, 90, 200)),
+    ("march", RGBColor(210, 50, 40)),
+    ("march-jittered", RGBColor(230, 150, 20)),
+];
+
+fn plot_err<E: std::fmt::Display>(e: E) -> CliError {
+    CliError::Other(format!("plotting error_vs_time: {e}"))
+}
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, rows: &[Row]) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(plot_err)?;
+    let mut scenes: Vec<&str> = rows.iter().map(|r| r.scene.as_str()).collect();
+    scenes.dedup();
+    let cols = scenes.len().clamp(1, 3);
+    let panels = root.split_evenly((scenes.len().div_ceil(cols), cols));
+    for (scene, area) in scenes.iter().zip(panels) {
+        let rs: Vec<&Row> = rows
+            .iter()
+            .filter(|r| r.scene == *scene && r.gpu_ms > 0.0 && r.inscatter.relative_rmse > 0.0)
+            .collect();
+        if rs.is_empty() {
+            continue;
+        }
+        let (t0, t1) = rs.iter().fold((f64::MAX, f64::MIN), |(a, b), r| (a.min(r.gpu_ms), b.max(r.gpu_ms)));
+        let (e0, e1) = rs.iter().fold((f64::MAX, f64::MIN), |(a, b), r| {
+            (a.min(r.inscatter.relative_rmse), b.max(r.inscatter.relative_rmse))
+        });
+        let mut chart = ChartBuilder::on(&area)
+            .caption(*scene, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d((t0 / 1.5..t1 * 1.5).log_scale(), (e0 / 1.5..e1 * 1.5).log_scale())
+            .map_err(plot_err)?;
+        chart
+            .configure_mesh()
+            .x_desc("GPU ms per frame")
+            .y_desc("S relative RMSE")
+            .y_label_formatter(&|v| {
+                // Two significant digits: the axis spans decades.
+                let p = v * 100.0;
+                let digits = (1.0 - p.log10().floor()).clamp(0.0, 6.0) as usize;
+                format!("{p:.digits$}%")
+            })
+            .draw()
+            .map_err(plot_err)?;
+        for (method, colour) in SERIES {
+            let pts: Vec<(f64, f64)> = rs
+                .iter()
+                .filter(|r| r.config.method == *method)
+                .map(|r| (r.gpu_ms, r.inscatter.relative_rmse))
+                .collect();
+            if pts.is_empty() {
+                continue;
+            }
+            let c = *colour;
+            chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))
+                .map_err(plot_err)?
+                .label(*method)
+                .legend(move |(x, y)| Circle::new((x, y), 4, c.filled()));
+        }
+        let mut front: Vec<(f64, f64)> =
+            rs.iter().filter(|r| r.pareto).map(|r| (r.gpu_ms, r.inscatter.relative_rmse)).collect();
+        front.sort_by(|a, b| a.0.total_cmp(&b.0));
+        chart
+            .draw_series(LineSeries::new(front, BLACK.stroke_width(1)))
+            .map_err(plot_err)?
+            .label("Pareto front")
+            .legend(|(x, y)| PathElement::new(vec![(x - 8, y), (x + 8, y)], BLACK));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(plot_err)?;
+    }
+    root.present().map_err(plot_err)?;
+    Ok(())
+}
+
+/// Writes `dir/error_vs_time.svg` and `.png`.
+pub fn error_vs_time(dir: &Path, rows: &[Row]) -> Result<()> {
+    // ab_glyph needs a font for layout in both backends; registering twice is harmless.
+    let _ =
+        plotters::style::register_font("sans-serif", FontStyle::Normal, epaint_default_fonts::UBUNTU_LIGHT);
+    let mut scenes: Vec<&str> = rows.iter().map(|r| r.scene.as_str()).collect();
+    scenes.dedup();
+    let cols = scenes.len().clamp(1, 3) as u32;
+    let size = (520 * cols, 420 * (scenes.len() as u32).div_ceil(cols).max(1));
+    let svg = dir.join("error_vs_time.svg");
+    draw(SVGBackend::new(&svg, size).into_drawing_area(), rows)?;
+    let png = dir.join("error_vs_time.png");
+    draw(BitMapBackend::new(&png, size).into_drawing_area(), rows)?;
+    Ok(())
+}

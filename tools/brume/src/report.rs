@@ -1,0 +1,480 @@
+//! `brume report`: error against run time. For each scene, sweeps what trades accuracy for
+//! time in the froxel path (volume size, slices, depth concentration, integration scheme,
+//! sun shadow filter and resolution) and, as the peer, the per-pixel ray march (steps,
+//! stratified or jittered); times each at a stated output size and measures its S and T
+//! against the CPU reference (cached per scene file and size); writes report.csv,
+//! report.json, report.md and error_vs_time.{svg,png}.
+use crate::compare::{comparison, Stats};
+use crate::image_io::{read_exr, write_exr, RgbImage};
+use crate::render::{render, RenderOptions};
+use crate::{CliError, Result};
+use brume_fog::{Integration, RayMarchSettings, SunShadowFilter};
+use brume_scene::Scene;
+use std::path::{Path, PathBuf};
+
+/// How to run a report.
+#[derive(Clone, Debug)]
+pub struct ReportOptions {
+    /// The short sweep, at the quick sizes.
+    pub quick: bool,
+    /// Output size the GPU times are taken at.
+    pub timing_size: [u32; 2],
+    /// Output size the error is measured at (the reference's).
+    pub error_size: [u32; 2],
+    /// Frames per timing render (the first is not timed).
+    pub frames: u32,
+    /// Where cached references live.
+    pub cache: PathBuf,
+    /// Show a progress bar.
+    pub progress: bool,
+}
+
+impl ReportOptions {
+    /// The defaults: full (1920×1080 timing, 576×324 error, 4 frames) or quick (640×360,
+    /// 288×162, 3 frames). The error sizes are not multiples of the froxel widths swept
+    /// (80, 160, 320), so pixels fall between froxel centres at every offset, as they do at
+    /// 1080p: at a size equal to the grid, each pixel would sit on a column centre, where
+    /// the froxel path is exact, and the interpolation error would not show.
+    pub fn new(quick: bool, out: &Path) -> ReportOptions {
+        ReportOptions {
+            quick,
+            timing_size: if quick { [640, 360] } else { [1920, 1080] },
+            error_size: if quick { [288, 162] } else { [576, 324] },
+            frames: if quick { 3 } else { 4 },
+            cache: out.join("reference-cache"),
+            progress: true,
+        }
+    }
+}
+
+/// One configuration of the sweep.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Config {
+    /// `froxel`, `march` (stratified) or `march-jittered`.
+    pub method: String,
+    /// Froxel volume width × height × slices.
+    pub resolution: Option<[u32; 3]>,
+    /// Froxel depth concentration.
+    pub depth_concentration: Option<f32>,
+    /// `energy_conserving` or `riemann`.
+    pub integration: Option<String>,
+    /// `pcf` or `esm`.
+    pub sun_shadow_filter: Option<String>,
+    /// Texels per side of each sun cascade.
+    pub shadow_resolution: u32,
+    /// Ray-march steps per pixel.
+    pub steps: Option<u32>,
+}
+
+impl Config {
+    /// A short label.
+    pub fn label(&self) -> String {
+        match (self.resolution, self.steps) {
+            (Some([x, y, z]), _) => {
+                let mut l = format!("froxel {x}x{y}x{z}");
+                if let Some(c) = self.depth_concentration {
+                    l += &format!(" c={c}");
+                }
+                if let Some(i) = &self.integration {
+                    l += &format!(" {i}");
+                }
+                if let Some(f) = &self.sun_shadow_filter {
+                    l += &format!(" {f}");
+                }
+                if self.shadow_resolution != DEFAULT_SHADOW {
+                    l += &format!(" shadow {}", self.shadow_resolution);
+                }
+                l
+            }
+            (_, Some(n)) => format!("{} {n}", self.method),
+            _ => self.method.clone(),
+        }
+    }
+}
+
+const DEFAULT_SHADOW: u32 = 1024;
+
+/// One row of the report.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Row {
+    /// Scene file stem.
+    pub scene: String,
+    /// The configuration.
+    pub config: Config,
+    /// Label of the configuration.
+    pub label: String,
+    /// Fog GPU time per frame (median), ms, at the timing size.
+    pub gpu_ms: f64,
+    /// Per-pass medians, ms.
+    pub passes: Vec<(String, f64)>,
+    /// S against the reference outside the 2° light cores.
+    pub inscatter: Stats,
+    /// T against the reference outside the silhouettes.
+    pub transmittance: Stats,
+    /// On the scene's Pareto front of (time, S relative RMSE).
+    pub pareto: bool,
+}
+
+fn froxel(resolution: [u32; 3]) -> Config {
+    Config {
+        method: "froxel".into(),
+        resolution: Some(resolution),
+        depth_concentration: None,
+        integration: None,
+        sun_shadow_filter: None,
+        shadow_resolution: DEFAULT_SHADOW,
+        steps: None,
+    }
+}
+
+fn march(steps: u32, jitter: bool) -> Config {
+    Config {
+        method: if jitter { "march-jittered" } else { "march" }.into(),
+        resolution: None,
+        depth_concentration: None,
+        integration: None,
+        sun_shadow_filter: None,
+        shadow_resolution: DEFAULT_SHADOW,
+        steps: Some(steps),
+    }
+}
+
+/// The configurations swept for `scene`.
+pub fn sweep(scene: &Scene, quick: bool) -> Vec<Config> {
+    let base = [160, 90, 64];
+    let mut v = Vec::new();
+    let (sizes, slices): (&[[u32; 2]], &[u32]) = if quick {
+        (&[[80, 45], [160, 90], [320, 180]], &[32, 64, 128])
+    } else {
+        (&[[80, 45], [160, 90], [320, 180]], &[32, 64, 128, 256])
+    };
+    if quick {
+        v.extend([froxel([80, 45, 32]), froxel(base), froxel([320, 180, 128])]);
+        v.extend([froxel([160, 90, 32]), froxel([160, 90, 128])]);
+    } else {
+        for &[x, y] in sizes {
+            for &z in slices {
+                v.push(froxel([x, y, z]));
+            }
+        }
+    }
+    for c in if quick { &[2.0, 8.0][..] } else { &[1.0, 2.0, 8.0][..] } {
+        v.push(Config { depth_concentration: Some(*c), ..froxel(base) });
+    }
+    let riemann = |r| Config { integration: Some("riemann".into()), ..froxel(r) };
+    if quick {
+        v.push(riemann(base));
+    } else {
+        v.extend([riemann([80, 45, 32]), riemann(base), riemann([320, 180, 128])]);
+    }
+    if scene.fog.sun.as_ref().is_some_and(|s| s.shadows) {
+        v.push(Config { sun_shadow_filter: Some("esm".into()), ..froxel(base) });
+        for r in [512, 2048] {
+            v.push(Config { shadow_resolution: r, ..froxel(base) });
+        }
+    }
+    let steps: &[u32] = if quick { &[8, 32, 128] } else { &[8, 16, 32, 64, 128, 256, 512] };
+    v.extend(steps.iter().map(|&n| march(n, false)));
+    if quick {
+        v.push(march(32, true));
+    } else {
+        v.extend(steps.iter().map(|&n| march(n, true)));
+    }
+    v
+}
+
+/// The scene with `c`'s froxel settings applied.
+fn configured(scene: &Scene, c: &Config) -> Scene {
+    let mut s = scene.clone();
+    let f = &mut s.fog.settings;
+    if let Some(r) = c.resolution {
+        f.resolution = r;
+    }
+    if let Some(d) = c.depth_concentration {
+        f.depth_concentration = d;
+    }
+    if c.integration.as_deref() == Some("riemann") {
+        f.integration = Integration::Riemann;
+    }
+    if c.sun_shadow_filter.as_deref() == Some("esm") {
+        f.sun_shadow_filter = SunShadowFilter::Esm;
+    }
+    s
+}
+
+fn render_options(c: &Config, size: [u32; 2], frames: u32) -> RenderOptions {
+    RenderOptions {
+        width: Some(size[0]),
+        height: Some(size[1]),
+        frames,
+        shadow_resolution: c.shadow_resolution,
+        ray_march: c.steps.map(|steps| RayMarchSettings { steps, jitter: c.method == "march-jittered" }),
+        ..Default::default()
+    }
+}
+
+/// FNV-1a, 64 bits: the cache key of a scene file's text (and its geometry files').
+fn fnv(bytes: &[u8], mut h: u64) -> u64 {
+    for &b in bytes {
+        h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
+    }
+    h
+}
+
+/// The reference S and T of `scene` (loaded from `path`) at `size`: from the cache when
+/// the scene file, its geometry and the size are unchanged, else rendered and cached.
+pub fn cached_reference(
+    path: &Path,
+    scene: &Scene,
+    size: [u32; 2],
+    cache: &Path,
+) -> Result<(RgbImage, RgbImage)> {
+    let io =
+        |p: &Path, e: std::io::Error| CliError::Io { path: p.display().to_string(), problem: e.to_string() };
+    let text = std::fs::read(path).map_err(|e| io(path, e))?;
+    let mut key = fnv(&text, 0xcbf2_9ce4_8422_2325);
+    // Geometry files the scene names, next to it.
+    for line in String::from_utf8_lossy(&text).lines() {
+        if let Some(rest) = line.trim().strip_prefix("path") {
+            let name = rest.trim_start_matches([' ', '=']).trim().trim_matches('"');
+            if let Ok(bytes) = std::fs::read(path.with_file_name(name)) {
+                key = fnv(&bytes, key);
+            }
+        }
+    }
+    key = fnv(format!("{size:?} {:?}", brume_reference::ReferenceOptions::default()).as_bytes(), key);
+    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scene");
+    let dir = cache.join(format!("{stem}-{key:016x}-{}x{}", size[0], size[1]));
+    let (s_path, t_path) = (dir.join("inscatter.exr"), dir.join("transmittance.exr"));
+    if s_path.exists() && t_path.exists() {
+        return Ok((read_exr(&s_path)?, read_exr(&t_path)?));
+    }
+    let scene = scene.clone().with_size(size[0], size[1]);
+    let image = brume_reference::render(&scene, size[0], size[1], &Default::default(), None);
+    let rgb = |v: &[[f64; 3]]| RgbImage {
+        width: size[0],
+        height: size[1],
+        pixels: v.iter().map(|p| p.map(|x| x as f32)).collect(),
+    };
+    let (s, t) = (rgb(&image.inscatter), rgb(&image.transmittance));
+    std::fs::create_dir_all(&dir).map_err(|e| io(&dir, e))?;
+    write_exr(&s_path, &s)?;
+    write_exr(&t_path, &t)?;
+    Ok((s, t))
+}
+
+/// Runs the sweep over `scenes` (paths), returning every row with the Pareto front marked.
+pub fn run(scenes: &[PathBuf], opts: &ReportOptions) -> Result<Vec<Row>> {
+    let loaded: Vec<(PathBuf, Scene)> =
+        scenes.iter().map(|p| Ok((p.clone(), Scene::load(p)?))).collect::<Result<_>>()?;
+    let total: usize = loaded.iter().map(|(_, s)| sweep(s, opts.quick).len() + 1).sum();
+    let bar = if opts.progress {
+        indicatif::ProgressBar::new(total as u64).with_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} [{elapsed} elapsed, {eta} left] {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        )
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let mut rows = Vec::new();
+    for (path, scene) in &loaded {
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scene").to_string();
+        bar.set_message(format!("{stem}: reference {}x{}", opts.error_size[0], opts.error_size[1]));
+        let (s_ref, t_ref) = cached_reference(path, scene, opts.error_size, &opts.cache)?;
+        bar.inc(1);
+        let mut scene_rows = Vec::new();
+        for c in sweep(scene, opts.quick) {
+            bar.set_message(format!("{stem}: {}", c.label()));
+            let s = configured(scene, &c);
+            let timed = render(&s, &render_options(&c, opts.timing_size, opts.frames.max(2)))?;
+            let measured = render(&s, &render_options(&c, opts.error_size, 1))?;
+            let cmp = comparison(
+                &s.clone().with_size(opts.error_size[0], opts.error_size[1]).fog,
+                (&measured.inscatter, &measured.transmittance),
+                (&s_ref, &t_ref),
+            )?;
+            scene_rows.push(Row {
+                scene: stem.clone(),
+                label: c.label(),
+                gpu_ms: timed.total_gpu_ms.map(|t| t.median).unwrap_or(f64::NAN),
+                passes: timed
+                    .passes
+                    .iter()
+                    .filter(|p| p.owner == "fog")
+                    .map(|p| (p.name.clone(), p.gpu_ms.median))
+                    .collect(),
+                inscatter: cmp.inscatter_outside_cores,
+                transmittance: cmp.transmittance_outside_silhouettes,
+                config: c,
+                pareto: false,
+            });
+            bar.inc(1);
+        }
+        mark_pareto(&mut scene_rows);
+        rows.extend(scene_rows);
+    }
+    bar.finish_and_clear();
+    Ok(rows)
+}
+
+/// Marks the rows no other row beats in both time and S error.
+pub fn mark_pareto(rows: &mut [Row]) {
+    let points: Vec<(f64, f64)> = rows.iter().map(|r| (r.gpu_ms, r.inscatter.relative_rmse)).collect();
+    for (i, r) in rows.iter_mut().enumerate() {
+        let (t, e) = points[i];
+        r.pareto = !points
+            .iter()
+            .enumerate()
+            .any(|(j, &(tj, ej))| j != i && tj <= t && ej <= e && (tj < t || ej < e));
+    }
+}
+
+/// The fastest row of `rows` with S relative RMSE below `threshold` whose method starts
+/// with `method` (any method when empty).
+fn fastest<'a>(rows: &[&'a Row], threshold: f64, method: &str) -> Option<&'a Row> {
+    rows.iter()
+        .filter(|r| r.inscatter.relative_rmse < threshold && r.config.method.starts_with(method))
+        .min_by(|a, b| a.gpu_ms.total_cmp(&b.gpu_ms))
+        .copied()
+}
+
+/// The printed summary: per scene, the fastest configuration under 1%, 3% and 10% S
+/// relative RMSE, and froxels against the march at equal error.
+pub fn summary(rows: &[Row], opts: &ReportOptions) -> String {
+    let mut out = format!(
+        "GPU time at {}x{}, error at {}x{} against the CPU reference (S outside the 2 degree light cores)\n",
+        opts.timing_size[0], opts.timing_size[1], opts.error_size[0], opts.error_size[1]
+    );
+    let mut scenes: Vec<&str> = rows.iter().map(|r| r.scene.as_str()).collect();
+    scenes.dedup();
+    for scene in scenes {
+        let rs: Vec<&Row> = rows.iter().filter(|r| r.scene == scene).collect();
+        out += &format!("{scene}:\n");
+        for t in [0.01, 0.03, 0.10] {
+            let pct = t * 100.0;
+            let best = fastest(&rs, t, "");
+            let (f, m) = (fastest(&rs, t, "froxel"), fastest(&rs, t, "march"));
+            let best = match best {
+                Some(b) => format!(
+                    "fastest {} ({:.1} ms, {:.2}%)",
+                    b.label,
+                    b.gpu_ms,
+                    100.0 * b.inscatter.relative_rmse
+                ),
+                None => "nothing reaches it".into(),
+            };
+            let versus = match (f, m) {
+                (Some(f), Some(m)) if f.gpu_ms <= m.gpu_ms => {
+                    format!("froxels {:.1}x faster than the march", m.gpu_ms / f.gpu_ms)
+                }
+                (Some(f), Some(m)) => format!("the march wins here, {:.1}x faster", f.gpu_ms / m.gpu_ms),
+                (Some(_), None) => "the march does not reach it".into(),
+                (None, Some(_)) => "only the march reaches it".into(),
+                (None, None) => String::new(),
+            };
+            out += &format!("  under {pct:>2.0}%: {best}; {versus}\n");
+        }
+        // Where the froxels bottom out: below it only the march goes.
+        let floor = |m: &str| {
+            rs.iter()
+                .filter(|r| r.config.method.starts_with(m))
+                .map(|r| r.inscatter.relative_rmse)
+                .fold(f64::MAX, f64::min)
+        };
+        let (f_floor, m_floor) = (floor("froxel"), floor("march"));
+        if m_floor < f_floor {
+            out += &format!(
+                "  the march wins below {:.2}% (the best froxel setting swept); it reaches {:.3}%\n",
+                100.0 * f_floor,
+                100.0 * m_floor
+            );
+        }
+    }
+    out
+}
+
+fn csv_row(r: &Row) -> String {
+    let c = &r.config;
+    let opt = |v: Option<String>| v.unwrap_or_default();
+    format!(
+        "{},{},{},{},{},{},{},{},{},{:.4},{:.6e},{:.6},{:.6e},{:.6e},{:.6e},{:.6},{:.6e},{:.6e},{}",
+        r.scene,
+        c.method,
+        opt(c.resolution.map(|r| format!("{}x{}x{}", r[0], r[1], r[2]))),
+        opt(c.depth_concentration.map(|v| v.to_string())),
+        opt(c.integration.clone()),
+        opt(c.sun_shadow_filter.clone()),
+        c.shadow_resolution,
+        opt(c.steps.map(|v| v.to_string())),
+        r.label,
+        r.gpu_ms,
+        r.inscatter.relative_rmse,
+        r.inscatter.mean_ratio - 1.0,
+        r.inscatter.p99_abs,
+        r.inscatter.max_abs,
+        r.transmittance.relative_rmse,
+        r.transmittance.mean_ratio - 1.0,
+        r.transmittance.p99_abs,
+        r.transmittance.max_abs,
+        r.pareto
+    )
+}
+
+/// The CSV header (columns documented in docs/report.md).
+pub const CSV_HEADER: &str = "scene,method,resolution,depth_concentration,integration,sun_shadow_filter,shadow_resolution,steps,label,gpu_ms,s_rrmse,s_bias,s_p99_abs,s_max_abs,t_rrmse,t_bias,t_p99_abs,t_max_abs,pareto";
+
+/// Writes report.csv, report.json, report.md and the plots into `dir`.
+pub fn write(dir: &Path, rows: &[Row], opts: &ReportOptions) -> Result<()> {
+    let io =
+        |p: &Path, e: std::io::Error| CliError::Io { path: p.display().to_string(), problem: e.to_string() };
+    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    let mut csv = String::from(CSV_HEADER) + "\n";
+    for r in rows {
+        csv += &csv_row(r);
+        csv.push('\n');
+    }
+    std::fs::write(dir.join("report.csv"), csv).map_err(|e| io(dir, e))?;
+    let json = serde_json::json!({
+        "timing_size": opts.timing_size,
+        "error_size": opts.error_size,
+        "timed_frames": opts.frames.max(2) - 1,
+        "quick": opts.quick,
+        "rows": rows,
+    });
+    std::fs::write(dir.join("report.json"), serde_json::to_string_pretty(&json).unwrap_or_default())
+        .map_err(|e| io(dir, e))?;
+    let mut md = format!(
+        "# Error against run time\n\nGPU time: fog passes per frame, median, at {}x{}. Error: at {}x{} against \
+         `brume reference`; S outside the 2° light cores, T outside silhouettes. ★: on the Pareto front \
+         of (time, S relative RMSE).\n\n",
+        opts.timing_size[0], opts.timing_size[1], opts.error_size[0], opts.error_size[1]
+    );
+    let mut scenes: Vec<&str> = rows.iter().map(|r| r.scene.as_str()).collect();
+    scenes.dedup();
+    for scene in &scenes {
+        md += &format!("## {scene}\n\n| | configuration | GPU ms | S rRMSE | S bias | S p99 | T rRMSE | T max |\n|---|---|---|---|---|---|---|---|\n");
+        let mut rs: Vec<&Row> = rows.iter().filter(|r| r.scene == *scene).collect();
+        rs.sort_by(|a, b| a.gpu_ms.total_cmp(&b.gpu_ms));
+        for r in rs {
+            md += &format!(
+                "| {} | {} | {:.1} | {:.2}% | {:+.2}% | {:.2e} | {:.2e} | {:.2e} |\n",
+                if r.pareto { "★" } else { "" },
+                r.label,
+                r.gpu_ms,
+                100.0 * r.inscatter.relative_rmse,
+                100.0 * (r.inscatter.mean_ratio - 1.0),
+                r.inscatter.p99_abs,
+                r.transmittance.relative_rmse,
+                r.transmittance.max_abs
+            );
+        }
+        md.push('\n');
+    }
+    md += "## Summary\n\n```\n";
+    md += &summary(rows, opts);
+    md += "```\n";
+    std::fs::write(dir.join("report.md"), md).map_err(|e| io(dir, e))?;
+    crate::plot::error_vs_time(dir, rows)
+}
