@@ -26,7 +26,7 @@ fn report_quick_sweep_writes_a_consistent_report_and_caches_the_reference() {
         ..ReportOptions::new(true, &out)
     };
     let t0 = std::time::Instant::now();
-    let rows = report::run(&[scene_path.clone()], &opts).expect("report");
+    let rows = report::run(std::slice::from_ref(&scene_path), &opts).expect("report");
     let first = t0.elapsed();
     report::write(&out, &rows, &opts).expect("write");
     let scene = brume_scene::Scene::load(&scene_path).expect("scene");
