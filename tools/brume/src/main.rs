@@ -69,6 +69,9 @@ enum Command {
         /// With --march: one random offset per pixel instead of step midpoints.
         #[arg(long)]
         jitter: bool,
+        /// The calibration table `brume report` wrote, for timings.json's error_estimate.
+        #[arg(long, default_value = "assets/error_calibration.json")]
+        calibration: PathBuf,
     },
     /// Render a scene and check each pass's median GPU time against the device's budget
     /// table: exits 0 within budget, 1 when any pass or the total is over, 2 on error.
@@ -162,6 +165,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             budget,
             march,
             jitter,
+            calibration,
         } => {
             let mut scene = brume_scene::Scene::load(&scene)?;
             if let Some(f) = sun_shadow_filter {
@@ -192,6 +196,22 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             };
             let r = render(&scene, &opts)?;
             output::write_render(&out, &r, scene.fog.settings.resolution)?;
+            let want = brume_cli::report::config_of(&scene.fog.settings, shadow_resolution, opts.ray_march);
+            // A missing or unreadable table leaves the estimate out (said on stdout).
+            let table = std::fs::read_to_string(&calibration)
+                .ok()
+                .and_then(|t| serde_json::from_str::<brume_cli::report::Calibration>(&t).ok());
+            match table.as_ref().and_then(|t| brume_cli::report::error_estimate(t, &want)) {
+                Some(estimate) => {
+                    println!(
+                        "error estimate (from {}): S relative RMSE up to {:.2}% on the calibration scenes",
+                        calibration.display(),
+                        100.0 * estimate["s_relative_rmse"].as_f64().unwrap_or(f64::NAN)
+                    );
+                    output::add_to_timings(&out, "error_estimate", estimate)?;
+                }
+                None => println!("error estimate: none ({} has no row for these settings)", calibration.display()),
+            }
             if let Some(path) = &trace {
                 output::write_trace(path, &r)?;
             }

@@ -55,3 +55,14 @@ pub fn write_render(dir: &Path, r: &RenderResult, resolution: [u32; 3]) -> Resul
     std::fs::write(&path, text)
         .map_err(|e| CliError::Io { path: path.display().to_string(), problem: e.to_string() })
 }
+
+/// Adds `key: value` to `dir/timings.json`.
+pub fn add_to_timings(dir: &Path, key: &str, value: serde_json::Value) -> Result<()> {
+    let path = dir.join("timings.json");
+    let err = |problem: String| CliError::Io { path: path.display().to_string(), problem };
+    let text = std::fs::read_to_string(&path).map_err(|e| err(e.to_string()))?;
+    let mut json: serde_json::Value = serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
+    json[key] = value;
+    let text = serde_json::to_string_pretty(&json).map_err(|e| err(e.to_string()))?;
+    std::fs::write(&path, text).map_err(|e| err(e.to_string()))
+}

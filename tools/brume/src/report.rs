@@ -48,7 +48,7 @@ impl ReportOptions {
 }
 
 /// One configuration of the sweep.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Config {
     /// `froxel`, `march` (stratified) or `march-jittered`.
     pub method: String,
@@ -99,8 +99,10 @@ const DEFAULT_SHADOW: u32 = 1024;
 pub struct Row {
     /// Scene file stem.
     pub scene: String,
-    /// The configuration.
+    /// The configuration (what the sweep changed; the rest is the scene's).
     pub config: Config,
+    /// Every setting as rendered (the scene's values filled in).
+    pub effective: Config,
     /// Label of the configuration.
     pub label: String,
     /// Fog GPU time per frame (median), ms, at the timing size.
@@ -307,6 +309,7 @@ pub fn run(scenes: &[PathBuf], opts: &ReportOptions) -> Result<Vec<Row>> {
                     .collect(),
                 inscatter: cmp.inscatter_outside_cores,
                 transmittance: cmp.transmittance_outside_silhouettes,
+                effective: config_of(&s.fog.settings, c.shadow_resolution, render_options(&c, [1, 1], 1).ray_march),
                 config: c,
                 pareto: false,
             });
@@ -476,5 +479,93 @@ pub fn write(dir: &Path, rows: &[Row], opts: &ReportOptions) -> Result<()> {
     md += &summary(rows, opts);
     md += "```\n";
     std::fs::write(dir.join("report.md"), md).map_err(|e| io(dir, e))?;
+    let calibration = Calibration {
+        error_size: opts.error_size,
+        rows: rows
+            .iter()
+            .map(|r| CalibrationRow {
+                scene: r.scene.clone(),
+                config: r.effective.clone(),
+                s_relative_rmse: r.inscatter.relative_rmse,
+                t_relative_rmse: r.transmittance.relative_rmse,
+            })
+            .collect(),
+    };
+    std::fs::write(dir.join("calibration.json"), serde_json::to_string_pretty(&calibration).unwrap_or_default())
+        .map_err(|e| io(dir, e))?;
     crate::plot::error_vs_time(dir, rows)
+}
+
+/// The error each configuration had on each scene of a report: what `brume render` looks
+/// its own settings up in (`error_estimate` in timings.json).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Calibration {
+    /// Output size the errors were measured at.
+    pub error_size: [u32; 2],
+    /// One row per scene and configuration.
+    pub rows: Vec<CalibrationRow>,
+}
+
+/// One calibrated configuration on one scene.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct CalibrationRow {
+    /// Scene file stem.
+    pub scene: String,
+    /// The configuration.
+    pub config: Config,
+    /// S relative RMSE outside the light cores.
+    pub s_relative_rmse: f64,
+    /// T relative RMSE outside silhouettes.
+    pub t_relative_rmse: f64,
+}
+
+/// The configuration a render with `settings`, `shadow_resolution` and `march` is.
+pub fn config_of(settings: &brume_fog::FogSettings, shadow_resolution: u32, march: Option<RayMarchSettings>) -> Config {
+    match march {
+        Some(m) => Config { shadow_resolution, ..self::march(m.steps, m.jitter) },
+        None => Config {
+            method: "froxel".into(),
+            resolution: Some(settings.resolution),
+            depth_concentration: Some(settings.depth_concentration),
+            integration: Some(match settings.integration {
+                Integration::Riemann => "riemann".into(),
+                _ => "energy_conserving".into(),
+            }),
+            sun_shadow_filter: Some(match settings.sun_shadow_filter {
+                SunShadowFilter::Esm => "esm".into(),
+                _ => "pcf".into(),
+            }),
+            shadow_resolution,
+            steps: None,
+        },
+    }
+}
+
+/// Whether calibrated `c` is the same configuration as `want` (both as rendered; the
+/// march ignores the froxel settings).
+fn same(c: &Config, want: &Config) -> bool {
+    c.method == want.method
+        && c.steps == want.steps
+        && c.shadow_resolution == want.shadow_resolution
+        && (c.steps.is_some()
+            || (c.resolution == want.resolution
+                && c.depth_concentration == want.depth_concentration
+                && c.integration == want.integration
+                && c.sun_shadow_filter == want.sun_shadow_filter))
+}
+
+/// timings.json's `error_estimate`: the largest S error `want` had over the calibration's
+/// scenes, with each scene's, or `None` when the table does not have these settings.
+pub fn error_estimate(table: &Calibration, want: &Config) -> Option<serde_json::Value> {
+    let hits: Vec<&CalibrationRow> = table.rows.iter().filter(|r| same(&r.config, want)).collect();
+    let worst = hits.iter().map(|r| r.s_relative_rmse).fold(f64::NAN, f64::max);
+    if hits.is_empty() {
+        return None;
+    }
+    Some(serde_json::json!({
+        "s_relative_rmse": worst,
+        "what": "an estimate, not a measurement of this scene: the largest S relative RMSE (outside the light cores) these settings had on the calibration scenes",
+        "measured_at": table.error_size,
+        "calibrated_on": hits.iter().map(|r| serde_json::json!({"scene": r.scene, "s_relative_rmse": r.s_relative_rmse, "t_relative_rmse": r.t_relative_rmse})).collect::<Vec<_>>(),
+    }))
 }
