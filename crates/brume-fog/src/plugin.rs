@@ -163,19 +163,36 @@ impl Pipelines {
     }
 }
 
+/// The froxel volumes only the compute phase touches.
 struct Volumes {
     source: Image,
     extinction: Image,
-    q: Image,
-    tau: Image,
 }
 
-/// The ESM atlas pair and the blur's fixed descriptor sets.
+/// What one frame in flight owns: its constants, its scatter volume (q, tau: what apply
+/// and the host's transparents read) and the fixed descriptor sets that bind them.
+struct FrameSlot {
+    constants: Buffer,
+    q: Image,
+    tau: Image,
+    scatter_set: DescriptorSet,
+    bins_set: DescriptorSet,
+    /// The ESM blur's (x, y) sets.
+    blur: Option<(DescriptorSet, DescriptorSet)>,
+}
+
+/// A compute phase recorded and waiting for its apply.
+struct Pending {
+    slot: usize,
+    plan: FramePlan,
+    sets: FrameSets,
+    use_esm: bool,
+}
+
+/// The ESM atlas pair.
 struct Esm {
     a: Image,
     b: Image,
-    blur_x: DescriptorSet,
-    blur_y: DescriptorSet,
     desc: SunAtlasDesc,
 }
 
@@ -193,7 +210,11 @@ pub struct FogPlugin {
     output_size: [u32; 2],
     frames_in_flight: u32,
     pipelines: Pipelines,
-    constants: Buffer,
+    /// Per frame in flight: the constants and the scatter volume, so a frame's compute
+    /// phase (async compute) can run while the previous frame's apply reads its own.
+    slots: Vec<FrameSlot>,
+    /// The compute phase recorded by `record_compute`, waiting for `record_apply`.
+    pending: Option<Pending>,
     /// The light table, slot for slot as `FogScene::lights` (see [`crate::LightChanges`]).
     lights: Buffer,
     /// Whether `lights` holds every slot of the last recorded frame (false before the
@@ -208,9 +229,8 @@ pub struct FogPlugin {
     sampler: Sampler,
     volumes: Volumes,
     esm: Option<Esm>,
-    scatter_set: DescriptorSet,
-    /// Per-cluster light lists: (counts, indices) and the binning pass's set.
-    bins: (Buffer, Buffer, DescriptorSet),
+    /// Per-cluster light lists: (counts, indices).
+    bins: (Buffer, Buffer),
     /// Early out: each column's farthest opaque depth, then its 3x3 maximum.
     tile_depth: (Image, Image),
     /// (S, T) when asked for.
@@ -324,7 +344,6 @@ impl FogPlugin {
             inject: HashMap::new(),
             apply: HashMap::new(),
         };
-        let constants = FogConstants::create_buffer(device, "fog constants")?;
         let storage = |name, size: usize| {
             Buffer::new(
                 device,
@@ -350,44 +369,54 @@ impl FogPlugin {
         let volumes = Volumes {
             source: volume(device, "fog source J", r)?,
             extinction: volume(device, "fog extinction", r)?,
-            q: volume(device, "fog scatter q", r)?,
-            tau: volume(device, "fog scatter tau", r)?,
         };
         let esm = match desc.sun_atlas {
             Some(a) => {
                 let extent = [a.size[0] / 2, a.size[1] / 2, 1];
                 let ea = storage_image(device, "fog ESM atlas", extent, vk::Format::R32_SFLOAT)?;
                 let eb = storage_image(device, "fog ESM blur temp", extent, vk::Format::R32_SFLOAT)?;
-                let blur_x = pipelines.blur.descriptor_set(&[
-                    (0, Resource::Buffer(&constants)),
-                    (1, Resource::Image(&ea, GENERAL)),
-                    (2, Resource::Image(&eb, GENERAL)),
-                ])?;
-                let blur_y = pipelines.blur.descriptor_set(&[
-                    (0, Resource::Buffer(&constants)),
-                    (1, Resource::Image(&eb, GENERAL)),
-                    (2, Resource::Image(&ea, GENERAL)),
-                ])?;
-                Some(Esm { a: ea, b: eb, blur_x, blur_y, desc: a })
+                Some(Esm { a: ea, b: eb, desc: a })
             }
             None => None,
         };
         let clusters = cluster_count(r) as u64;
         let bin_counts = storage("fog light bin counts", (clusters * 4) as usize)?;
         let bin_lights = storage("fog light bins", (clusters * BIN_CAPACITY * 4) as usize)?;
-        let bins_set = pipelines.bins.descriptor_set(&[
-            (0, Resource::Buffer(&constants)),
-            (1, Resource::Buffer(&lights)),
-            (2, Resource::Buffer(&bin_counts)),
-            (3, Resource::Buffer(&bin_lights)),
-        ])?;
-        let scatter_set = pipelines.scatter.descriptor_set(&[
-            (0, Resource::Buffer(&constants)),
-            (1, Resource::Image(&volumes.source, GENERAL)),
-            (2, Resource::Image(&volumes.extinction, GENERAL)),
-            (3, Resource::Image(&volumes.q, GENERAL)),
-            (4, Resource::Image(&volumes.tau, GENERAL)),
-        ])?;
+        let mut slots = Vec::new();
+        for i in 0..desc.frames_in_flight {
+            let constants = FogConstants::create_buffer(device, &format!("fog constants {i}"))?;
+            let q = volume(device, &format!("fog scatter q {i}"), r)?;
+            let tau = volume(device, &format!("fog scatter tau {i}"), r)?;
+            let bins_set = pipelines.bins.descriptor_set(&[
+                (0, Resource::Buffer(&constants)),
+                (1, Resource::Buffer(&lights)),
+                (2, Resource::Buffer(&bin_counts)),
+                (3, Resource::Buffer(&bin_lights)),
+            ])?;
+            let scatter_set = pipelines.scatter.descriptor_set(&[
+                (0, Resource::Buffer(&constants)),
+                (1, Resource::Image(&volumes.source, GENERAL)),
+                (2, Resource::Image(&volumes.extinction, GENERAL)),
+                (3, Resource::Image(&q, GENERAL)),
+                (4, Resource::Image(&tau, GENERAL)),
+            ])?;
+            let blur = match &esm {
+                Some(e) => Some((
+                    pipelines.blur.descriptor_set(&[
+                        (0, Resource::Buffer(&constants)),
+                        (1, Resource::Image(&e.a, GENERAL)),
+                        (2, Resource::Image(&e.b, GENERAL)),
+                    ])?,
+                    pipelines.blur.descriptor_set(&[
+                        (0, Resource::Buffer(&constants)),
+                        (1, Resource::Image(&e.b, GENERAL)),
+                        (2, Resource::Image(&e.a, GENERAL)),
+                    ])?,
+                )),
+                None => None,
+            };
+            slots.push(FrameSlot { constants, q, tau, scatter_set, bins_set, blur });
+        }
         let tile_depth = (
             storage_image(device, "fog column depth", [r[0], r[1], 1], vk::Format::R32_SFLOAT)?,
             storage_image(device, "fog tile depth", [r[0], r[1], 1], vk::Format::R32_SFLOAT)?,
@@ -401,7 +430,8 @@ impl FogPlugin {
             output_size: desc.output_size,
             frames_in_flight: desc.frames_in_flight,
             pipelines,
-            constants,
+            slots,
+            pending: None,
             lights,
             lights_current: false,
             light_faces_packed: Vec::new(),
@@ -411,8 +441,7 @@ impl FogPlugin {
             sampler,
             volumes,
             esm,
-            scatter_set,
-            bins: (bin_counts, bin_lights, bins_set),
+            bins: (bin_counts, bin_lights),
             tile_depth,
             debug,
             stand_in,
@@ -470,13 +499,108 @@ impl FogPlugin {
         ok
     }
 
-    /// Records the fog for `scene` into the executor's command buffer. Checks `inputs`
-    /// first (extents, formats, layouts, shadow faces) and records nothing when they are
-    /// wrong. Then: a leading barrier from the host's declared last uses (and this
-    /// plugin's previous frame) to its compute work; the frame constants; the ESM passes
-    /// (sun filter ESM only); density + lighting; scatter; apply into the host's target;
-    /// a trailing barrier to the target's declared next use.
+    /// Records the fog for `scene` into the executor's command buffer: the compute phase
+    /// and the apply, one after the other (the inline path). Checks `inputs` first
+    /// (extents, formats, layouts, shadow faces) and records nothing when they are wrong.
+    /// Then: a leading barrier from the host's declared last uses (and this plugin's
+    /// previous frame) to its compute work; the frame constants; the ESM passes (sun
+    /// filter ESM only); early out, light bins, density + lighting; scatter; apply into
+    /// the host's target; a trailing barrier to the target's declared next use.
     pub fn record(&mut self, exec: &mut Executor, scene: &FogScene, inputs: &FrameInputs) -> Result<()> {
+        self.compute_phase(exec, scene, inputs, false)?;
+        self.record_apply(exec, inputs)
+    }
+
+    /// The compute phase alone, for a command buffer of the async compute queue (or any
+    /// queue: on one queue it is the same path, submitted in order). It reads only the
+    /// shadow maps and this plugin's own resources, so it can run while the host renders
+    /// depth and surfaces; the early out, which needs this frame's depth, is left out
+    /// (the plan says so). Follow it with [`FogPlugin::record_apply`] for the same frame,
+    /// on the graphics queue, after a semaphore wait on this submission
+    /// (docs/async-compute.md).
+    pub fn record_compute(
+        &mut self,
+        exec: &mut Executor,
+        scene: &FogScene,
+        inputs: &FrameInputs,
+    ) -> Result<()> {
+        self.compute_phase(exec, scene, inputs, true)
+    }
+
+    /// The apply of the frame whose compute phase was recorded last: per pixel,
+    /// `target = colour·T + S` (or the ray march, in that mode), then the trailing
+    /// barrier. `inputs` are that frame's.
+    pub fn record_apply(&mut self, exec: &mut Executor, inputs: &FrameInputs) -> Result<()> {
+        let Some(p) = self.pending.take() else {
+            return Err(FogError::invalid("record_apply", "no compute phase was recorded for this frame"));
+        };
+        inputs.check(self.output_size, |f| self.storable(f))?;
+        let device = self.device.clone();
+        let (host_stage, host_access) = inputs.last_uses();
+        // The host's depth, colour and target were last used by its own work, possibly in
+        // another submission of this queue: order them before the apply (the compute
+        // phase's writes arrive through the semaphore, or the executor's barrier inline).
+        barrier::memory(
+            &device,
+            exec.cmd(),
+            (
+                host_stage | vk::PipelineStageFlags2::COMPUTE_SHADER,
+                host_access | vk::AccessFlags2::SHADER_WRITE,
+            ),
+            (
+                vk::PipelineStageFlags2::COMPUTE_SHADER,
+                vk::AccessFlags2::SHADER_READ | vk::AccessFlags2::SHADER_WRITE,
+            ),
+        );
+        let groups = |n: u32, g: u32| n.div_ceil(g);
+        let [w, h] = self.output_size;
+        if let Some((m, pipeline)) = &self.ray_march {
+            let set = self.march_set(pipeline, inputs, p.use_esm, p.slot)?;
+            let push: Vec<u8> =
+                [m.steps, m.jitter as u32, 0, 0].iter().flat_map(|v| v.to_le_bytes()).collect();
+            exec.pass("ray_march").compute(pipeline, &set).push(&push).dispatch([
+                groups(w, 8),
+                groups(h, 8),
+                1,
+            ])?;
+            self.ring[p.slot].push(set);
+        } else {
+            let Some(apply) = self.pipelines.apply.get(&(p.plan.variant & V_APPLY_FOG)) else {
+                return Err(FogError::invalid("variant", "pipelines not built"));
+            };
+            exec.pass("apply").compute(apply, &p.sets.apply).dispatch([groups(w, 8), groups(h, 8), 1])?;
+        }
+        let next = inputs.target.next_use;
+        barrier::memory(
+            &device,
+            exec.cmd(),
+            (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE),
+            (next.0 | vk::PipelineStageFlags2::COPY, next.1 | vk::AccessFlags2::TRANSFER_READ),
+        );
+        self.uninitialised = false;
+        self.debug_uninitialised = false;
+        self.lights_current = true;
+        let Pending { slot, plan, sets, .. } = p;
+        self.ring[slot].extend([sets.inject, sets.apply, sets.tiles]);
+        self.ring[slot].extend(sets.downsample);
+        self.frame += 1;
+        self.last_plan = Some(plan);
+        Ok(())
+    }
+
+    fn compute_phase(
+        &mut self,
+        exec: &mut Executor,
+        scene: &FogScene,
+        inputs: &FrameInputs,
+        async_phase: bool,
+    ) -> Result<()> {
+        if self.pending.is_some() {
+            return Err(FogError::invalid(
+                "record_compute",
+                "the previous frame's record_apply was not called",
+            ));
+        }
         scene.validate()?;
         if scene.settings.resolution != self.settings.resolution {
             return Err(FogError::invalid(
@@ -524,6 +648,16 @@ impl FogPlugin {
             }
             None => plan,
         };
+        let mut plan = plan;
+        if async_phase && plan.passes.contains(&"depth_tiles") {
+            // The compute phase starts before the host's depth of this frame exists.
+            plan.passes.retain(|p| *p != "depth_tiles");
+            plan.variant &= !crate::plan::V_EARLY_OUT;
+            plan.omitted.push(crate::Omission {
+                what: "early_out",
+                why: "async compute: this frame's depth is not ready when the compute phase starts".into(),
+            });
+        }
         let runs = |pass: &str| plan.passes.contains(&pass);
         let use_esm = use_shadows && runs("shadow_downsample");
         let no_cascades = ShadowCascades::default();
@@ -553,10 +687,11 @@ impl FogPlugin {
         let done = self.frame.saturating_sub(self.frames_in_flight as u64);
         self.retired.retain(|r| r.frame > done);
         self.pipelines.variant(&self.device, plan.variant)?;
-        let sets = self.frame_sets(inputs, use_esm, plan.variant)?;
+        let sets = self.frame_sets(inputs, use_esm, plan.variant, slot)?;
 
         let device = self.device.clone();
-        let (cbuf, lbuf, fbuf) = (self.constants.raw(), self.lights.raw(), self.light_faces.raw());
+        let (cbuf, lbuf, fbuf) =
+            (self.slots[slot].constants.raw(), self.lights.raw(), self.light_faces.raw());
         let (light_bytes, light_uploads) = (&self.light_bytes, &self.light_uploads);
         let slot_bytes = std::mem::size_of::<GpuLight>();
         let (host_stage, host_access) = inputs.last_uses();
@@ -569,10 +704,9 @@ impl FogPlugin {
                 &self.tile_depth.1,
                 &self.volumes.source,
                 &self.volumes.extinction,
-                &self.volumes.q,
-                &self.volumes.tau,
                 &self.stand_in,
             ]);
+            own_images.extend(self.slots.iter().flat_map(|s| [&s.q, &s.tau]));
             own_images.extend(self.esm.iter().flat_map(|e| [&e.a, &e.b]));
         }
         if self.uninitialised || self.debug_uninitialised {
@@ -638,7 +772,9 @@ impl FogPlugin {
             Ok(())
         })?;
         let groups = |n: u32, g: u32| n.div_ceil(g);
-        if let (true, Some(e), Some(down)) = (use_esm, self.esm.as_ref(), sets.downsample.as_ref()) {
+        if let (true, Some(e), Some(down), Some((blur_x, blur_y))) =
+            (use_esm, self.esm.as_ref(), sets.downsample.as_ref(), self.slots[slot].blur.as_ref())
+        {
             let [ew, eh, _] = e.a.extent();
             let g = [groups(ew, 8), groups(eh, 8), 1];
             let tile_width = ew / e.desc.tiles;
@@ -646,43 +782,13 @@ impl FogPlugin {
                 [dx.to_le_bytes(), dy.to_le_bytes(), tile_width.to_le_bytes(), 0u32.to_le_bytes()].concat()
             };
             exec.pass("shadow_downsample").compute(&self.pipelines.downsample, down).dispatch(g)?;
-            exec.pass("shadow_blur_x")
-                .compute(&self.pipelines.blur, &e.blur_x)
-                .push(&blur(1, 0))
-                .dispatch(g)?;
-            exec.pass("shadow_blur_y")
-                .compute(&self.pipelines.blur, &e.blur_y)
-                .push(&blur(0, 1))
-                .dispatch(g)?;
+            exec.pass("shadow_blur_x").compute(&self.pipelines.blur, blur_x).push(&blur(1, 0)).dispatch(g)?;
+            exec.pass("shadow_blur_y").compute(&self.pipelines.blur, blur_y).push(&blur(0, 1)).dispatch(g)?;
         }
-        let [w, h] = self.output_size;
-        if let Some((m, pipeline)) = &self.ray_march {
-            let set = self.march_set(pipeline, inputs, use_esm)?;
-            let push: Vec<u8> =
-                [m.steps, m.jitter as u32, 0, 0].iter().flat_map(|v| v.to_le_bytes()).collect();
-            exec.pass("ray_march").compute(pipeline, &set).push(&push).dispatch([
-                groups(w, 8),
-                groups(h, 8),
-                1,
-            ])?;
-            self.ring[slot].push(set);
-        } else {
-            self.record_froxels(exec, &plan, &sets)?;
+        if self.ray_march.is_none() {
+            self.record_froxels(exec, &plan, &sets, slot)?;
         }
-        let next = inputs.target.next_use;
-        barrier::memory(
-            &device,
-            exec.cmd(),
-            (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE),
-            (next.0 | vk::PipelineStageFlags2::COPY, next.1 | vk::AccessFlags2::TRANSFER_READ),
-        );
-        self.uninitialised = false;
-        self.debug_uninitialised = false;
-        self.lights_current = true;
-        self.ring[slot].extend([sets.inject, sets.apply, sets.tiles]);
-        self.ring[slot].extend(sets.downsample);
-        self.frame += 1;
-        self.last_plan = Some(plan);
+        self.pending = Some(Pending { slot, plan, sets, use_esm });
         Ok(())
     }
 
@@ -710,6 +816,7 @@ impl FogPlugin {
         pipeline: &ComputePipeline,
         inputs: &FrameInputs,
         use_esm: bool,
+        slot: usize,
     ) -> Result<DescriptorSet> {
         let stand_in = Resource::Image(&self.stand_in, GENERAL);
         let view = |i: &crate::HostImage| Resource::View(i.view, i.layout);
@@ -722,7 +829,7 @@ impl FogPlugin {
             None => (stand_in, stand_in),
         };
         Ok(pipeline.descriptor_set(&[
-            (0, Resource::Buffer(&self.constants)),
+            (0, Resource::Buffer(&self.slots[slot].constants)),
             (1, Resource::Buffer(&self.lights)),
             (2, esm),
             (3, Resource::Sampler(&self.sampler)),
@@ -739,14 +846,17 @@ impl FogPlugin {
 
     /// The froxel passes after the ESM filter: early-out tiles, light bins, density +
     /// lighting, scatter, apply.
-    fn record_froxels(&self, exec: &mut Executor, plan: &FramePlan, sets: &FrameSets) -> Result<()> {
+    fn record_froxels(
+        &self,
+        exec: &mut Executor,
+        plan: &FramePlan,
+        sets: &FrameSets,
+        slot: usize,
+    ) -> Result<()> {
         let runs = |pass: &str| plan.passes.contains(&pass);
         let groups = |n: u32, g: u32| n.div_ceil(g);
         let [x, y, z] = self.settings.resolution;
-        let [w, h] = self.output_size;
-        let inject = self.pipelines.inject.get(&(plan.variant & !V_APPLY_FOG));
-        let apply = self.pipelines.apply.get(&(plan.variant & V_APPLY_FOG));
-        let (Some(inject), Some(apply)) = (inject, apply) else {
+        let Some(inject) = self.pipelines.inject.get(&(plan.variant & !V_APPLY_FOG)) else {
             return Err(FogError::invalid("variant", "pipelines not built"));
         };
         if runs("depth_tiles") {
@@ -763,7 +873,7 @@ impl FogPlugin {
         }
         if runs("light_bins") {
             let clusters = cluster_count(self.settings.resolution);
-            exec.pass("light_bins").compute(&self.pipelines.bins, &self.bins.2).dispatch([
+            exec.pass("light_bins").compute(&self.pipelines.bins, &self.slots[slot].bins_set).dispatch([
                 groups(clusters, 64),
                 1,
                 1,
@@ -777,13 +887,10 @@ impl FogPlugin {
             ])?;
         }
         if runs("scatter") {
-            exec.pass("scatter").compute(&self.pipelines.scatter, &self.scatter_set).dispatch([
-                groups(x, 8),
-                groups(y, 8),
-                1,
-            ])?;
+            exec.pass("scatter")
+                .compute(&self.pipelines.scatter, &self.slots[slot].scatter_set)
+                .dispatch([groups(x, 8), groups(y, 8), 1])?;
         }
-        exec.pass("apply").compute(apply, &sets.apply).dispatch([groups(w, 8), groups(h, 8), 1])?;
         Ok(())
     }
 
@@ -829,7 +936,14 @@ impl FogPlugin {
     }
 
     /// The descriptor sets that bind this frame's host images.
-    fn frame_sets(&self, inputs: &FrameInputs, use_esm: bool, variant: u32) -> Result<FrameSets> {
+    fn frame_sets(
+        &self,
+        inputs: &FrameInputs,
+        use_esm: bool,
+        variant: u32,
+        slot: usize,
+    ) -> Result<FrameSets> {
+        let constants = &self.slots[slot].constants;
         let inject_pipeline = self.pipelines.inject.get(&(variant & !V_APPLY_FOG));
         let apply_pipeline = self.pipelines.apply.get(&(variant & V_APPLY_FOG));
         let (Some(inject_pipeline), Some(apply_pipeline)) = (inject_pipeline, apply_pipeline) else {
@@ -842,7 +956,7 @@ impl FogPlugin {
         let esm = self.esm.as_ref().map(|e| Resource::Image(&e.a, GENERAL)).unwrap_or(stand_in);
         let downsample = match (use_esm, self.esm.as_ref()) {
             (true, Some(e)) => Some(self.pipelines.downsample.descriptor_set(&[
-                (0, Resource::Buffer(&self.constants)),
+                (0, Resource::Buffer(constants)),
                 (1, sun_raw),
                 (2, Resource::Image(&e.a, GENERAL)),
             ])?),
@@ -850,7 +964,7 @@ impl FogPlugin {
         };
         let v = &self.volumes;
         let inject = inject_pipeline.descriptor_set(&[
-            (0, Resource::Buffer(&self.constants)),
+            (0, Resource::Buffer(constants)),
             (1, Resource::Buffer(&self.lights)),
             (2, esm),
             (3, Resource::Sampler(&self.sampler)),
@@ -864,7 +978,7 @@ impl FogPlugin {
             (11, Resource::Image(&self.tile_depth.1, GENERAL)),
         ])?;
         let tiles = self.pipelines.tiles.descriptor_set(&[
-            (0, Resource::Buffer(&self.constants)),
+            (0, Resource::Buffer(constants)),
             (1, view(&inputs.depth)),
             (2, Resource::Image(&self.tile_depth.0, GENERAL)),
             (3, Resource::Image(&self.tile_depth.1, GENERAL)),
@@ -874,9 +988,9 @@ impl FogPlugin {
             None => (stand_in, stand_in),
         };
         let apply = apply_pipeline.descriptor_set(&[
-            (0, Resource::Buffer(&self.constants)),
-            (1, Resource::Image(&v.q, GENERAL)),
-            (2, Resource::Image(&v.tau, GENERAL)),
+            (0, Resource::Buffer(constants)),
+            (1, Resource::Image(&self.slots[slot].q, GENERAL)),
+            (2, Resource::Image(&self.slots[slot].tau, GENERAL)),
             (3, Resource::Sampler(&self.sampler)),
             (4, view(&inputs.depth)),
             (5, view(&inputs.color)),
@@ -963,12 +1077,22 @@ impl FogPlugin {
     /// GENERAL layout; see `shaders_hlsl/include/fog_apply.hlsli`, with
     /// [`FogPlugin::constants`] at binding 0 and [`FogPlugin::sampler`].
     pub fn scatter_volume(&self) -> (&Image, &Image) {
-        (&self.volumes.q, &self.volumes.tau)
+        let s = &self.slots[self.last_slot()];
+        (&s.q, &s.tau)
     }
 
     /// The frame constants buffer (uniform) the fog shaders and `fog_apply.hlsli` read.
     pub fn constants(&self) -> &Buffer {
-        &self.constants
+        &self.slots[self.last_slot()].constants
+    }
+
+    /// The frame slot of the last recorded frame (of the frame being recorded between
+    /// `record_compute` and `record_apply`).
+    fn last_slot(&self) -> usize {
+        match &self.pending {
+            Some(p) => p.slot,
+            None => ((self.frame + self.slots.len() as u64 - 1) % self.slots.len() as u64) as usize,
+        }
     }
 
     /// The linear clamp sampler for the scatter volume.

@@ -32,10 +32,13 @@ impl Buffer {
         if desc.size == 0 {
             return Err(Error::Invalid(format!("buffer {:?} has size 0", desc.name)));
         }
-        let info = vk::BufferCreateInfo::default()
-            .size(desc.size)
-            .usage(desc.usage)
-            .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        let families = device.sharing_families();
+        let mut info = vk::BufferCreateInfo::default().size(desc.size).usage(desc.usage);
+        info = if families.len() > 1 {
+            info.sharing_mode(vk::SharingMode::CONCURRENT).queue_family_indices(&families)
+        } else {
+            info.sharing_mode(vk::SharingMode::EXCLUSIVE)
+        };
         // SAFETY: valid device and create-info.
         let raw = unsafe { device.raw.create_buffer(&info, None) }?;
         // SAFETY: raw is a live buffer.

@@ -371,6 +371,18 @@ impl Device {
         self.compute
     }
 
+    /// The queue families a resource is shared between: the graphics and compute families
+    /// when they differ (every brume-vk buffer and image is then created CONCURRENT, so
+    /// the fog's compute phase and its apply pass can use them without ownership
+    /// transfers), else just the graphics family (EXCLUSIVE).
+    pub fn sharing_families(&self) -> Vec<u32> {
+        if self.compute.family != self.graphics.family {
+            vec![self.graphics.family, self.compute.family]
+        } else {
+            vec![self.graphics.family]
+        }
+    }
+
     /// Whether [`Device::compute_queue`] is a queue of its own.
     pub fn has_async_compute(&self) -> bool {
         self.compute.raw != self.graphics.raw

@@ -67,6 +67,7 @@ impl Image {
             return Err(Error::Invalid(format!("image {:?} has a zero extent {:?}", desc.name, desc.extent)));
         }
         let is_3d = desc.is_3d || desc.extent[2] > 1;
+        let families = device.sharing_families();
         let info = vk::ImageCreateInfo::default()
             .image_type(if is_3d { vk::ImageType::TYPE_3D } else { vk::ImageType::TYPE_2D })
             .format(desc.format)
@@ -77,6 +78,13 @@ impl Image {
             .tiling(vk::ImageTiling::OPTIMAL)
             .usage(desc.usage)
             .initial_layout(vk::ImageLayout::UNDEFINED);
+        // Shared between the graphics and compute families when they differ (see
+        // Device::sharing_families): no ownership transfers between the fog's queues.
+        let info = if families.len() > 1 {
+            info.sharing_mode(vk::SharingMode::CONCURRENT).queue_family_indices(&families)
+        } else {
+            info.sharing_mode(vk::SharingMode::EXCLUSIVE)
+        };
         // SAFETY: valid device and create-info.
         let raw = unsafe { device.raw.create_image(&info, None) }?;
         // SAFETY: live image.

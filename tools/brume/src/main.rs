@@ -210,7 +210,9 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
                     );
                     output::add_to_timings(&out, "error_estimate", estimate)?;
                 }
-                None => println!("error estimate: none ({} has no row for these settings)", calibration.display()),
+                None => {
+                    println!("error estimate: none ({} has no row for these settings)", calibration.display())
+                }
             }
             if let Some(path) = &trace {
                 output::write_trace(path, &r)?;

@@ -309,7 +309,11 @@ pub fn run(scenes: &[PathBuf], opts: &ReportOptions) -> Result<Vec<Row>> {
                     .collect(),
                 inscatter: cmp.inscatter_outside_cores,
                 transmittance: cmp.transmittance_outside_silhouettes,
-                effective: config_of(&s.fog.settings, c.shadow_resolution, render_options(&c, [1, 1], 1).ray_march),
+                effective: config_of(
+                    &s.fog.settings,
+                    c.shadow_resolution,
+                    render_options(&c, [1, 1], 1).ray_march,
+                ),
                 config: c,
                 pareto: false,
             });
@@ -491,8 +495,11 @@ pub fn write(dir: &Path, rows: &[Row], opts: &ReportOptions) -> Result<()> {
             })
             .collect(),
     };
-    std::fs::write(dir.join("calibration.json"), serde_json::to_string_pretty(&calibration).unwrap_or_default())
-        .map_err(|e| io(dir, e))?;
+    std::fs::write(
+        dir.join("calibration.json"),
+        serde_json::to_string_pretty(&calibration).unwrap_or_default(),
+    )
+    .map_err(|e| io(dir, e))?;
     crate::plot::error_vs_time(dir, rows)
 }
 
@@ -520,7 +527,11 @@ pub struct CalibrationRow {
 }
 
 /// The configuration a render with `settings`, `shadow_resolution` and `march` is.
-pub fn config_of(settings: &brume_fog::FogSettings, shadow_resolution: u32, march: Option<RayMarchSettings>) -> Config {
+pub fn config_of(
+    settings: &brume_fog::FogSettings,
+    shadow_resolution: u32,
+    march: Option<RayMarchSettings>,
+) -> Config {
     match march {
         Some(m) => Config { shadow_resolution, ..self::march(m.steps, m.jitter) },
         None => Config {
