@@ -263,6 +263,14 @@ impl Host {
     /// pass; returns the shadows for the fog. Leaves depth, colour and both atlases
     /// readable by compute and fragment shaders.
     pub fn record(&self, exec: &mut Executor, scene: &FogScene) -> Result<FrameShadows> {
+        let shadows = self.record_shadows(exec, scene)?;
+        self.record_surfaces(exec, scene)?;
+        Ok(shadows)
+    }
+
+    /// The first half of [`Host::record`]: the host constants, the sun cascades and the
+    /// light shadow faces (what the fog's compute phase waits for on the async path).
+    pub fn record_shadows(&self, exec: &mut Executor, scene: &FogScene) -> Result<FrameShadows> {
         let d = &self.device;
         let sun_shadows = scene.sun.as_ref().filter(|s| s.shadows).filter(|_| self.vertices.is_some());
         let cascades = match sun_shadows {
@@ -282,8 +290,6 @@ impl Host {
             vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ
                 | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
         );
-        let color_attach =
-            (vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT, vk::AccessFlags2::COLOR_ATTACHMENT_WRITE);
         let cbuf = self.constants.raw();
         exec.scoped("host_constants", |cmd| {
             // SAFETY: recording; 448 bytes.
@@ -378,6 +384,24 @@ impl Host {
             }
             _ => brume_fog::LightShadows::default(),
         };
+        Ok(FrameShadows { cascades, lights })
+    }
+
+    /// The second half of [`Host::record`]: the depth prepass and the surface pass (which
+    /// reads the shadow atlas `record_shadows` wrote).
+    pub fn record_surfaces(&self, exec: &mut Executor, scene: &FogScene) -> Result<()> {
+        let d = &self.device;
+        let reads = (
+            vk::PipelineStageFlags2::COMPUTE_SHADER | vk::PipelineStageFlags2::FRAGMENT_SHADER,
+            vk::AccessFlags2::SHADER_SAMPLED_READ,
+        );
+        let depth_attach = (
+            vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
+            vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ
+                | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
+        );
+        let color_attach =
+            (vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT, vk::AccessFlags2::COLOR_ATTACHMENT_WRITE);
         let camera = rows_bytes(&scene.camera.clip_rows());
         exec.scoped("depth_prepass", |cmd| {
             barrier::image(
@@ -442,7 +466,7 @@ impl Host {
             );
             Ok(())
         })?;
-        Ok(FrameShadows { cascades, lights })
+        Ok(())
     }
 
     fn begin_rendering(

@@ -48,4 +48,4 @@ pub use pipeline::{
 };
 pub use queues::{plan_queues, QueueFamilyDesc, QueuePlan};
 pub use sampler::{Sampler, SamplerDesc};
-pub use sync::{FramesInFlight, TimelineSemaphore};
+pub use sync::{submit, FramesInFlight, TimelineSemaphore};

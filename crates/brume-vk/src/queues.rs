@@ -60,7 +60,7 @@ mod tests {
     }
 
     #[test]
-    fn nvidia_like() {
+    fn async_queue_nvidia_like() {
         let t =
             [f(G | C | T | SB, 16), f(T | SB, 2), f(C | T | SB, 8), f(vk::QueueFlags::VIDEO_DECODE_KHR, 1)];
         let p = plan_queues(&t).unwrap();
@@ -69,20 +69,20 @@ mod tests {
     }
 
     #[test]
-    fn amd_like() {
+    fn async_queue_amd_like() {
         let t = [f(G | C | T | SB, 1), f(C | T | SB, 4), f(T | SB, 2)];
         assert_eq!(plan_queues(&t).unwrap(), QueuePlan { graphics: (0, 0), compute: (1, 0) });
     }
 
     #[test]
-    fn intel_like_has_no_async_compute() {
+    fn async_queue_intel_like_has_none() {
         let p = plan_queues(&[f(G | C | T, 1)]).unwrap();
         assert_eq!(p.compute, p.graphics);
         assert!(!p.has_async_compute());
     }
 
     #[test]
-    fn intel_arc_like_prefers_timestamped_compute() {
+    fn async_queue_intel_arc_like_prefers_timestamped_compute() {
         let mut no_ts = f(C | T, 1);
         no_ts.timestamp_bits = 0;
         let t = [f(G | C | T, 1), no_ts, f(C | T, 1), f(T, 1)];
@@ -90,7 +90,7 @@ mod tests {
     }
 
     #[test]
-    fn lavapipe_like() {
+    fn async_queue_lavapipe_like() {
         let p = plan_queues(&[f(G | C | T, 1)]).unwrap();
         assert_eq!(p, QueuePlan { graphics: (0, 0), compute: (0, 0) });
     }

@@ -59,6 +59,41 @@ impl Drop for TimelineSemaphore {
     }
 }
 
+/// Submits `cmd` (ended) to `queue`, first waiting on each `(semaphore, value, stage)` and
+/// then signalling each `(semaphore, value)`: the one call an async frame needs per
+/// queue submission, for a host that lets Brume submit.
+pub fn submit(
+    device: &Device,
+    queue: Queue,
+    cmd: vk::CommandBuffer,
+    waits: &[(&TimelineSemaphore, u64, vk::PipelineStageFlags2)],
+    signals: &[(&TimelineSemaphore, u64)],
+) -> Result<()> {
+    let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(cmd)];
+    let wait: Vec<_> = waits
+        .iter()
+        .map(|(s, v, stage)| {
+            vk::SemaphoreSubmitInfo::default().semaphore(s.raw()).value(*v).stage_mask(*stage)
+        })
+        .collect();
+    let signal: Vec<_> = signals
+        .iter()
+        .map(|(s, v)| {
+            vk::SemaphoreSubmitInfo::default()
+                .semaphore(s.raw())
+                .value(*v)
+                .stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+        })
+        .collect();
+    let info = [vk::SubmitInfo2::default()
+        .command_buffer_infos(&cmds)
+        .wait_semaphore_infos(&wait)
+        .signal_semaphore_infos(&signal)];
+    // SAFETY: an ended command buffer and live semaphores, as the caller passes them.
+    unsafe { device.raw.queue_submit2(queue.raw, &info, vk::Fence::null()) }?;
+    Ok(())
+}
+
 /// A ring of `count` command buffers guarded by one timeline: frame `n` signals `n + 1`,
 /// and frame `n` may start recording once frame `n - count` has finished.
 pub struct FramesInFlight {

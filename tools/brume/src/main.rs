@@ -69,6 +69,10 @@ enum Command {
         /// With --march: one random offset per pixel instead of step midpoints.
         #[arg(long)]
         jitter: bool,
+        /// The fog's compute phase on the async compute queue (the graphics queue when the
+        /// device has no other), with timeline semaphores; the early out is left out.
+        #[arg(long = "async")]
+        async_compute: bool,
         /// The calibration table `brume report` wrote, for timings.json's error_estimate.
         #[arg(long, default_value = "assets/error_calibration.json")]
         calibration: PathBuf,
@@ -165,6 +169,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             budget,
             march,
             jitter,
+            async_compute,
             calibration,
         } => {
             let mut scene = brume_scene::Scene::load(&scene)?;
@@ -193,6 +198,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
                 apply_benchmark,
                 budgets: brume_cli::budget::budgets(budget.as_deref())?,
                 ray_march: march.map(|steps| brume_fog::RayMarchSettings { steps, jitter }),
+                async_compute,
             };
             let r = render(&scene, &opts)?;
             output::write_render(&out, &r, scene.fog.settings.resolution)?;

@@ -2,7 +2,7 @@
 use crate::image_io::RgbImage;
 use crate::Result;
 use brume_fog::{Executor, FogPlugin, FogPluginDesc};
-use brume_host::{Host, HostDesc};
+use brume_host::{AsyncFrame, AsyncFrames, Host, HostDesc};
 use brume_profiler::{
     BudgetReport, Budgets, Calibration, GpuProfiler, PassStats, Summary, TraceRecorder, CALIBRATION_SCOPE,
 };
@@ -18,6 +18,8 @@ pub const HOST_PASSES: &[&str] =
 pub const SUBMIT_SCOPE: &str = "graphics_submit";
 /// The scope around everything `FogPlugin::record` records.
 pub const FOG_SCOPE: &str = "fog";
+/// The scope around the async path's compute-queue submission.
+pub const COMPUTE_SUBMIT_SCOPE: &str = "compute_submit";
 
 /// How to render.
 #[derive(Clone, Debug)]
@@ -47,6 +49,9 @@ pub struct RenderOptions {
     pub budgets: Budgets,
     /// Render with the per-pixel ray march instead of the froxel passes.
     pub ray_march: Option<brume_fog::RayMarchSettings>,
+    /// The fog's compute phase in its own command buffer on the compute queue (the
+    /// graphics queue where there is none), with timeline semaphores: docs/async-compute.md.
+    pub async_compute: bool,
 }
 
 impl Default for RenderOptions {
@@ -63,6 +68,7 @@ impl Default for RenderOptions {
             apply_benchmark: false,
             budgets: Budgets::default(),
             ray_march: None,
+            async_compute: false,
         }
     }
 }
@@ -223,12 +229,16 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
     let mut record_us: Vec<f64> = Vec::new();
     let mut profiler = GpuProfiler::new(device, 48, IN_FLIGHT)?;
     let mut calibration = Calibration::new(device)?;
-    let mut ring = FramesInFlight::new(device, device.graphics_queue().family, IN_FLIGHT)?;
+    let mut ring = if opts.async_compute {
+        Ring::Async(AsyncFrames::new(device, IN_FLIGHT)?)
+    } else {
+        Ring::Inline(FramesInFlight::new(device, device.graphics_queue().family, IN_FLIGHT)?)
+    };
     let mut stats = PassStats::default();
     let mut trace = TraceRecorder::default();
     let mut resolved = 0u64;
     let mut resolve_until = |profiler: &mut GpuProfiler,
-                             ring: &FramesInFlight,
+                             ring: &Ring,
                              end: u64,
                              stats: &mut PassStats,
                              trace: &mut TraceRecorder|
@@ -254,7 +264,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         if f == 1 {
             warm_pipelines = device.pipelines_created();
         }
-        let cmd = ring.begin()?;
+        let cmds = ring.begin()?;
         // The profiler slot this frame reuses belonged to frame f - IN_FLIGHT: read it first.
         resolve_until(
             &mut profiler,
@@ -264,7 +274,52 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
             &mut trace,
         )?;
         profiler.begin_frame()?;
-        {
+        if let Some(a) = cmds.1 {
+            // The async path: shadows | fog compute (compute queue) | surfaces | apply.
+            let mut fog_cpu = std::time::Duration::ZERO;
+            let shadows = {
+                let mut exec = Executor::new(device, a.shadows, Some(&mut profiler), "graphics");
+                let submit = exec.open_scope(SUBMIT_SCOPE)?;
+                let shadows = host.record_shadows(&mut exec, &scene.fog)?;
+                exec.close_scope(submit);
+                shadows
+            };
+            let inputs = host.frame_inputs(&shadows);
+            {
+                let mut exec = Executor::new(device, a.compute, Some(&mut profiler), "compute");
+                let submit = exec.open_scope(COMPUTE_SUBMIT_SCOPE)?;
+                let fog_scope = exec.open_scope(FOG_SCOPE)?;
+                let t0 = std::time::Instant::now();
+                fog.record_compute(&mut exec, &scene.fog, &inputs)?;
+                fog_cpu += t0.elapsed();
+                exec.close_scope(fog_scope);
+                exec.close_scope(submit);
+            }
+            {
+                let mut exec = Executor::new(device, a.surfaces, Some(&mut profiler), "graphics");
+                let submit = exec.open_scope(SUBMIT_SCOPE)?;
+                host.record_surfaces(&mut exec, &scene.fog)?;
+                exec.close_scope(submit);
+            }
+            {
+                let mut exec = Executor::new(device, a.apply, Some(&mut profiler), "graphics");
+                let submit = exec.open_scope(SUBMIT_SCOPE)?;
+                let fog_scope = exec.open_scope(FOG_SCOPE)?;
+                let t0 = std::time::Instant::now();
+                fog.record_apply(&mut exec, &inputs)?;
+                fog_cpu += t0.elapsed();
+                exec.close_scope(fog_scope);
+                if f > 0 || frames == 1 {
+                    record_us.push(fog_cpu.as_secs_f64() * 1e6);
+                }
+                exec.scoped(CALIBRATION_SCOPE, |cmd| {
+                    calibration.record(cmd);
+                    Ok(())
+                })?;
+                exec.close_scope(submit);
+            }
+        } else {
+            let cmd = cmds.0;
             let mut exec = Executor::new(device, cmd, Some(&mut profiler), "graphics");
             let submit = exec.open_scope(SUBMIT_SCOPE)?;
             let shadows = host.record(&mut exec, &scene.fog)?;
@@ -287,7 +342,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
             exec.close_scope(submit);
         }
         profiler.end_frame()?;
-        ring.submit(device.graphics_queue())?;
+        ring.submit(device)?;
     }
     resolve_until(&mut profiler, &ring, frames as u64, &mut stats, &mut trace)?;
     if progress {
@@ -351,6 +406,53 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         budget,
         trace,
     })
+}
+
+/// The frame ring of either path.
+enum Ring {
+    Inline(FramesInFlight),
+    Async(AsyncFrames),
+}
+
+impl Ring {
+    /// The inline command buffer, or the async frame's four.
+    fn begin(&mut self) -> Result<(vk::CommandBuffer, Option<AsyncFrame>)> {
+        Ok(match self {
+            Ring::Inline(r) => (r.begin()?, None),
+            Ring::Async(r) => {
+                let a = r.begin()?;
+                (a.apply, Some(a))
+            }
+        })
+    }
+
+    fn submit(&mut self, device: &Device) -> Result<()> {
+        match self {
+            Ring::Inline(r) => {
+                r.submit(device.graphics_queue())?;
+            }
+            Ring::Async(r) => {
+                r.submit()?;
+            }
+        }
+        Ok(())
+    }
+
+    fn wait_frame(&self, index: u64) -> Result<()> {
+        match self {
+            Ring::Inline(r) => r.wait_frame(index)?,
+            Ring::Async(r) => r.wait_frame(index)?,
+        }
+        Ok(())
+    }
+
+    fn wait_all(&self) -> Result<()> {
+        match self {
+            Ring::Inline(r) => r.wait_all()?,
+            Ring::Async(r) => r.wait_all()?,
+        }
+        Ok(())
+    }
 }
 
 /// A plain copy of `src` (the host's colour, SHADER_READ_ONLY) into `dst`: what apply is
