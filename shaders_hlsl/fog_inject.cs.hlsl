@@ -81,6 +81,8 @@ void main(uint3 id : SV_DispatchThreadID)
     float3 ext_a = fog.extinction.rgb * sec * rho_a;  // d tau / dz at a
     // Ambient: uniform sky, the phase integrates to 1.
     float3 radiance_rho = HAS(V_AMBIENT) ? fog.ambient.rgb * rho_mean : 0.0;  // radiance x mean density
+    // The sky's SH: constant along the column ray, so it is the ambient's shape too.
+    if (HAS(V_SKY_SH)) radiance_rho += sky_in_scatter(view, g) * rho_mean;
     if (HAS(V_SUN) && (fog.screen.z & FLAG_SUN) != 0u)
     {
         // Nodes at equal steps of the channel-mean camera transmittance across [a, b]

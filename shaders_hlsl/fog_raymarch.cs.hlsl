@@ -62,7 +62,7 @@ void main(uint3 id : SV_DispatchThreadID)
             float3 p = fog.cam_pos.xyz + dir * z;
             float rho = density_unbounded(p.y);
             float3 sigma_t = fog.extinction.rgb * rho;
-            float3 radiance = fog.ambient.rgb;
+            float3 radiance = fog.ambient.rgb + sky_in_scatter(view, g);
             if ((fog.screen.z & FLAG_SUN) != 0u)
                 radiance += fog.sun_illum.rgb * phase_hg_dirs(g, -fog.sun_dir.xyz, -view)
                           * sun_visibility(p, z) * sun_transmittance(p);

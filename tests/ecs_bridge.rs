@@ -83,6 +83,16 @@ fn fog_camera(scene: &FogScene) -> FogCamera {
     }
 }
 
+/// The scene's sun as the bridge's component.
+fn directional(sun: &brume_fog::Sun) -> DirectionalLight {
+    DirectionalLight {
+        direction_to_sun: sun.direction_to_sun,
+        illuminance: sun.illuminance,
+        shadows: sun.shadows,
+        dimmed_by_medium: sun.dimmed_by_medium,
+    }
+}
+
 /// The scene's light as the bridge's components.
 enum Lamp {
     Point(PointLight),
@@ -129,15 +139,7 @@ fn ecs_bridge_dirty_uploads_render_the_toml_scene() {
         let w = app.world_mut();
         w.spawn(fog_camera(toml));
         if let Some(sun) = &toml.sun {
-            w.spawn((
-                DirectionalLight {
-                    direction_to_sun: sun.direction_to_sun,
-                    illuminance: sun.illuminance,
-                    shadows: sun.shadows,
-                    dimmed_by_medium: sun.dimmed_by_medium,
-                },
-                AtmosphereLight::default(),
-            ));
+            w.spawn((directional(sun), AtmosphereLight::default()));
         }
         let decoy = w.spawn((PointLight::default(), AtmosphereLight::default())).id();
         let mut first = None;
@@ -187,15 +189,7 @@ fn ecs_bridge_dirty_uploads_render_the_toml_scene() {
         let mut world = hecs::World::new();
         world.spawn((fog_camera(toml),));
         if let Some(sun) = &toml.sun {
-            world.spawn((
-                DirectionalLight {
-                    direction_to_sun: sun.direction_to_sun,
-                    illuminance: sun.illuminance,
-                    shadows: sun.shadows,
-                    dimmed_by_medium: sun.dimmed_by_medium,
-                },
-                AtmosphereLight::default(),
-            ));
+            world.spawn((directional(sun), AtmosphereLight::default()));
         }
         for l in toml.lights.iter().rev().filter(|l| l.atmosphere) {
             let marker = AtmosphereLight { volumetric_scale: l.volumetric_scale };

@@ -31,6 +31,7 @@ struct FogConstants
     float4 cascade_rows[12]; // per cascade, 3 rows: world -> (u, v, light depth) in [0,1]
     float4 cascade_far;    // view depth where each cascade ends (m)
     float4 shadow_atlas;   // xy ESM atlas size (texels), zw = 1 / size
+    float4 sky_sh[9];      // rgb sky radiance as real SH, band 0..2 (W/(m^2 sr)), world axes
 };
 
 struct LocalLight
@@ -57,6 +58,7 @@ struct LocalLight
 #define V_FALLOFF       256u
 #define V_LIGHT_BINS    512u
 #define V_EARLY_OUT     1024u
+#define V_SKY_SH        2048u
 #define V_APPLY_FOG     65536u
 #define HAS(bit) ((VARIANT & (bit)) != 0u)
 
@@ -217,6 +219,20 @@ float density_unbounded(float y)
     return exp(clamp(-fog.extinction.w * (y - fog.bounds_min.w), -80.0, 60.0));
 }
 
+
+// In-scattered sky radiance toward the camera along view direction v (unit, camera to
+// point): by Funk-Hecke the HG phase scales band l of the sky's SH by g^l, so
+// L_s(v) = sum_l g^l sum_m c_lm Y_lm(v) (the uniform ambient is band 0 alone).
+float3 sky_in_scatter(float3 v, float g)
+{
+    float x = v.x, y = v.y, z = v.z;
+    float3 r = fog.sky_sh[0].rgb * 0.2820948;
+    r += g * 0.4886025 * (fog.sky_sh[1].rgb * y + fog.sky_sh[2].rgb * z + fog.sky_sh[3].rgb * x);
+    r += g * g * (fog.sky_sh[4].rgb * (1.0925484 * x * y) + fog.sky_sh[5].rgb * (1.0925484 * y * z)
+                + fog.sky_sh[6].rgb * (0.3153916 * (3.0 * z * z - 1.0)) + fog.sky_sh[7].rgb * (1.0925484 * x * z)
+                + fog.sky_sh[8].rgb * (0.5462742 * (x * x - y * y)));
+    return r;
+}
 
 // Optical depth per channel of the straight segment from a to b (either end may lie
 // outside the bounds), in closed form: the part inside the bounds, and the exact

@@ -15,7 +15,7 @@ mod shadows;
 
 pub use error::{InputError, Result};
 pub use glam;
-pub use scene::{Aabb, Camera, DepthEncoding, FogScene, LightKind, LocalLight, Medium, Sun};
+pub use scene::{sh_basis, Aabb, Camera, DepthEncoding, FogScene, LightKind, LocalLight, Medium, Sun};
 pub use settings::{
     check_output_size, slice_boundary_depth, FogSettings, Integration, SunShadowFilter, MAX_OUTPUT_SIZE,
 };

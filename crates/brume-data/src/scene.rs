@@ -331,6 +331,23 @@ impl LocalLight {
     }
 }
 
+/// The real spherical-harmonic basis up to band 2 at unit direction `d`, in the order of
+/// [`FogScene::sky_sh`].
+pub fn sh_basis(d: Vec3) -> [f32; 9] {
+    let (x, y, z) = (d.x, d.y, d.z);
+    [
+        0.282_094_8,
+        0.488_602_5 * y,
+        0.488_602_5 * z,
+        0.488_602_5 * x,
+        1.092_548_4 * x * y,
+        1.092_548_4 * y * z,
+        0.315_391_6 * (3.0 * z * z - 1.0),
+        1.092_548_4 * x * z,
+        0.546_274_2 * (x * x - y * y),
+    ]
+}
+
 /// Everything the fog needs for one frame.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FogScene {
@@ -342,6 +359,11 @@ pub struct FogScene {
     pub sun: Option<Sun>,
     /// Uniform sky radiance, W/(m² sr). Default 0.
     pub ambient: Vec3,
+    /// Sky radiance as real spherical harmonics up to band 2, W/(m² sr) per channel, added
+    /// to `ambient`: L(ω) = Σ c_i Y_i(ω), ω the direction the light comes from, in world
+    /// axes, ordered Y00, Y1−1 (y), Y10 (z), Y11 (x), Y2−2 (xy), Y2−1 (yz), Y20 (3z²−1),
+    /// Y21 (xz), Y22 (x²−y²) — [`sh_basis`]. Unattenuated, like `ambient`. Default 0.
+    pub sky_sh: [Vec3; 9],
     /// Local lights (only those with `atmosphere` light the fog). Default none.
     pub lights: Vec<LocalLight>,
     /// Volume settings.
@@ -425,6 +447,9 @@ impl FogScene {
         }
         if !finite3(self.ambient) || self.ambient.min_element() < 0.0 {
             return Err(InputError::invalid("ambient.radiance", "must be finite and >= 0"));
+        }
+        if let Some(i) = self.sky_sh.iter().position(|c| !finite3(*c)) {
+            return Err(InputError::invalid(format!("ambient.sh[{i}]"), "must be finite"));
         }
         Ok(())
     }

@@ -67,6 +67,21 @@ impl Default for FogSettings {
 }
 
 impl FogSettings {
+    /// Assassin's Creed IV's own choices (Wronski 2014), as a preset: 160×90×64 froxels
+    /// over 100 m (AC4 used 50 to 128 m), AC4's Riemann sum instead of the exact slice
+    /// integral, the exponential shadow map for the sun. With it the scene format also
+    /// leaves the sun and the lights undimmed by the medium, as AC4 did. AC4's animated
+    /// noise octave is not in this build ("Richer media").
+    pub fn ac4() -> FogSettings {
+        FogSettings {
+            resolution: [160, 90, 64],
+            far: 100.0,
+            integration: Integration::Riemann,
+            sun_shadow_filter: SunShadowFilter::Esm,
+            ..FogSettings::default()
+        }
+    }
+
     /// Rejects what cannot be rendered, naming the field.
     pub fn validate(&self) -> Result<()> {
         for (axis, &n) in ["x", "y", "z"].iter().zip(&self.resolution) {

@@ -8,8 +8,7 @@ mod headless;
 
 use bevy_app::App;
 use bevy_ecs::prelude::*;
-use brume_ecs::brume_data::glam::Vec3;
-use brume_ecs::{AtmosphereLight, BrumeFog, BrumePlugin, DirectionalLight, GatheredScene, PointLight};
+use brume_ecs::{AtmosphereLight, BrumeFog, BrumePlugin, GatheredScene, PointLight};
 
 /// Which lamp an entity is.
 #[derive(Component)]
@@ -50,22 +49,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     app.add_plugins(BrumePlugin).init_resource::<Time>().add_systems(bevy_app::Update, bob);
     let w = app.world_mut();
     w.spawn(headless::fog_camera());
-    w.spawn((
-        DirectionalLight {
-            direction_to_sun: Vec3::new(0.5, 0.25, -0.83).normalize(),
-            illuminance: Vec3::new(1.2, 0.8, 0.5),
-            ..Default::default()
-        },
-        AtmosphereLight::default(),
-    ));
-    for k in 0..12 {
-        let light = PointLight {
-            position: headless::lamp_position(k, 0.0),
-            intensity: headless::lamp_colour(k),
-            range: Some(9.0),
-            ..Default::default()
-        };
-        if k < 8 {
+    w.spawn((headless::sun(), AtmosphereLight::default()));
+    for (k, light, flagged) in headless::lamps() {
+        if flagged {
             w.spawn((Lamp(k), light, AtmosphereLight::default()));
         } else {
             w.spawn((Lamp(k), light)); // lights surfaces only, never gathered

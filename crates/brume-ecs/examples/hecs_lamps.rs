@@ -5,8 +5,7 @@
 #[path = "headless/mod.rs"]
 mod headless;
 
-use brume_ecs::brume_data::glam::Vec3;
-use brume_ecs::{AtmosphereLight, DirectionalLight, GatheredScene, HecsBridge, PointLight};
+use brume_ecs::{AtmosphereLight, GatheredScene, HecsBridge, PointLight};
 
 /// Which lamp an entity is.
 struct Lamp(usize);
@@ -38,25 +37,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = args.next().unwrap_or_else(|| "hecs_lamps.png".into());
     let mut world = hecs::World::new();
     world.spawn((headless::fog_camera(),));
-    world.spawn((
-        DirectionalLight {
-            direction_to_sun: Vec3::new(0.5, 0.25, -0.83).normalize(),
-            illuminance: Vec3::new(1.2, 0.8, 0.5),
-            ..Default::default()
-        },
-        AtmosphereLight::default(),
-    ));
-    for k in 0..12 {
-        let light = PointLight {
-            position: headless::lamp_position(k, 0.0),
-            intensity: headless::lamp_colour(k),
-            range: Some(9.0),
-            ..Default::default()
-        };
-        if k < 8 {
+    world.spawn((headless::sun(), AtmosphereLight::default()));
+    for (k, light, flagged) in headless::lamps() {
+        if flagged {
             world.spawn((Lamp(k), light, AtmosphereLight::default()));
         } else {
-            world.spawn((Lamp(k), light));
+            world.spawn((Lamp(k), light)); // lights surfaces only, never gathered
         }
     }
     headless::run(std::path::Path::new(&out), &mut Street { world, bridge: HecsBridge::default(), frames })

@@ -4,10 +4,10 @@ use std::ops::Range;
 
 /// `FogConstants` of fog_common.hlsli: 28 float4s.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug)]
 pub struct FogConstants {
     /// Every float4 in declaration order (uint4 members carry their bits).
-    pub data: [[f32; 4]; 28],
+    pub data: [[f32; 4]; 37],
 }
 
 const FLAG_SUN: u32 = 1;
@@ -25,6 +25,12 @@ fn v4(v: glam::Vec3, w: f32) -> [f32; 4] {
 
 fn u4(v: [u32; 4]) -> [f32; 4] {
     v.map(f32::from_bits)
+}
+
+impl Default for FogConstants {
+    fn default() -> Self {
+        FogConstants { data: [[0.0; 4]; 37] }
+    }
 }
 
 impl FogConstants {
@@ -66,7 +72,7 @@ impl FogConstants {
             m.bounds.unwrap_or(crate::Aabb { min: glam::Vec3::splat(-1e30), max: glam::Vec3::splat(1e30) });
         let (sun_dir, sun_illum) =
             scene.sun.as_ref().map(|s| (s.direction_to_sun, s.illuminance)).unwrap_or_default();
-        let mut d = [[0.0f32; 4]; 28];
+        let mut d = [[0.0f32; 4]; 37];
         d[0] = v4(cam.position, cam.near);
         d[1] = v4(right * tx, cam.offset[0]);
         d[2] = v4(up * ty, cam.offset[1]);
@@ -89,6 +95,9 @@ impl FogConstants {
             d[26][i] = cascade.far;
         }
         d[27] = [esm_size[0] as f32, esm_size[1] as f32, 1.0 / esm_size[0] as f32, 1.0 / esm_size[1] as f32];
+        for (i, c) in scene.sky_sh.iter().enumerate() {
+            d[28 + i] = v4(*c, 0.0);
+        }
         FogConstants { data: d }
     }
 

@@ -59,14 +59,16 @@ pub use plan::{FramePlan, Omission, PlanInputs, ViewVolume};
 /// The variant bits of a [`FramePlan`].
 pub mod variant {
     pub use crate::plan::{
-        VARIANT_NAMES, V_ALL, V_AMBIENT, V_APPLY_FOG, V_BOUNDED, V_FALLOFF, V_LIGHTS, V_LIGHT_DIMMING,
-        V_LIGHT_SHADOWS, V_SUN, V_SUN_DIMMED, V_SUN_SHADOWS,
+        VARIANT_NAMES, V_ALL, V_AMBIENT, V_APPLY_FOG, V_BOUNDED, V_EARLY_OUT, V_FALLOFF, V_LIGHTS,
+        V_LIGHT_BINS, V_LIGHT_DIMMING, V_LIGHT_SHADOWS, V_SKY_SH, V_SUN, V_SUN_DIMMED, V_SUN_SHADOWS,
     };
 }
 pub use brume_data::{
     check_output_size, slice_boundary_depth, FogSettings, Integration, SunShadowFilter, MAX_OUTPUT_SIZE,
 };
-pub use brume_data::{Aabb, Camera, DepthEncoding, FogScene, InputError, LightKind, LocalLight, Medium, Sun};
+pub use brume_data::{
+    sh_basis, Aabb, Camera, DepthEncoding, FogScene, InputError, LightKind, LocalLight, Medium, Sun,
+};
 pub use brume_data::{
     Cascade, FrameShadows, LightShadowFace, LightShadows, ShadowCascades, MAX_LIGHT_SHADOW_FACES,
 };

@@ -29,6 +29,8 @@ pub const V_LIGHT_BINS: u32 = 1 << 9;
 /// Cells beyond the farthest opaque depth of their column's neighbourhood are skipped
 /// (the `depth_tiles` pass reduces the host's depth).
 pub const V_EARLY_OUT: u32 = 1 << 10;
+/// The sky's spherical harmonics (bands 1 and 2; band 0 folds into the ambient path).
+pub const V_SKY_SH: u32 = 1 << 11;
 /// From this many light slots the plan bins them (measured crossover, docs/frame-plan.md).
 pub const LIGHT_BIN_CROSSOVER: usize = 2;
 /// The apply pass composites the fog; without it, it copies the surface through.
@@ -49,6 +51,7 @@ pub const VARIANT_NAMES: &[(u32, &str)] = &[
     (V_FALLOFF, "height_falloff"),
     (V_LIGHT_BINS, "light_bins"),
     (V_EARLY_OUT, "early_out"),
+    (V_SKY_SH, "sky_sh"),
     (V_APPLY_FOG, "apply_fog"),
 ];
 
@@ -158,6 +161,11 @@ impl FramePlan {
             v |= V_AMBIENT;
         } else {
             omit("ambient", "ambient radiance is 0");
+        }
+        if scene.sky_sh.iter().any(|c| *c != glam::Vec3::ZERO) && scatters {
+            v |= V_SKY_SH;
+        } else {
+            omit("sky_sh", "no sky spherical harmonics");
         }
         if m.bounds.is_some() {
             v |= V_BOUNDED;
@@ -295,6 +303,7 @@ mod tests {
             ("V_AMBIENT", V_AMBIENT),
             ("V_BOUNDED", V_BOUNDED),
             ("V_FALLOFF", V_FALLOFF),
+            ("V_SKY_SH", V_SKY_SH),
             ("V_LIGHT_BINS", V_LIGHT_BINS),
             ("V_EARLY_OUT", V_EARLY_OUT),
             ("V_APPLY_FOG", V_APPLY_FOG),

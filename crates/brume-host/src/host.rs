@@ -281,18 +281,10 @@ impl Host {
         };
         let esm = [self.shadow_atlas.extent()[0] / 2, self.shadow_atlas.extent()[1] / 2];
         let constants = FogConstants::new(scene, self.size, &cascades, esm, 0);
-        let reads = (
-            vk::PipelineStageFlags2::COMPUTE_SHADER | vk::PipelineStageFlags2::FRAGMENT_SHADER,
-            vk::AccessFlags2::SHADER_SAMPLED_READ,
-        );
-        let depth_attach = (
-            vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
-            vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ
-                | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
-        );
+        let (reads, depth_attach) = (sampled_reads(), depth_attachment());
         let cbuf = self.constants.raw();
         exec.scoped("host_constants", |cmd| {
-            // SAFETY: recording; 448 bytes.
+            // SAFETY: recording; the constants are far below 64 KiB.
             unsafe { d.raw().cmd_update_buffer(cmd, cbuf, 0, &constants.bytes()) };
             barrier::memory(
                 d,
@@ -391,15 +383,7 @@ impl Host {
     /// reads the shadow atlas `record_shadows` wrote).
     pub fn record_surfaces(&self, exec: &mut Executor, scene: &FogScene) -> Result<()> {
         let d = &self.device;
-        let reads = (
-            vk::PipelineStageFlags2::COMPUTE_SHADER | vk::PipelineStageFlags2::FRAGMENT_SHADER,
-            vk::AccessFlags2::SHADER_SAMPLED_READ,
-        );
-        let depth_attach = (
-            vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
-            vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ
-                | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
-        );
+        let (reads, depth_attach) = (sampled_reads(), depth_attachment());
         let color_attach =
             (vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT, vk::AccessFlags2::COLOR_ATTACHMENT_WRITE);
         let camera = rows_bytes(&scene.camera.clip_rows());
@@ -542,4 +526,20 @@ impl Host {
     pub fn color(&self) -> &Image {
         &self.color
     }
+}
+
+/// Sampled reads by compute (the fog) and fragment shaders (surfaces, transparents).
+fn sampled_reads() -> (vk::PipelineStageFlags2, vk::AccessFlags2) {
+    (
+        vk::PipelineStageFlags2::COMPUTE_SHADER | vk::PipelineStageFlags2::FRAGMENT_SHADER,
+        vk::AccessFlags2::SHADER_SAMPLED_READ,
+    )
+}
+
+/// Depth attachment reads and writes.
+fn depth_attachment() -> (vk::PipelineStageFlags2, vk::AccessFlags2) {
+    (
+        vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
+        vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
+    )
 }

@@ -13,7 +13,8 @@
 //!   which cancels the 1/r² peak; each node sees the light through a shadow ray (when the
 //!   light casts shadows) and extinguished by the medium's exact optical depth between the
 //!   light and the node (when `dimmed_by_medium`);
-//! - ambient: exact, (σs/σt)·(1 − T)·L per piece.
+//! - ambient: exact, (σs/σt)·(1 − T)·L per piece; L is the uniform ambient plus the sky's
+//!   SH integrated against the phase over the sphere by quadrature ([`crate::sky`]).
 use crate::closed_form::phase_hg;
 use crate::geometry::Bvh;
 use crate::medium::MediumModel;
@@ -152,7 +153,9 @@ impl Context<'_> {
         let cam_t = |c: usize, t: f64| (-m.optical_depth(c, pa, d, t - ta)).exp();
         let mut s = [0.0; 3];
         let transmittance = [cam_t(0, tb), cam_t(1, tb), cam_t(2, tb)];
-        let ambient = self.fog.ambient.as_dvec3();
+        let sky_sh = self.fog.sky_sh.map(|c| c.as_dvec3());
+        let ambient = self.fog.ambient.as_dvec3()
+            + crate::sky::in_scatter(&sky_sh, self.fog.medium.anisotropy as f64, d.normalize());
         for c in 0..3 {
             if m.sigma_t[c] > 0.0 {
                 s[c] += m.sigma_s[c] / m.sigma_t[c] * (1.0 - transmittance[c]) * ambient[c];

@@ -16,6 +16,7 @@ pub mod geometry;
 pub mod integrator;
 pub mod medium;
 pub mod quadrature;
+pub mod sky;
 
 pub use integrator::{pixel_ray, render, ReferenceImage, ReferenceOptions};
 

@@ -70,7 +70,14 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         aspect: c.width as f32 / c.height as f32,
         ..Default::default()
     };
-    let d = FogSettings::default();
+    let ac4 = match f.fog.preset.as_deref() {
+        None => false,
+        Some("ac4") => true,
+        Some(other) => return Err(ck.err("fog.preset", format!("{other:?} is not \"ac4\""))),
+    };
+    let d = if ac4 { FogSettings::ac4() } else { FogSettings::default() };
+    // AC4 did not dim its sun or lights by the fog.
+    let dimmed_default = !ac4;
     let settings = FogSettings {
         resolution: f.fog.resolution.unwrap_or(d.resolution),
         far: f.fog.far.map(|v| ck.positive("fog.far", v)).transpose()?.unwrap_or(d.far),
@@ -141,7 +148,7 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
             direction_to_sun: ck.direction("sun.direction_to_sun", s.direction_to_sun)?,
             illuminance: ck.non_negative("sun.illuminance", s.illuminance)?,
             shadows: s.shadows.unwrap_or(Sun::default().shadows),
-            dimmed_by_medium: s.dimmed_by_medium.unwrap_or(Sun::default().dimmed_by_medium),
+            dimmed_by_medium: s.dimmed_by_medium.unwrap_or(dimmed_default),
         }),
         None => None,
     };
@@ -170,7 +177,7 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
                 .finite(&k("volumetric_scale"), l.volumetric_scale.unwrap_or(d_light.volumetric_scale))?,
             atmosphere: l.atmosphere.unwrap_or(d_light.atmosphere),
             shadows: l.shadows.unwrap_or(d_light.shadows),
-            dimmed_by_medium: l.dimmed_by_medium.unwrap_or(d_light.dimmed_by_medium),
+            dimmed_by_medium: l.dimmed_by_medium.unwrap_or(dimmed_default && d_light.dimmed_by_medium),
         });
     }
     let mut geometry = Geometry::default();
@@ -187,11 +194,21 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         let file = path.parent().unwrap_or(Path::new(".")).join(&mesh.path);
         geometry.triangles.extend(load_mesh(&file, albedo, path, i)?);
     }
+    let mut sky_sh = [Vec3::ZERO; 9];
+    if let Some(sh) = &f.ambient.sh {
+        if sh.len() != 9 {
+            return Err(ck.err("ambient.sh", format!("has {} coefficients; band 2 needs 9", sh.len())));
+        }
+        for (i, c) in sh.iter().enumerate() {
+            sky_sh[i] = ck.vec(&format!("ambient.sh[{i}]"), *c)?;
+        }
+    }
     let fog = FogScene {
         camera,
         medium,
         sun,
         ambient: ck.non_negative("ambient.radiance", f.ambient.radiance)?,
+        sky_sh,
         lights,
         settings,
     };

@@ -57,6 +57,8 @@ fn height() -> u32 {
 #[derive(Deserialize, Debug, Default)]
 #[serde(deny_unknown_fields)]
 pub struct FogFile {
+    /// `"ac4"`: AC4's choices as defaults (FogSettings::ac4); explicit keys override.
+    pub preset: Option<String>,
     pub resolution: Option<[u32; 3]>,
     pub far: Option<f32>,
     pub depth_concentration: Option<f32>,
@@ -116,6 +118,9 @@ pub struct SunFile {
 pub struct AmbientFile {
     #[serde(default)]
     pub radiance: [f32; 3],
+    /// Sky radiance as 9 real SH coefficients (RGB each), FogScene::sky_sh's order.
+    #[serde(default)]
+    pub sh: Option<Vec<[f32; 3]>>,
 }
 
 #[derive(Deserialize, Debug)]

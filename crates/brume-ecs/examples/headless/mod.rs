@@ -60,6 +60,31 @@ pub fn lamp_position(k: usize, t: f32) -> Vec3 {
     )
 }
 
+/// The street's twelve lamps at time 0: (index, light, lights the fog). The last four are
+/// not flagged: they would light surfaces only.
+pub fn lamps() -> Vec<(usize, brume_ecs::PointLight, bool)> {
+    (0..12)
+        .map(|k| {
+            let light = brume_ecs::PointLight {
+                position: lamp_position(k, 0.0),
+                intensity: lamp_colour(k),
+                range: Some(9.0),
+                ..Default::default()
+            };
+            (k, light, k < 8)
+        })
+        .collect()
+}
+
+/// The low sun.
+pub fn sun() -> brume_ecs::DirectionalLight {
+    brume_ecs::DirectionalLight {
+        direction_to_sun: Vec3::new(0.5, 0.25, -0.83).normalize(),
+        illuminance: Vec3::new(1.2, 0.8, 0.5),
+        ..Default::default()
+    }
+}
+
 pub fn lamp_colour(k: usize) -> Vec3 {
     [
         Vec3::new(40.0, 12.0, 3.0),

@@ -1,0 +1,106 @@
+//! Richer media against the reference: the sky as spherical harmonics (the GPU's zonal
+//! g^l shortcut against the reference's quadrature over the sphere), on the froxel path
+//! and the ray march. `cargo test richer_media` runs them.
+use brume_cli::compare::stats;
+use brume_cli::image_io::RgbImage;
+use brume_cli::render::{render, RenderOptions};
+use brume_tests::scene;
+
+/// A bounded homogeneous medium under a sky with all three bands: a blue zenith, a bright
+/// warm horizon toward +x, a darker ground.
+const SKY: &str = "format = 1\n[camera]\nposition = [0.0, 2.0, 0.0]\nlook_at = [6.0, 3.0, -20.0]\nwidth = 128\nheight = 72\n\
+    [fog]\nresolution = [64, 36, 48]\nfar = 80.0\n\
+    [medium]\nscattering = [0.03, 0.04, 0.05]\nabsorption = [0.01, 0.01, 0.01]\nanisotropy = 0.6\n\
+    bounds = { min = [-30.0, 0.0, -60.0], max = [30.0, 15.0, -3.0] }\n\
+    [ambient]\nradiance = [0.01, 0.01, 0.01]\n\
+    sh = [[1.2, 1.4, 1.9], [0.5, 0.6, 0.9], [0.1, 0.1, 0.0], [0.4, 0.25, 0.1], [0.05, 0.0, 0.0], \
+          [0.1, 0.1, 0.15], [-0.2, -0.2, -0.25], [0.1, 0.05, 0.0], [0.15, 0.1, 0.05]]\n";
+
+fn reference(s: &brume_scene::Scene) -> (RgbImage, RgbImage) {
+    let img = brume_reference::render(s, s.width, s.height, &Default::default(), None);
+    let rgb = |v: &[[f64; 3]]| RgbImage {
+        width: s.width,
+        height: s.height,
+        pixels: v.iter().map(|p| p.map(|x| x as f32)).collect(),
+    };
+    (rgb(&img.inscatter), rgb(&img.transmittance))
+}
+
+#[test]
+fn richer_media_sky_sh_froxels_and_march_match_the_reference() {
+    let s = scene(SKY);
+    let (s_ref, t_ref) = reference(&s);
+    let froxel = render(&s, &RenderOptions { validation: true, ..Default::default() }).expect("froxels");
+    assert_eq!(froxel.validation_errors, 0);
+    assert!(froxel.plan.variants.iter().any(|v| v == "sky_sh"), "{:?}", froxel.plan.variants);
+    let f = stats(&froxel.inscatter, &s_ref).expect("sizes");
+    let ft = stats(&froxel.transmittance, &t_ref).expect("sizes");
+    let opts = RenderOptions {
+        validation: true,
+        ray_march: Some(brume_fog::RayMarchSettings { steps: 64, jitter: false }),
+        ..Default::default()
+    };
+    let march = render(&s, &opts).expect("march");
+    let m = stats(&march.inscatter, &s_ref).expect("sizes");
+    eprintln!(
+        "sky SH: froxel S rRMSE {:.2e} (mean ratio {:.5}), T {:.2e}; march S rRMSE {:.2e} (mean ratio {:.5})",
+        f.relative_rmse, f.mean_ratio, ft.relative_rmse, m.relative_rmse, m.mean_ratio
+    );
+    assert!(f.relative_rmse < 0.01 && (f.mean_ratio - 1.0).abs() < 0.005, "froxels: {f:?}");
+    assert!(m.relative_rmse < 0.01 && (m.mean_ratio - 1.0).abs() < 0.005, "march: {m:?}");
+    // The bands matter: without 1 and 2 the image is far off.
+    let mut flat = s.clone();
+    for c in flat.fog.sky_sh.iter_mut().skip(1) {
+        *c = brume_fog::glam::Vec3::ZERO;
+    }
+    let band0 = render(&flat, &RenderOptions::default()).expect("band 0");
+    let off = stats(&band0.inscatter, &s_ref).expect("sizes");
+    assert!(off.relative_rmse > 5.0 * f.relative_rmse, "bands 1-2 change nothing? {off:?} vs {f:?}");
+}
+
+#[test]
+fn richer_media_sky_sh_band_zero_is_the_uniform_ambient() {
+    // c00 = L sqrt(4 pi) is a uniform sky of radiance L: the same image as ambient = L.
+    let base = "format = 1\n[camera]\nposition = [0.0, 2.0, 0.0]\nlook_at = [0.0, 2.0, -10.0]\nwidth = 64\nheight = 36\n\
+        [fog]\nresolution = [32, 18, 16]\n[medium]\nscattering = [0.03, 0.03, 0.03]\nanisotropy = 0.7\n";
+    let l = [0.2f32, 0.3, 0.4];
+    let k = (4.0 * std::f32::consts::PI).sqrt();
+    let uniform = scene(&format!("{base}[ambient]\nradiance = [{}, {}, {}]\n", l[0], l[1], l[2]));
+    let sh = scene(&format!(
+        "{base}[ambient]\nsh = [[{}, {}, {}], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], \
+         [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]\n",
+        l[0] * k,
+        l[1] * k,
+        l[2] * k
+    ));
+    let a = render(&uniform, &RenderOptions::default()).expect("uniform");
+    let b = render(&sh, &RenderOptions::default()).expect("sh");
+    let d = stats(&b.inscatter, &a.inscatter).expect("sizes");
+    assert!(d.relative_rmse < 1e-5, "{d:?}");
+}
+
+#[test]
+fn richer_media_ac4_preset_sets_ac4s_choices_and_explicit_keys_win() {
+    let base = "format = 1\n[camera]\nposition = [0.0, 2.0, 0.0]\nlook_at = [0.0, 2.0, -10.0]\n\
+        [medium]\nscattering = [0.03, 0.03, 0.03]\n[sun]\ndirection_to_sun = [0.0, 0.6, -0.8]\nilluminance = [4.0, 4.0, 4.0]\n\
+        [[light]]\nkind = \"point\"\nposition = [0.0, 3.0, -5.0]\nintensity = [5.0, 5.0, 5.0]\n";
+    let ac4 = scene(&base.replace("[medium]", "[fog]\npreset = \"ac4\"\n[medium]"));
+    let f = &ac4.fog;
+    assert_eq!(f.settings, brume_fog::FogSettings::ac4());
+    assert_eq!(f.settings.integration, brume_fog::Integration::Riemann);
+    assert_eq!(f.settings.sun_shadow_filter, brume_fog::SunShadowFilter::Esm);
+    assert!(!f.sun.as_ref().unwrap().dimmed_by_medium && !f.lights[0].dimmed_by_medium);
+    let mixed = scene(
+        &base.replace("[medium]", "[fog]\npreset = \"ac4\"\nintegration = \"energy_conserving\"\n[medium]"),
+    );
+    assert_eq!(mixed.fog.settings.integration, brume_fog::Integration::EnergyConserving);
+    assert_eq!(mixed.fog.settings.far, 100.0);
+    let plain = scene(base);
+    assert!(plain.fog.sun.as_ref().unwrap().dimmed_by_medium);
+    let err = brume_scene::Scene::parse(
+        &base.replace("[medium]", "[fog]\npreset = \"ac5\"\n[medium]"),
+        "x.toml".as_ref(),
+    )
+    .expect_err("unknown preset");
+    assert!(err.to_string().contains("fog.preset"), "{err}");
+}
