@@ -98,7 +98,11 @@ void main(uint3 id : SV_DispatchThreadID)
         int sun_nodes = lod ? 1 : 4;
         for (int k = 0; k < sun_nodes; ++k)
         {
-            float xk = lod ? 0.5 : SUN_X[k];
+            // With temporal reprojection (fog.temporal.y = 1) the nodes are stratified with
+            // a per-frame offset (fog.temporal.z), so frames average to many more shadow
+            // samples along the segment; otherwise Gauss-Legendre.
+            bool strata = fog.temporal.y > 0.5;
+            float xk = lod ? 0.5 : (strata ? (float(k) + fog.temporal.z) * 0.25 : SUN_X[k]);
             float x;  // metres of z past a
             if (tau_cell > 1e-4)
             {
@@ -113,7 +117,7 @@ void main(uint3 id : SV_DispatchThreadID)
             float3 p = fog.cam_pos.xyz + dir * z;
             float tau_mean = (ext_a.x + ext_a.y + ext_a.z) / 3.0 * x * one_minus_exp_over_x1(k_rho * x);
             float3 tau_c = ext_a * x * one_minus_exp_over_x1(k_rho * x);
-            float3 w = (lod ? 1.0 : SUN_W[k]) * exp(tau_mean - tau_c);
+            float3 w = (lod ? 1.0 : (strata ? 0.25 : SUN_W[k])) * exp(tau_mean - tau_c);
             // Exact at every node: interpolating the sun's optical depth between the
             // segment's ends saves 14 ms here but misses the kinks where the sun's exit
             // face changes (box scene 0.92% -> 1.38%).
@@ -166,8 +170,9 @@ void main(uint3 id : SV_DispatchThreadID)
         float3 sum = 0.0;
         for (int k = 0; k < nodes; ++k)
         {
-            float xk = nodes == 1 ? 0.5 : LIGHT_X[k];
-            float wk = nodes == 1 ? 1.0 : LIGHT_W[k];
+            bool strata = fog.temporal.y > 0.5;
+            float xk = strata ? (float(k) + fog.temporal.z) / float(nodes) : (nodes == 1 ? 0.5 : LIGHT_X[k]);
+            float wk = strata ? 1.0 / float(nodes) : (nodes == 1 ? 1.0 : LIGHT_W[k]);
             float th = th_a + width * xk;
             float t = tc + h * tan(th);
             float3 p = fog.cam_pos.xyz + view * t;

@@ -104,3 +104,108 @@ fn richer_media_ac4_preset_sets_ac4s_choices_and_explicit_keys_win() {
     .expect_err("unknown preset");
     assert!(err.to_string().contains("fog.preset"), "{err}");
 }
+
+#[test]
+fn richer_media_temporal_converges_to_the_same_error_and_follows_a_moving_camera() {
+    let base = brume_scene::Scene::load(&brume_tests::root().join("assets/scenes/shadowed_lights.toml"))
+        .expect("scene");
+    let (w, h) = (96, 54);
+    let s = base.clone().with_size(w, h);
+    let (s_ref, _) = reference(&s);
+    let opts = |frames| RenderOptions {
+        width: Some(w),
+        height: Some(h),
+        frames,
+        validation: true,
+        ..Default::default()
+    };
+    let plain = render(&s, &opts(1)).expect("plain");
+    let mut t = s.clone();
+    t.fog.settings.temporal = Some(0.9);
+    let one = render(&t, &opts(1)).expect("temporal, 1 frame");
+    let many = render(&t, &opts(16)).expect("temporal, 16 frames");
+    assert_eq!(many.validation_errors, 0);
+    assert!(many.plan.passes.iter().any(|p| p == "temporal"), "{:?}", many.plan.passes);
+    assert!(one.plan.omitted.iter().any(|(w, _)| w == "reprojection"), "the first frame has no history");
+    assert!(plain.plan.omitted.iter().any(|(w, why)| w == "temporal" && why.contains("off")));
+    let e = |r: &brume_cli::render::RenderResult| stats(&r.inscatter, &s_ref).expect("sizes").relative_rmse;
+    eprintln!(
+        "temporal, all pixels: plain {:.3e}, 1 frame {:.3e}, 16 frames {:.3e}",
+        e(&plain),
+        e(&one),
+        e(&many)
+    );
+    for v in many.inscatter.pixels.iter().chain(&many.transmittance.pixels).flatten() {
+        assert!(v.is_finite());
+    }
+
+    // A camera moving 0.3 m and turning a little each frame, ending on the scene's view:
+    // the history is reprojected (history from the wrong place would smear the shafts).
+    let device = brume_vk::Device::new_validated().expect("device");
+    let log = device.validation_log();
+    let host = brume_host::Host::new(&brume_host::HostDesc {
+        device: &device,
+        geometry: &t.geometry,
+        size: [w, h],
+        // As `render`'s defaults, so the two are comparable.
+        shadow_resolution: 1024,
+        light_shadow_faces: brume_host::light_shadows::face_count(&t.fog),
+        light_shadow_resolution: 512,
+    })
+    .expect("host");
+    let mut fog = brume_fog::FogPlugin::new(&brume_fog::FogPluginDesc {
+        device: &device,
+        settings: &t.fog.settings,
+        output_size: [w, h],
+        frames_in_flight: 2,
+        sun_atlas: Some(host.sun_atlas_desc()),
+        debug_outputs: true,
+    })
+    .expect("plugin");
+    let mut ring = brume_vk::FramesInFlight::new(&device, device.graphics_queue().family, 2).expect("ring");
+    let mut moving = t.fog.clone();
+    let frames = 16;
+    for f in 0..frames {
+        let back = (frames - 1 - f) as f32;
+        moving.camera.position = t.fog.camera.position + brume_fog::glam::Vec3::new(-0.05, 0.0, 0.3) * back;
+        moving.camera.look_at = t.fog.camera.look_at + brume_fog::glam::Vec3::new(-0.1, 0.0, 0.0) * back;
+        let cmd = ring.begin().expect("begin");
+        let mut exec = brume_fog::Executor::new(&device, cmd, None, "graphics");
+        let shadows = host.record(&mut exec, &moving).expect("host");
+        fog.record(&mut exec, &moving, &host.frame_inputs(&shadows)).expect("fog");
+        ring.submit(device.graphics_queue()).expect("submit");
+    }
+    ring.wait_all().expect("wait");
+    assert_eq!(moving.camera, t.fog.camera, "the last frame is the scene's own view");
+    let (s_img, _) = fog.debug_outputs().expect("debug");
+    let bytes = s_img.read_back(&device, brume_vk::vk::ImageLayout::GENERAL).expect("read back");
+    let moved = RgbImage {
+        width: w,
+        height: h,
+        pixels: bytes
+            .chunks_exact(16)
+            .map(|c| [0, 4, 8].map(|i| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]])))
+            .collect(),
+    };
+    let (_, t_ref) = reference(&s);
+    let outside = |img: &RgbImage, tt: &RgbImage| {
+        brume_cli::compare::comparison(&s.fog, (img, tt), (&s_ref, &t_ref))
+            .expect("sizes")
+            .inscatter_outside_cores
+            .relative_rmse
+    };
+    let (e_plain, e_still, e_moved) = (
+        outside(&plain.inscatter, &plain.transmittance),
+        outside(&many.inscatter, &many.transmittance),
+        outside(&moved, &plain.transmittance),
+    );
+    eprintln!("temporal, S outside the light cores: plain {e_plain:.3e}, still 16 frames {e_still:.3e}, moving 16 frames {e_moved:.3e}");
+    // Still: as good as without history. Moving 0.3 m and turning each frame: the
+    // resampled history blurs a little (measured 2.0% against 1.3%), bounded here.
+    assert!(e_still < 1.1 * e_plain, "{e_still} vs {e_plain}");
+    assert!(e_moved < 2.0 * e_plain, "{e_moved} vs {e_plain}");
+    drop(ring);
+    drop(fog);
+    drop(host);
+    assert_eq!(log.error_count(), 0, "{:?}", log.messages());
+}

@@ -26,6 +26,11 @@ pub struct FogSettings {
     /// (one shadow lookup) instead of four and one node per light instead of three.
     /// Default `None`: off (docs/frame-plan.md has what each distance costs in error).
     pub lod_distance: Option<f32>,
+    /// Temporal reprojection: the largest weight of the reprojected history, in (0, 1)
+    /// (0.9 is usual). Each froxel's ray moves inside it from frame to frame (Halton 2,3)
+    /// and frames are averaged — a running mean while the history is young, then this
+    /// weight. Default `None`: off (each frame stands alone).
+    pub temporal: Option<f32>,
 }
 
 /// The scatter pass's slice integral.
@@ -62,6 +67,7 @@ impl Default for FogSettings {
             sun_shadow_filter: SunShadowFilter::default(),
             integration: Integration::default(),
             lod_distance: None,
+            temporal: None,
         }
     }
 }
@@ -111,6 +117,14 @@ impl FogSettings {
         if let Some(d) = self.lod_distance {
             if !(d.is_finite() && d >= 0.0) {
                 return Err(InputError::invalid("fog.lod_distance", format!("{d} is not a distance >= 0")));
+            }
+        }
+        if let Some(w) = self.temporal {
+            if !(w.is_finite() && w > 0.0 && w < 1.0) {
+                return Err(InputError::invalid(
+                    "fog.temporal",
+                    format!("{w} is not a history weight in (0, 1)"),
+                ));
             }
         }
         if !(self.esm_sharpness.is_finite() && self.esm_sharpness > 0.0 && self.esm_sharpness <= 1000.0) {

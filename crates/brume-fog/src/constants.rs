@@ -7,7 +7,7 @@ use std::ops::Range;
 #[derive(Clone, Copy, Debug)]
 pub struct FogConstants {
     /// Every float4 in declaration order (uint4 members carry their bits).
-    pub data: [[f32; 4]; 37],
+    pub data: [[f32; 4]; 42],
 }
 
 const FLAG_SUN: u32 = 1;
@@ -29,7 +29,7 @@ fn u4(v: [u32; 4]) -> [f32; 4] {
 
 impl Default for FogConstants {
     fn default() -> Self {
-        FogConstants { data: [[0.0; 4]; 37] }
+        FogConstants { data: [[0.0; 4]; 42] }
     }
 }
 
@@ -72,7 +72,7 @@ impl FogConstants {
             m.bounds.unwrap_or(crate::Aabb { min: glam::Vec3::splat(-1e30), max: glam::Vec3::splat(1e30) });
         let (sun_dir, sun_illum) =
             scene.sun.as_ref().map(|s| (s.direction_to_sun, s.illuminance)).unwrap_or_default();
-        let mut d = [[0.0f32; 4]; 37];
+        let mut d = [[0.0f32; 4]; 42];
         d[0] = v4(cam.position, cam.near);
         d[1] = v4(right * tx, cam.offset[0]);
         d[2] = v4(up * ty, cam.offset[1]);
@@ -98,7 +98,25 @@ impl FogConstants {
         for (i, c) in scene.sky_sh.iter().enumerate() {
             d[28 + i] = v4(*c, 0.0);
         }
+        // No history: the previous camera is this one.
+        for k in 0..4 {
+            d[38 + k] = d[k];
+        }
         FogConstants { data: d }
+    }
+
+    /// The camera rows (cam_pos .. cam_fwd), what the next frame's reprojection needs.
+    pub fn camera_rows(&self) -> [[f32; 4]; 4] {
+        [self.data[0], self.data[1], self.data[2], self.data[3]]
+    }
+
+    /// Temporal reprojection this frame: the history weight (0: none), the offset in [0, 1)
+    /// of this frame's stratified sun and light nodes (`None`: the fixed Gauss nodes), and
+    /// the previous frame's camera rows.
+    pub fn set_temporal(&mut self, weight: f32, node_offset: Option<f32>, previous_camera: &[[f32; 4]; 4]) {
+        let (strata, offset) = node_offset.map(|o| (1.0, o)).unwrap_or((0.0, 0.0));
+        self.data[37] = [weight, strata, offset, 0.0];
+        self.data[38..42].copy_from_slice(previous_camera);
     }
 
     /// Sets a FLAG_* bit (fog_common.hlsli) in the flags word.

@@ -94,7 +94,11 @@ impl FramePlan {
         if settings.sun_shadow_filter == SunShadowFilter::Esm {
             passes.extend(["shadow_downsample", "shadow_blur_x", "shadow_blur_y"]);
         }
-        passes.extend(["light_bins", "density_lighting", "scatter", "apply"]);
+        passes.extend(["light_bins", "density_lighting"]);
+        if settings.temporal.is_some() {
+            passes.push("temporal");
+        }
+        passes.extend(["scatter", "apply"]);
         FramePlan { passes, variant: V_ALL & !V_EARLY_OUT, omitted: Vec::new(), full: true }
     }
 
@@ -201,7 +205,13 @@ impl FramePlan {
         if v & V_LIGHT_BINS != 0 {
             passes.push("light_bins");
         }
-        passes.extend(["density_lighting", "scatter", "apply"]);
+        passes.push("density_lighting");
+        if settings.temporal.is_some() {
+            passes.push("temporal");
+        } else {
+            omit("temporal", "temporal reprojection is off");
+        }
+        passes.extend(["scatter", "apply"]);
         FramePlan { passes, variant: v, omitted, full: false }
     }
 
@@ -370,6 +380,7 @@ mod tests {
         s.ambient = Vec3::splat(0.1);
         s.medium.bounds = Some(Aabb { min: Vec3::splat(-10.0), max: Vec3::splat(10.0) });
         s.medium.height_falloff = 0.1;
+        s.sky_sh[2] = Vec3::splat(0.05);
         let p = plan(&s, true);
         assert_eq!(p.variant, VARIANT_NAMES.iter().fold(0, |a, (b, _)| a | b) & !V_LIGHT_BINS);
         assert_eq!(
@@ -388,7 +399,7 @@ mod tests {
         let p = plan(&s, true);
         assert!(p.variant & V_LIGHT_BINS != 0 && p.passes.contains(&"light_bins"));
         assert!(
-            p.omitted.iter().all(|o| o.what == "shadow_downsample" || o.what == "light_bins"),
+            p.omitted.iter().all(|o| ["shadow_downsample", "light_bins", "temporal"].contains(&o.what)),
             "{:?}",
             p.omitted
         );

@@ -91,6 +91,16 @@ const SCATTER: &[Binding] = &[
     Binding::new(3, K::StorageImage),
     Binding::new(4, K::StorageImage),
 ];
+const TEMPORAL: &[Binding] = &[
+    Binding::new(0, K::UniformBuffer),
+    Binding::new(1, K::StorageImage),
+    Binding::new(2, K::StorageImage),
+    Binding::new(3, K::SampledImage),
+    Binding::new(4, K::SampledImage),
+    Binding::new(5, K::Sampler),
+    Binding::new(6, K::StorageImage),
+    Binding::new(7, K::StorageImage),
+];
 const APPLY: &[Binding] = &[
     Binding::new(0, K::UniformBuffer),
     Binding::new(1, K::SampledImage),
@@ -144,6 +154,7 @@ struct Pipelines {
     downsample: ComputePipeline,
     blur: ComputePipeline,
     scatter: ComputePipeline,
+    temporal: ComputePipeline,
     /// density + lighting and apply, one per variant key, built on first use.
     inject: HashMap<u32, ComputePipeline>,
     apply: HashMap<u32, ComputePipeline>,
@@ -181,6 +192,19 @@ struct FrameSlot {
     blur: Option<(DescriptorSet, DescriptorSet)>,
 }
 
+/// Temporal reprojection's state: two (J, σt) volume pairs read and written in turn.
+struct History {
+    volumes: [(Image, Image); 2],
+    /// The pair the next frame reads.
+    read: usize,
+    /// Frames accumulated in it (0: none yet, or reset).
+    frames: u32,
+    /// The camera rows of the frame that wrote it.
+    camera: [[f32; 4]; 4],
+    /// Still in UNDEFINED.
+    uninitialised: bool,
+}
+
 /// A compute phase recorded and waiting for its apply.
 struct Pending {
     slot: usize,
@@ -215,6 +239,8 @@ pub struct FogPlugin {
     slots: Vec<FrameSlot>,
     /// The compute phase recorded by `record_compute`, waiting for `record_apply`.
     pending: Option<Pending>,
+    /// Temporal reprojection's history, made on the first frame that asks for it.
+    history: Option<History>,
     /// The light table, slot for slot as `FogScene::lights` (see [`crate::LightChanges`]).
     lights: Buffer,
     /// Whether `lights` holds every slot of the last recorded frame (false before the
@@ -341,6 +367,7 @@ impl FogPlugin {
             downsample: pipeline(device, "fog_shadow_downsample.cs", DOWNSAMPLE, 0, false)?,
             blur: pipeline(device, "fog_shadow_blur.cs", BLUR, 16, false)?,
             scatter: pipeline(device, "fog_scatter.cs", SCATTER, 0, false)?,
+            temporal: pipeline(device, "fog_temporal.cs", TEMPORAL, 0, false)?,
             inject: HashMap::new(),
             apply: HashMap::new(),
         };
@@ -432,6 +459,7 @@ impl FogPlugin {
             pipelines,
             slots,
             pending: None,
+            history: None,
             lights,
             lights_current: false,
             light_faces_packed: Vec::new(),
@@ -672,6 +700,43 @@ impl FogPlugin {
         if self.debug.is_some() {
             constants.set_flag(FLAG_DEBUG_OUTPUTS);
         }
+        let temporal = runs("temporal");
+        if temporal {
+            if self.history.is_none() {
+                let r = self.settings.resolution;
+                let pair = |i: usize| -> Result<(Image, Image)> {
+                    Ok((
+                        volume(&self.device, &format!("fog history J {i}"), r)?,
+                        volume(&self.device, &format!("fog history sigma_t {i}"), r)?,
+                    ))
+                };
+                self.history = Some(History {
+                    volumes: [pair(0)?, pair(1)?],
+                    read: 0,
+                    frames: 0,
+                    camera: constants.camera_rows(),
+                    uninitialised: true,
+                });
+            }
+            if let Some(h) = &self.history {
+                if h.frames == 0 {
+                    plan.omitted.push(crate::Omission {
+                        what: "reprojection",
+                        why: "no valid history yet: this frame starts it".into(),
+                    });
+                }
+                // A running mean while the history is young, then the set weight.
+                let n = h.frames as f32;
+                let weight = scene.settings.temporal.unwrap_or(0.0).min(n / (n + 1.0));
+                // Stratified, moving nodes only while the view holds still: in motion the
+                // history is trusted less (the shader scales its weight down by the cells it
+                // moved), and one frame of Gauss nodes is the better estimate to blend in.
+                let still = h.camera == constants.camera_rows();
+                constants.set_temporal(weight, still.then(|| halton(self.frame)), &h.camera);
+            }
+        } else if let Some(h) = &mut self.history {
+            h.frames = 0; // off: the next frame that turns it on starts afresh
+        }
         let faces: Vec<u8> = shadows
             .lights
             .faces
@@ -711,6 +776,9 @@ impl FogPlugin {
         }
         if self.uninitialised || self.debug_uninitialised {
             own_images.extend(self.debug.iter().flat_map(|(s, t)| [s, t]));
+        }
+        if let Some(h) = self.history.as_ref().filter(|h| h.uninitialised) {
+            own_images.extend(h.volumes.iter().flat_map(|(j, e)| [j, e]));
         }
         // vkCmdUpdateBuffer runs in the CLEAR stage.
         let fog_work = (
@@ -786,7 +854,15 @@ impl FogPlugin {
             exec.pass("shadow_blur_y").compute(&self.pipelines.blur, blur_y).push(&blur(0, 1)).dispatch(g)?;
         }
         if self.ray_march.is_none() {
-            self.record_froxels(exec, &plan, &sets, slot)?;
+            let mut extra = Vec::new();
+            self.record_froxels(exec, &plan, &sets, slot, &mut extra)?;
+            self.ring[slot].extend(extra);
+        }
+        if let (true, Some(h)) = (temporal && self.ray_march.is_none(), self.history.as_mut()) {
+            h.read = 1 - h.read;
+            h.frames = h.frames.saturating_add(1);
+            h.camera = constants.camera_rows();
+            h.uninitialised = false;
         }
         self.pending = Some(Pending { slot, plan, sets, use_esm });
         Ok(())
@@ -845,13 +921,14 @@ impl FogPlugin {
     }
 
     /// The froxel passes after the ESM filter: early-out tiles, light bins, density +
-    /// lighting, scatter, apply.
+    /// lighting, temporal reprojection, scatter. Sets made here go into `sets_out`.
     fn record_froxels(
         &self,
         exec: &mut Executor,
         plan: &FramePlan,
         sets: &FrameSets,
         slot: usize,
+        sets_out: &mut Vec<DescriptorSet>,
     ) -> Result<()> {
         let runs = |pass: &str| plan.passes.contains(&pass);
         let groups = |n: u32, g: u32| n.div_ceil(g);
@@ -885,6 +962,25 @@ impl FogPlugin {
                 groups(y, 8),
                 z,
             ])?;
+        }
+        if let (true, Some(h)) = (runs("temporal"), &self.history) {
+            let (read, write) = (&h.volumes[h.read], &h.volumes[1 - h.read]);
+            let set = self.pipelines.temporal.descriptor_set(&[
+                (0, Resource::Buffer(&self.slots[slot].constants)),
+                (1, Resource::Image(&self.volumes.source, GENERAL)),
+                (2, Resource::Image(&self.volumes.extinction, GENERAL)),
+                (3, Resource::Image(&read.0, GENERAL)),
+                (4, Resource::Image(&read.1, GENERAL)),
+                (5, Resource::Sampler(&self.sampler)),
+                (6, Resource::Image(&write.0, GENERAL)),
+                (7, Resource::Image(&write.1, GENERAL)),
+            ])?;
+            exec.pass("temporal").compute(&self.pipelines.temporal, &set).dispatch([
+                groups(x, 8),
+                groups(y, 8),
+                z,
+            ])?;
+            sets_out.push(set);
         }
         if runs("scatter") {
             exec.pass("scatter")
@@ -921,6 +1017,14 @@ impl FogPlugin {
                 self.light_uploads.push((first, count));
                 first += count;
             }
+        }
+    }
+
+    /// Drops the temporal history (a camera cut, a teleport): the next frame starts a new
+    /// one instead of blending with what is no longer there.
+    pub fn reset_history(&mut self) {
+        if let Some(h) = &mut self.history {
+            h.frames = 0;
         }
     }
 
@@ -1122,4 +1226,16 @@ struct FrameSets {
     downsample: Option<DescriptorSet>,
     inject: DescriptorSet,
     apply: DescriptorSet,
+}
+
+/// The node offset of frame `frame` in [0, 1): the base-2 Halton (van der Corput) point,
+/// cycling over 16 frames.
+fn halton(frame: u64) -> f32 {
+    let (mut i, mut f, mut r) = (frame % 16 + 1, 1.0f32, 0.0f32);
+    while i > 0 {
+        f *= 0.5;
+        r += f * (i % 2) as f32;
+        i /= 2;
+    }
+    r
 }

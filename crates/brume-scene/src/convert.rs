@@ -94,6 +94,7 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
             .transpose()?
             .unwrap_or(d.esm_sharpness),
         lod_distance: f.fog.lod_distance.map(|v| ck.finite("fog.lod_distance", v)).transpose()?,
+        temporal: f.fog.temporal.map(|v| ck.finite("fog.temporal", v)).transpose()?,
         integration: match f.fog.integration.as_deref() {
             None => d.integration,
             Some("energy_conserving") => brume_data::Integration::EnergyConserving,

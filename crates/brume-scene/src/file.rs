@@ -66,6 +66,7 @@ pub struct FogFile {
     pub sun_shadow_filter: Option<String>,
     pub integration: Option<String>,
     pub lod_distance: Option<f32>,
+    pub temporal: Option<f32>,
 }
 
 #[derive(Deserialize, Debug)]
