@@ -64,6 +64,9 @@ pub struct Config {
     pub shadow_resolution: u32,
     /// Ray-march steps per pixel.
     pub steps: Option<u32>,
+    /// Temporal reprojection: frames accumulated (static camera) before the error is taken.
+    #[serde(default)]
+    pub temporal_frames: Option<u32>,
 }
 
 impl Config {
@@ -83,6 +86,9 @@ impl Config {
                 }
                 if self.shadow_resolution != DEFAULT_SHADOW {
                     l += &format!(" shadow {}", self.shadow_resolution);
+                }
+                if let Some(n) = self.temporal_frames {
+                    l += &format!(" temporal {n} frames");
                 }
                 l
             }
@@ -126,6 +132,7 @@ fn froxel(resolution: [u32; 3]) -> Config {
         sun_shadow_filter: None,
         shadow_resolution: DEFAULT_SHADOW,
         steps: None,
+        temporal_frames: None,
     }
 }
 
@@ -138,6 +145,7 @@ fn march(steps: u32, jitter: bool) -> Config {
         sun_shadow_filter: None,
         shadow_resolution: DEFAULT_SHADOW,
         steps: Some(steps),
+        temporal_frames: None,
     }
 }
 
@@ -175,6 +183,10 @@ pub fn sweep(scene: &Scene, quick: bool) -> Vec<Config> {
             v.push(Config { shadow_resolution: r, ..froxel(base) });
         }
     }
+    // Temporal accumulation: the error after N frames of a still camera.
+    for n in if quick { &[16][..] } else { &[4, 16, 64][..] } {
+        v.push(Config { temporal_frames: Some(*n), ..froxel(base) });
+    }
     let steps: &[u32] = if quick { &[8, 32, 128] } else { &[8, 16, 32, 64, 128, 256, 512] };
     v.extend(steps.iter().map(|&n| march(n, false)));
     if quick {
@@ -200,6 +212,9 @@ fn configured(scene: &Scene, c: &Config) -> Scene {
     }
     if c.sun_shadow_filter.as_deref() == Some("esm") {
         f.sun_shadow_filter = SunShadowFilter::Esm;
+    }
+    if c.temporal_frames.is_some() {
+        f.temporal = Some(0.9);
     }
     s
 }
@@ -291,7 +306,7 @@ pub fn run(scenes: &[PathBuf], opts: &ReportOptions) -> Result<Vec<Row>> {
             bar.set_message(format!("{stem}: {}", c.label()));
             let s = configured(scene, &c);
             let timed = render(&s, &render_options(&c, opts.timing_size, opts.frames.max(2)))?;
-            let measured = render(&s, &render_options(&c, opts.error_size, 1))?;
+            let measured = render(&s, &render_options(&c, opts.error_size, c.temporal_frames.unwrap_or(1)))?;
             let cmp = comparison(
                 &s.clone().with_size(opts.error_size[0], opts.error_size[1]).fog,
                 (&measured.inscatter, &measured.transmittance),
@@ -309,11 +324,10 @@ pub fn run(scenes: &[PathBuf], opts: &ReportOptions) -> Result<Vec<Row>> {
                     .collect(),
                 inscatter: cmp.inscatter_outside_cores,
                 transmittance: cmp.transmittance_outside_silhouettes,
-                effective: config_of(
-                    &s.fog.settings,
-                    c.shadow_resolution,
-                    render_options(&c, [1, 1], 1).ray_march,
-                ),
+                effective: Config {
+                    temporal_frames: c.temporal_frames,
+                    ..config_of(&s.fog.settings, c.shadow_resolution, render_options(&c, [1, 1], 1).ray_march)
+                },
                 config: c,
                 pareto: false,
             });
@@ -548,6 +562,7 @@ pub fn config_of(
             }),
             shadow_resolution,
             steps: None,
+            temporal_frames: None,
         },
     }
 }
@@ -558,6 +573,7 @@ fn same(c: &Config, want: &Config) -> bool {
     c.method == want.method
         && c.steps == want.steps
         && c.shadow_resolution == want.shadow_resolution
+        && c.temporal_frames == want.temporal_frames
         && (c.steps.is_some()
             || (c.resolution == want.resolution
                 && c.depth_concentration == want.depth_concentration
