@@ -27,9 +27,10 @@ pub struct FogSettings {
     /// Default `None`: off (docs/frame-plan.md has what each distance costs in error).
     pub lod_distance: Option<f32>,
     /// Temporal reprojection: the largest weight of the reprojected history, in (0, 1)
-    /// (0.9 is usual). Each froxel's ray moves inside it from frame to frame (Halton 2,3)
-    /// and frames are averaged — a running mean while the history is young, then this
-    /// weight. Default `None`: off (each frame stands alone).
+    /// (0.9 is usual). While the view holds still, the sun and light nodes along each
+    /// froxel's segment take a per-frame offset (base-2 Halton) and frames are averaged —
+    /// a running mean while the history is young, then this weight. Default `None`: off
+    /// (each frame stands alone); on, it turns off the early out.
     pub temporal: Option<f32>,
 }
 

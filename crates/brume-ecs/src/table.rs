@@ -52,7 +52,9 @@ pub struct GatheredScene<K> {
     dirty: Vec<u64>,
     ranges: Vec<Range<u32>>,
     ranges_stale: bool,
-    invalid: EntityMap<K, InputError>,
+    /// Entities skipped for invalid values: the error and the value (unchanged, it is not
+    /// validated again).
+    invalid: EntityMap<K, (InputError, LocalLight)>,
     has_camera: bool,
 }
 
@@ -120,7 +122,7 @@ impl<K: Copy + Eq + Hash + std::fmt::Debug> GatheredScene<K> {
     /// Entities skipped for invalid values, with what was wrong (until they are fixed or
     /// removed).
     pub fn skipped(&self) -> impl Iterator<Item = (&K, &InputError)> {
-        self.invalid.iter()
+        self.invalid.iter().map(|(k, (e, _))| (k, e))
     }
 
     /// Sets `key`'s light, giving it a slot if it has none, and returns the slot. A light
@@ -134,12 +136,13 @@ impl<K: Copy + Eq + Hash + std::fmt::Debug> GatheredScene<K> {
                 return slot; // unchanged (and stored, so valid)
             }
         }
+        if self.invalid.get(&key).is_some_and(|(_, last)| same_bits(last, light)) {
+            return None; // still the same invalid value: skipped, already warned
+        }
         if let Err(e) = light.validate(format_args!("entity {key:?}")) {
-            self.remove_light(key);
-            if let std::collections::hash_map::Entry::Vacant(v) = self.invalid.entry(key) {
-                log::warn!("brume-ecs: skipping the light of entity {key:?}: {e}");
-                v.insert(e);
-            }
+            self.free_slot(key);
+            log::warn!("brume-ecs: skipping the light of entity {key:?}: {e}");
+            self.invalid.insert(key, (e, light.clone()));
             return None;
         }
         if !self.invalid.is_empty() {
@@ -166,11 +169,17 @@ impl<K: Copy + Eq + Hash + std::fmt::Debug> GatheredScene<K> {
         Some(slot as u32)
     }
 
-    /// Frees `key`'s slot (it becomes [`empty_slot`] and dirty). Returns the slot.
+    /// Frees `key`'s slot (it becomes [`empty_slot`] and dirty) and forgets it was invalid.
+    /// Returns the slot.
     pub fn remove_light(&mut self, key: K) -> Option<u32> {
         if !self.invalid.is_empty() {
             self.invalid.remove(&key);
         }
+        self.free_slot(key)
+    }
+
+    /// Frees `key`'s slot, if it has one (the invalid list is left as it is).
+    fn free_slot(&mut self, key: K) -> Option<u32> {
         let slot = self.slot_of.remove(&key)?;
         let s = slot as usize;
         self.owner[s] = None;
@@ -241,6 +250,24 @@ impl<K: Copy + Eq + Hash + std::fmt::Debug> GatheredScene<K> {
         self.ranges.clear();
         self.ranges_stale = false;
     }
+}
+
+/// Bit-for-bit equality (a NaN equals the same NaN): an invalid light is often invalid for
+/// a NaN, which `==` never finds unchanged.
+fn same_bits(a: &LocalLight, b: &LocalLight) -> bool {
+    let v = |x: brume_data::glam::Vec3| x.to_array().map(f32::to_bits);
+    let kind = |k: &brume_data::LightKind| match k {
+        brume_data::LightKind::Point => None,
+        brume_data::LightKind::Spot { direction, inner_angle_deg, outer_angle_deg } => {
+            Some((v(*direction), inner_angle_deg.to_bits(), outer_angle_deg.to_bits()))
+        }
+    };
+    v(a.position) == v(b.position)
+        && v(a.intensity) == v(b.intensity)
+        && a.range.map(f32::to_bits) == b.range.map(f32::to_bits)
+        && a.volumetric_scale.to_bits() == b.volumetric_scale.to_bits()
+        && (a.atmosphere, a.shadows, a.dimmed_by_medium) == (b.atmosphere, b.shadows, b.dimmed_by_medium)
+        && kind(&a.kind) == kind(&b.kind)
 }
 
 /// Mutable access to the scene's non-light parts.

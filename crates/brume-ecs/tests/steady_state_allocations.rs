@@ -82,6 +82,8 @@ fn steady_state_gather_allocates_nothing() {
     let mut world = hecs::World::new();
     let entities: Vec<hecs::Entity> =
         (0..LIGHTS).map(|i| world.spawn((light(i, 0.0), AtmosphereLight::default()))).collect();
+    // One light with a NaN position: skipped with one warning, never again allocating.
+    world.spawn((PointLight { position: Vec3::NAN, ..Default::default() }, AtmosphereLight::default()));
     let mut bridge = HecsBridge::default();
     let mut run = |world: &mut hecs::World, frame: usize, bytes: &mut Vec<u8>| {
         for k in 0..LIGHTS / 100 {

@@ -62,6 +62,23 @@ impl<'a> Executor<'a> {
         Executor { device, cmd, profiler, queue }
     }
 
+    /// Whether this executor records for a compute-only queue (`"compute"`): its barriers
+    /// then name no graphics stage, which such a queue does not have.
+    pub fn compute_only(&self) -> bool {
+        self.queue == "compute"
+    }
+
+    /// The stages a pass's writes must be visible to: compute and copies, and fragment
+    /// shaders (the host's transparents) on a graphics queue.
+    pub(crate) fn later_stages(&self) -> vk::PipelineStageFlags2 {
+        let stages = vk::PipelineStageFlags2::COMPUTE_SHADER | vk::PipelineStageFlags2::COPY;
+        if self.compute_only() {
+            stages
+        } else {
+            stages | vk::PipelineStageFlags2::FRAGMENT_SHADER
+        }
+    }
+
     /// The command buffer.
     pub fn cmd(&self) -> vk::CommandBuffer {
         self.cmd
@@ -154,12 +171,7 @@ impl ComputePass<'_, '_> {
                     | vk::AccessFlags2::SHADER_SAMPLED_READ
                     | vk::AccessFlags2::SHADER_STORAGE_READ,
             ),
-            (
-                vk::PipelineStageFlags2::COMPUTE_SHADER
-                    | vk::PipelineStageFlags2::FRAGMENT_SHADER
-                    | vk::PipelineStageFlags2::COPY,
-                read | vk::AccessFlags2::TRANSFER_READ,
-            ),
+            (exec.later_stages(), read | vk::AccessFlags2::TRANSFER_READ),
         );
         Ok(())
     }

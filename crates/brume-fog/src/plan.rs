@@ -184,7 +184,11 @@ impl FramePlan {
         // Early out (the host always hands its depth): on lavapipe a cell costs about as
         // much as the tile-depth load and the two stores that skipping it still needs, so
         // it pays only where cells are expensive: lights or shadow lookups.
-        if v & (V_LIGHTS | V_SUN_SHADOWS | V_LIGHT_SHADOWS) != 0 {
+        if settings.temporal.is_some() {
+            // Skipped cells would write zeros into the temporal history, which would then
+            // come back dark when what hid them moves.
+            omit("early_out", "temporal reprojection keeps every cell's history");
+        } else if v & (V_LIGHTS | V_SUN_SHADOWS | V_LIGHT_SHADOWS) != 0 {
             v |= V_EARLY_OUT;
         } else {
             omit("early_out", "cells are cheap here: skipping one costs as much as computing it");

@@ -211,6 +211,8 @@ struct Pending {
     plan: FramePlan,
     sets: FrameSets,
     use_esm: bool,
+    /// The temporal history to flip once the apply is recorded: this frame's camera rows.
+    advance_history: Option<[[f32; 4]; 4]>,
 }
 
 /// The ESM atlas pair.
@@ -497,6 +499,12 @@ impl FogPlugin {
     /// no frame in flight can use them.
     pub fn resize(&mut self, output_size: [u32; 2]) -> Result<()> {
         crate::check_output_size(output_size)?;
+        if self.pending.is_some() {
+            return Err(FogError::invalid(
+                "resize",
+                "between record_compute and record_apply; resize after the apply",
+            ));
+        }
         if output_size == self.output_size {
             return Ok(());
         }
@@ -559,10 +567,50 @@ impl FogPlugin {
     /// `target = colour·T + S` (or the ray march, in that mode), then the trailing
     /// barrier. `inputs` are that frame's.
     pub fn record_apply(&mut self, exec: &mut Executor, inputs: &FrameInputs) -> Result<()> {
-        let Some(p) = self.pending.take() else {
+        // Every check before anything changes: a failed apply leaves the pending frame as
+        // it was (its descriptor sets alive: the compute command buffer may be in flight).
+        let Some(p) = self.pending.as_ref() else {
             return Err(FogError::invalid("record_apply", "no compute phase was recorded for this frame"));
         };
         inputs.check(self.output_size, |f| self.storable(f))?;
+        if self.ray_march.is_none() && !self.pipelines.apply.contains_key(&(p.plan.variant & V_APPLY_FOG)) {
+            return Err(FogError::invalid("variant", "pipelines not built"));
+        }
+        let march_set = match &self.ray_march {
+            Some((_, pipeline)) => Some(self.march_set(pipeline, inputs, p.use_esm, p.slot)?),
+            None => None,
+        };
+        let Some(p) = self.pending.take() else {
+            return Err(FogError::invalid("record_apply", "no compute phase was recorded for this frame"));
+        };
+        let recorded = self.record_apply_passes(exec, inputs, &p, march_set.as_ref());
+        let Pending { slot, plan, sets, advance_history, .. } = p;
+        self.ring[slot].extend([sets.inject, sets.apply, sets.tiles]);
+        self.ring[slot].extend(sets.downsample);
+        self.ring[slot].extend(march_set);
+        recorded?;
+        self.uninitialised = false;
+        self.debug_uninitialised = false;
+        self.lights_current = true;
+        if let (Some(camera), Some(h)) = (advance_history, self.history.as_mut()) {
+            h.read = 1 - h.read;
+            h.frames = h.frames.saturating_add(1);
+            h.camera = camera;
+            h.uninitialised = false;
+        }
+        self.frame += 1;
+        self.last_plan = Some(plan);
+        Ok(())
+    }
+
+    /// The apply's barriers and dispatch (or the ray march's).
+    fn record_apply_passes(
+        &self,
+        exec: &mut Executor,
+        inputs: &FrameInputs,
+        p: &Pending,
+        march_set: Option<&DescriptorSet>,
+    ) -> Result<()> {
         let device = self.device.clone();
         let (host_stage, host_access) = inputs.last_uses();
         // The host's depth, colour and target were last used by its own work, possibly in
@@ -582,21 +630,22 @@ impl FogPlugin {
         );
         let groups = |n: u32, g: u32| n.div_ceil(g);
         let [w, h] = self.output_size;
-        if let Some((m, pipeline)) = &self.ray_march {
-            let set = self.march_set(pipeline, inputs, p.use_esm, p.slot)?;
-            let push: Vec<u8> =
-                [m.steps, m.jitter as u32, 0, 0].iter().flat_map(|v| v.to_le_bytes()).collect();
-            exec.pass("ray_march").compute(pipeline, &set).push(&push).dispatch([
-                groups(w, 8),
-                groups(h, 8),
-                1,
-            ])?;
-            self.ring[p.slot].push(set);
-        } else {
-            let Some(apply) = self.pipelines.apply.get(&(p.plan.variant & V_APPLY_FOG)) else {
-                return Err(FogError::invalid("variant", "pipelines not built"));
-            };
-            exec.pass("apply").compute(apply, &p.sets.apply).dispatch([groups(w, 8), groups(h, 8), 1])?;
+        match (&self.ray_march, march_set) {
+            (Some((m, pipeline)), Some(set)) => {
+                let push: Vec<u8> =
+                    [m.steps, m.jitter as u32, 0, 0].iter().flat_map(|v| v.to_le_bytes()).collect();
+                exec.pass("ray_march").compute(pipeline, set).push(&push).dispatch([
+                    groups(w, 8),
+                    groups(h, 8),
+                    1,
+                ])?;
+            }
+            _ => {
+                let Some(apply) = self.pipelines.apply.get(&(p.plan.variant & V_APPLY_FOG)) else {
+                    return Err(FogError::invalid("variant", "pipelines not built"));
+                };
+                exec.pass("apply").compute(apply, &p.sets.apply).dispatch([groups(w, 8), groups(h, 8), 1])?;
+            }
         }
         let next = inputs.target.next_use;
         barrier::memory(
@@ -605,14 +654,6 @@ impl FogPlugin {
             (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE),
             (next.0 | vk::PipelineStageFlags2::COPY, next.1 | vk::AccessFlags2::TRANSFER_READ),
         );
-        self.uninitialised = false;
-        self.debug_uninitialised = false;
-        self.lights_current = true;
-        let Pending { slot, plan, sets, .. } = p;
-        self.ring[slot].extend([sets.inject, sets.apply, sets.tiles]);
-        self.ring[slot].extend(sets.downsample);
-        self.frame += 1;
-        self.last_plan = Some(plan);
         Ok(())
     }
 
@@ -759,7 +800,14 @@ impl FogPlugin {
             (self.slots[slot].constants.raw(), self.lights.raw(), self.light_faces.raw());
         let (light_bytes, light_uploads) = (&self.light_bytes, &self.light_uploads);
         let slot_bytes = std::mem::size_of::<GpuLight>();
-        let (host_stage, host_access) = inputs.last_uses();
+        let (host_stage, host_access) = if exec.compute_only() {
+            // On the compute queue the host's last uses are graphics stages this queue does
+            // not have; the semaphore the submission waits on orders them.
+            (vk::PipelineStageFlags2::NONE, vk::AccessFlags2::NONE)
+        } else {
+            inputs.last_uses()
+        };
+        let later = exec.later_stages();
         // Images still in UNDEFINED: everything before the first frame, the new debug
         // S/T after a resize (the rest keep their contents and layout).
         let mut own_images: Vec<&Image> = Vec::new();
@@ -831,11 +879,8 @@ impl FogPlugin {
                     vk::PipelineStageFlags2::COPY | vk::PipelineStageFlags2::CLEAR,
                     vk::AccessFlags2::TRANSFER_WRITE,
                 ),
-                // Compute, and the host's transparents reading the constants.
-                (
-                    vk::PipelineStageFlags2::COMPUTE_SHADER | vk::PipelineStageFlags2::FRAGMENT_SHADER,
-                    vk::AccessFlags2::UNIFORM_READ | vk::AccessFlags2::SHADER_STORAGE_READ,
-                ),
+                // Compute, and (on a graphics queue) the host's transparents reading the constants.
+                (later, vk::AccessFlags2::UNIFORM_READ | vk::AccessFlags2::SHADER_STORAGE_READ),
             );
             Ok(())
         })?;
@@ -858,13 +903,8 @@ impl FogPlugin {
             self.record_froxels(exec, &plan, &sets, slot, &mut extra)?;
             self.ring[slot].extend(extra);
         }
-        if let (true, Some(h)) = (temporal && self.ray_march.is_none(), self.history.as_mut()) {
-            h.read = 1 - h.read;
-            h.frames = h.frames.saturating_add(1);
-            h.camera = constants.camera_rows();
-            h.uninitialised = false;
-        }
-        self.pending = Some(Pending { slot, plan, sets, use_esm });
+        let advance_history = (temporal && self.ray_march.is_none()).then(|| constants.camera_rows());
+        self.pending = Some(Pending { slot, plan, sets, use_esm, advance_history });
         Ok(())
     }
 

@@ -91,13 +91,9 @@ impl AsyncFrames {
         let all = vk::PipelineStageFlags2::ALL_COMMANDS;
         let compute = vk::PipelineStageFlags2::COMPUTE_SHADER;
         submit(&self.device, g, slot[0].raw(), &[(&self.compute_done, f, all)], &[(&self.shadows_ready, v)])?;
-        submit(
-            &self.device,
-            c,
-            slot[1].raw(),
-            &[(&self.shadows_ready, v, compute)],
-            &[(&self.compute_done, v)],
-        )?;
+        // ALL_COMMANDS: the compute phase starts with buffer uploads (copy stage), which must
+        // wait too (the previous frame's apply may read the light buffer in ray-march mode).
+        submit(&self.device, c, slot[1].raw(), &[(&self.shadows_ready, v, all)], &[(&self.compute_done, v)])?;
         submit(&self.device, g, slot[2].raw(), &[], &[])?;
         submit(
             &self.device,

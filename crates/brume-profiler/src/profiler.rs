@@ -232,7 +232,11 @@ impl GpuProfiler {
         let frame = self.frame;
         self.frame += 1;
         if let Some(open) = self.slots[i].scopes.iter().find(|s| s.open) {
-            return Err(ProfilerError::UnclosedScope(open.name.clone()));
+            let name = open.name.clone();
+            // Its end timestamp is never written: the frame resolves empty rather than
+            // waiting for a query that will not come.
+            self.slots[i].scopes.clear();
+            return Err(ProfilerError::UnclosedScope(name));
         }
         if let Some((closed, inner)) = self.order_error.take() {
             return Err(ProfilerError::Misuse(format!(
@@ -254,7 +258,8 @@ impl GpuProfiler {
         self.read(frame, false)
     }
 
-    /// Frame `frame`'s timings, waiting for the GPU if it has not finished the frame.
+    /// Frame `frame`'s timings, waiting for the GPU if it has not finished the frame (so
+    /// only for a frame that was submitted; [`GpuProfiler::try_resolve`] never waits).
     pub fn resolve(&mut self, frame: u64) -> Result<Vec<ScopeTiming>> {
         Ok(self.read(frame, true)?.unwrap_or_default())
     }
@@ -302,7 +307,14 @@ impl GpuProfiler {
             q.timestamp_bits
         };
         let mask = |b: u32| if b >= 64 { u64::MAX } else { (1u64 << b) - 1 };
-        let first = ticks.iter().step_by(2).map(|t| t[0]).min().unwrap_or(0);
+        // Masked to each scope's queue before comparing.
+        let first = slot
+            .scopes
+            .iter()
+            .enumerate()
+            .map(|(i, s)| ticks[2 * i][0] & mask(bits(&s.queue)))
+            .min()
+            .unwrap_or(0);
         let epoch = *self.epoch.get_or_insert(first);
         let scopes = slot
             .scopes
@@ -317,7 +329,7 @@ impl GpuProfiler {
                     queue: s.queue.clone(),
                     gpu_ms: ms(b.wrapping_sub(a) & m),
                     start_ms: ms(a.wrapping_sub(first & m) & m),
-                    abs_start_ms: ms(a.saturating_sub(epoch & m)),
+                    abs_start_ms: ms(a.wrapping_sub(epoch & m) & m),
                     depth: s.depth,
                     parent: s.parent,
                     leaf: s.leaf,

@@ -190,11 +190,20 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         }
         geometry.boxes.push(BoxShape { min, max, albedo: ck.non_negative(&k("albedo"), b.albedo)? });
     }
+    let mut gltf_lights = Vec::new();
     for (i, mesh) in f.mesh.iter().enumerate() {
         let albedo = ck.non_negative(&format!("mesh[{i}].albedo"), mesh.albedo)?;
         let file = path.parent().unwrap_or(Path::new(".")).join(&mesh.path);
-        geometry.triangles.extend(load_mesh(&file, albedo, path, i)?);
+        let ext = file.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+        if ext == "gltf" || ext == "glb" {
+            let contents = crate::gltf_mesh::load(&file, albedo)?;
+            geometry.triangles.extend(contents.triangles);
+            gltf_lights.extend(contents.lights);
+        } else {
+            geometry.triangles.extend(load_mesh(&file, albedo, path, i)?);
+        }
     }
+    lights.extend(gltf_lights);
     let mut sky_sh = [Vec3::ZERO; 9];
     if let Some(sh) = &f.ambient.sh {
         if sh.len() != 9 {
@@ -225,7 +234,7 @@ fn load_mesh(file: &Path, albedo: Vec3, scene: &Path, index: usize) -> Result<Ve
         return Err(SceneError::new(
             scene,
             key,
-            format!("{}: only .obj meshes are read by this build (glTF comes later)", file.display()),
+            format!("{}: meshes are .obj, .gltf or .glb", file.display()),
         ));
     }
     if !file.exists() {

@@ -12,6 +12,7 @@ mod convert;
 mod error;
 mod file;
 mod geometry;
+mod gltf_mesh;
 
 pub use error::SceneError;
 pub use geometry::{BoxShape, Geometry, Triangle};

@@ -1,0 +1,129 @@
+//! glTF 2.0 geometry (`.gltf` or `.glb`): every triangle primitive of the default scene's
+//! node tree in world space (node transforms applied), its material's base colour factor
+//! as albedo, and KHR_lights_punctual point and spot lights. A light lights the fog when
+//! its node's (or the light's) `extras` say `{"brume": {"atmosphere": true}}`; the others
+//! are kept unflagged. Errors name the file and the element (`nodes[3].mesh.primitives[0]`).
+use crate::{SceneError, Triangle};
+use brume_data::{LightKind, LocalLight};
+use glam::{Mat4, Vec3};
+use std::path::Path;
+
+/// What a glTF file adds to a scene.
+#[derive(Debug, Default)]
+pub struct GltfContents {
+    /// Opaque triangles, world space.
+    pub triangles: Vec<Triangle>,
+    /// Punctual lights, world space.
+    pub lights: Vec<LocalLight>,
+}
+
+fn flagged(extras: &gltf::json::Extras) -> bool {
+    extras
+        .as_ref()
+        .and_then(|raw| serde_json::from_str::<serde_json::Value>(raw.get()).ok())
+        .and_then(|v| v.get("brume")?.get("atmosphere")?.as_bool())
+        .unwrap_or(false)
+}
+
+/// Loads `file`; `albedo` is the colour of primitives without a material.
+pub fn load(file: &Path, albedo: Vec3) -> Result<GltfContents, SceneError> {
+    if !file.exists() {
+        return Err(SceneError::new(file, "", "does not exist"));
+    }
+    let (doc, buffers, _) = gltf::import(file)
+        .map_err(|e| SceneError::new(file, "", format!("not a readable glTF file: {e}")))?;
+    let scene = doc
+        .default_scene()
+        .or_else(|| doc.scenes().next())
+        .ok_or_else(|| SceneError::new(file, "scenes", "the file has no scene"))?;
+    let mut out = GltfContents::default();
+    let mut stack: Vec<(gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
+    while let Some((node, parent)) = stack.pop() {
+        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        let here = format!("nodes[{}]", node.index());
+        if !world.is_finite() {
+            return Err(SceneError::new(file, here, "its transform is not finite"));
+        }
+        if let Some(mesh) = node.mesh() {
+            for prim in mesh.primitives() {
+                let key = format!("{here}.mesh(meshes[{}]).primitives[{}]", mesh.index(), prim.index());
+                if prim.mode() != gltf::mesh::Mode::Triangles {
+                    return Err(SceneError::new(
+                        file,
+                        key,
+                        format!("mode {:?}: only triangles are read", prim.mode()),
+                    ));
+                }
+                let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+                let positions: Vec<Vec3> = reader
+                    .read_positions()
+                    .ok_or_else(|| SceneError::new(file, key.clone(), "has no POSITION attribute"))?
+                    .map(|p| world.transform_point3(Vec3::from(p)))
+                    .collect();
+                let indices: Vec<u32> = match reader.read_indices() {
+                    Some(i) => i.into_u32().collect(),
+                    None => (0..positions.len() as u32).collect(),
+                };
+                if !indices.len().is_multiple_of(3) {
+                    return Err(SceneError::new(
+                        file,
+                        key,
+                        format!("{} indices is not whole triangles", indices.len()),
+                    ));
+                }
+                let [r, g, b, _] = prim.material().pbr_metallic_roughness().base_color_factor();
+                let colour = if prim.material().index().is_some() { Vec3::new(r, g, b) } else { albedo };
+                for (t, tri) in indices.chunks_exact(3).enumerate() {
+                    let mut v = [Vec3::ZERO; 3];
+                    for (k, &i) in tri.iter().enumerate() {
+                        v[k] = *positions.get(i as usize).ok_or_else(|| {
+                            SceneError::new(
+                                file,
+                                key.clone(),
+                                format!("triangle {t} indexes vertex {i} of {}", positions.len()),
+                            )
+                        })?;
+                        if !v[k].is_finite() {
+                            return Err(SceneError::new(
+                                file,
+                                key.clone(),
+                                format!("triangle {t} has a vertex that is not finite"),
+                            ));
+                        }
+                    }
+                    out.triangles.push(Triangle { v, albedo: colour });
+                }
+            }
+        }
+        if let Some(light) = node.light() {
+            let key = format!("{here}.light(KHR_lights_punctual.lights[{}])", light.index());
+            let position = world.transform_point3(Vec3::ZERO);
+            // glTF lights shine down their node's −Z.
+            let direction = world.transform_vector3(Vec3::NEG_Z).normalize_or_zero();
+            let kind = match light.kind() {
+                gltf::khr_lights_punctual::Kind::Point => LightKind::Point,
+                gltf::khr_lights_punctual::Kind::Spot { inner_cone_angle, outer_cone_angle } => {
+                    LightKind::Spot {
+                        direction,
+                        inner_angle_deg: inner_cone_angle.to_degrees(),
+                        outer_angle_deg: outer_cone_angle.to_degrees(),
+                    }
+                }
+                // The sun comes from the scene file's [sun].
+                gltf::khr_lights_punctual::Kind::Directional => continue,
+            };
+            let l = LocalLight {
+                kind,
+                position,
+                intensity: Vec3::from(light.color()) * light.intensity(),
+                range: light.range(),
+                atmosphere: flagged(node.extras()) || flagged(light.extras()),
+                ..Default::default()
+            };
+            l.validate(&key).map_err(|e| SceneError::new(file, e.field, e.problem))?;
+            out.lights.push(l);
+        }
+        stack.extend(node.children().map(|c| (c, world)));
+    }
+    Ok(out)
+}
