@@ -37,7 +37,9 @@ pub fn load(file: &Path, albedo: Vec3) -> Result<GltfContents, SceneError> {
         .or_else(|| doc.scenes().next())
         .ok_or_else(|| SceneError::new(file, "scenes", "the file has no scene"))?;
     let mut out = GltfContents::default();
+    // Depth first, in document order (the stack holds the rest reversed).
     let mut stack: Vec<(gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
+    stack.reverse();
     while let Some((node, parent)) = stack.pop() {
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
         let here = format!("nodes[{}]", node.index());
@@ -123,7 +125,9 @@ pub fn load(file: &Path, albedo: Vec3) -> Result<GltfContents, SceneError> {
             l.validate(&key).map_err(|e| SceneError::new(file, e.field, e.problem))?;
             out.lights.push(l);
         }
+        let first = stack.len();
         stack.extend(node.children().map(|c| (c, world)));
+        stack[first..].reverse();
     }
     Ok(out)
 }
