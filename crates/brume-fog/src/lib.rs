@@ -11,14 +11,22 @@
 //!    `depth_tiles` (early out) and `light_bins` (per-cluster light lists) when planned;
 //! 1. `shadow_downsample` + `shadow_blur` (ESM filter only): cascades → exponential shadow map;
 //! 2. `density_lighting`: per froxel, extinction σt and in-scattered source J averaged over
-//!    the froxel's depth segment (sun and lights shadowed and dimmed by the medium);
+//!    the froxel's depth segment (sun, sky SH and lights shadowed and dimmed by the medium);
+//!    `temporal` (when on) blends them with the reprojected history;
 //! 3. `scatter`: front-to-back march per froxel column (energy-conserving integral);
 //! 4. `apply`: per pixel, `target = surface·T + S` at the pixel's depth; a trailing barrier
 //!    to the target's declared next use.
 //!
+//! Steps 0–3 are the compute phase and 4 the apply: [`FogPlugin::record_compute`] and
+//! [`FogPlugin::record_apply`] record them into separate command buffers for the async
+//! compute queue (docs/async-compute.md); [`FogPlugin::set_ray_march`] swaps the froxels for
+//! the per-pixel ray march `brume report` measures against. The light buffer mirrors
+//! `FogScene::lights` slot for slot; [`LightChanges`] says which slots to upload.
+//!
 //! The plain data (`FogScene`, `FogSettings`, shadow descriptions) lives in brume-data,
-//! which needs no Vulkan, and is re-exported here. Nothing here submits or waits; descriptor sets live in a ring of `frames_in_flight`
-//! slots. The scatter volume ([`FogPlugin::scatter_volume`]) is what forward-shaded
+//! which needs no Vulkan, and is re-exported here. Nothing here submits or waits;
+//! descriptor sets live in a ring of `frames_in_flight` slots, and so do the constants and
+//! the scatter volume. The scatter volume ([`FogPlugin::scatter_volume`]) is what forward-shaded
 //! transparents read through `shaders_hlsl/include/fog_apply.hlsli`.
 //!
 //! ```no_run
