@@ -35,6 +35,7 @@ fn last_frame(r: &brume_cli::render::RenderResult) -> Vec<ScopeTiming> {
             depth: e["args"]["depth"].as_u64().unwrap_or(99) as u32,
             parent: None,
             leaf: e["cat"] == "pass",
+            cpu_start_ns: e["args"]["cpu_monotonic_ns"].as_u64(),
         })
         .collect()
 }
@@ -165,6 +166,7 @@ fn profiler_misuse_is_an_error_at_frame_end() {
     // Resolved in time: fine, and the resolve does not wait.
     let mut p = GpuProfiler::new(&device, 4, 1).expect("profiler");
     for frame in 0..3u64 {
+        let before = monotonic_ns();
         let f = device
             .submit_and_wait(|cmd| {
                 Ok((|| {
@@ -176,10 +178,18 @@ fn profiler_misuse_is_an_error_at_frame_end() {
             })
             .expect("submit")
             .expect("frame");
+        let after = monotonic_ns();
         assert_eq!(f, frame);
         let t = p.try_resolve(f).expect("resolve").expect("available after the wait");
         assert_eq!(t.len(), 1);
         assert!(t[0].gpu_ms >= 0.0);
+        // Calibrated timestamps (lavapipe offers them): the scope sits on the CPU clock
+        // between before the submit and after the wait.
+        eprintln!("calibrated timestamps: {:?}", device.calibrated_timestamps());
+        if device.calibrated_timestamps().is_some() {
+            let cpu = t[0].cpu_start_ns.expect("calibrated");
+            assert!(cpu >= before && cpu <= after, "{before} <= {cpu} <= {after}");
+        }
     }
     drop(p);
     assert_eq!(log.error_count(), 0, "{:?}", log.messages());
@@ -211,6 +221,14 @@ fn profiler_budget_check_fails_below_and_passes_above_the_measured_time() {
     assert!(above.within(), "{above}");
     let total_over = check(&table(measured * 2.0, measured * 0.5));
     assert!(!total_over.within() && total_over.total.over(), "{total_over}");
+}
+
+/// CLOCK_MONOTONIC now, ns (what calibrated timestamps map GPU time to).
+fn monotonic_ns() -> u64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: a valid out-pointer.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
 const SMALL: &str = "format = 1\n[camera]\nposition = [0.0, 2.0, 0.0]\nlook_at = [0.0, 2.0, -10.0]\nwidth = 64\nheight = 36\n\
@@ -358,6 +376,7 @@ fn profiler_overlay_draws_bars_labels_timeline_and_plan_headless() {
         depth,
         parent: None,
         leaf,
+        cpu_start_ns: None,
     };
     let mut stats = LiveStats::new(60);
     for k in 0..30 {

@@ -26,6 +26,9 @@ pub struct ScopeTiming {
     pub depth: u32,
     /// Index (in this frame's list) of the enclosing scope.
     pub parent: Option<usize>,
+    /// Start on the CPU's CLOCK_MONOTONIC, ns, where the device has calibrated timestamps
+    /// (VK_EXT_calibrated_timestamps): GPU work and CPU work on one time axis.
+    pub cpu_start_ns: Option<u64>,
     /// No scope was opened inside it: a pass. Statistics and totals count leaves only, so
     /// nested scopes are not counted twice.
     pub leaf: bool,
@@ -67,6 +70,8 @@ pub struct GpuProfiler {
     order_error: Option<(String, String)>,
     lost: Option<u64>,
     epoch: Option<u64>,
+    /// (GPU ticks, CLOCK_MONOTONIC ns) read together, once.
+    calibration: Option<(u64, u64)>,
 }
 
 impl GpuProfiler {
@@ -98,6 +103,7 @@ impl GpuProfiler {
             order_error: None,
             lost: None,
             epoch: None,
+            calibration: None,
         })
     }
 
@@ -316,6 +322,10 @@ impl GpuProfiler {
             .min()
             .unwrap_or(0);
         let epoch = *self.epoch.get_or_insert(first);
+        if self.calibration.is_none() {
+            self.calibration = self.device.calibrated_timestamps().map(|(gpu, cpu, _)| (gpu, cpu));
+        }
+        let calibration = self.calibration;
         let scopes = slot
             .scopes
             .iter()
@@ -333,6 +343,10 @@ impl GpuProfiler {
                     depth: s.depth,
                     parent: s.parent,
                     leaf: s.leaf,
+                    cpu_start_ns: calibration.map(|(gpu, cpu)| {
+                        let dt = (a as i128 - (gpu & m) as i128) as f64 * ns;
+                        (cpu as f64 + dt).max(0.0) as u64
+                    }),
                 }
             })
             .collect();

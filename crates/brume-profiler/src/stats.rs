@@ -172,6 +172,7 @@ mod tests {
             depth: 0,
             parent: None,
             leaf: true,
+            cpu_start_ns: None,
         }
     }
 

@@ -51,7 +51,7 @@ impl TraceRecorder {
                 events.push(serde_json::json!({
                     "name": s.name, "cat": if s.leaf { "pass" } else { "scope" }, "ph": "X",
                     "ts": s.abs_start_ms * 1e3, "dur": s.gpu_ms * 1e3, "pid": 1, "tid": tid,
-                    "args": { "frame": frame, "depth": s.depth }
+                    "args": { "frame": frame, "depth": s.depth, "cpu_monotonic_ns": s.cpu_start_ns }
                 }));
             }
         }

@@ -69,6 +69,9 @@ pub struct Device {
     owned: bool,
     blocking_submits: AtomicU64,
     pipelines_created: AtomicU64,
+    /// VK_EXT_calibrated_timestamps, when the device offers the device and
+    /// CLOCK_MONOTONIC time domains (set once, after creation).
+    calibrated: std::sync::OnceLock<ash::ext::calibrated_timestamps::Device>,
 }
 
 impl Device {
@@ -219,9 +222,13 @@ impl Device {
         let mut f13 =
             vk::PhysicalDeviceVulkan13Features::default().synchronization2(true).dynamic_rendering(true);
         let features = vk::PhysicalDeviceFeatures::default().shader_storage_image_write_without_format(true);
+        let calibrated = calibration_domains(&instance, physical);
+        let extensions =
+            if calibrated { vec![ash::ext::calibrated_timestamps::NAME.as_ptr()] } else { Vec::new() };
         let info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_infos)
             .enabled_features(&features)
+            .enabled_extension_names(&extensions)
             .push_next(&mut f12)
             .push_next(&mut f13);
         // SAFETY: valid physical device and create-info.
@@ -234,7 +241,34 @@ impl Device {
         };
         let graphics = queue(plan.graphics);
         let compute = queue(plan.compute);
-        Self::finish(instance, physical, raw, graphics, compute, infos[index].name.clone(), properties, true)
+        let loader = calibrated.then(|| ash::ext::calibrated_timestamps::Device::new(inst, &raw));
+        let device = Self::finish(
+            instance,
+            physical,
+            raw,
+            graphics,
+            compute,
+            infos[index].name.clone(),
+            properties,
+            true,
+        )?;
+        if let Some(l) = loader {
+            let _ = device.calibrated.set(l);
+        }
+        Ok(device)
+    }
+
+    /// A pair of simultaneous readings (GPU timestamp ticks, CLOCK_MONOTONIC ns) and their
+    /// maximum deviation in ns, when the device has calibrated timestamps.
+    pub fn calibrated_timestamps(&self) -> Option<(u64, u64, u64)> {
+        let loader = self.calibrated.get()?;
+        let infos = [
+            vk::CalibratedTimestampInfoEXT::default().time_domain(vk::TimeDomainEXT::DEVICE),
+            vk::CalibratedTimestampInfoEXT::default().time_domain(vk::TimeDomainEXT::CLOCK_MONOTONIC),
+        ];
+        // SAFETY: the extension is enabled on this device; both domains were reported.
+        let (t, deviation) = unsafe { loader.get_calibrated_timestamps(&infos) }.ok()?;
+        Some((t[0], t[1], deviation))
     }
 
     /// What both constructors share: the allocator, the pipeline cache, the command pool.
@@ -312,6 +346,7 @@ impl Device {
             owned,
             blocking_submits: AtomicU64::new(0),
             pipelines_created: AtomicU64::new(0),
+            calibrated: std::sync::OnceLock::new(),
         }))
     }
 
@@ -489,4 +524,22 @@ impl Drop for Device {
             }
         }
     }
+}
+
+/// Whether `physical` offers VK_EXT_calibrated_timestamps with the device and
+/// CLOCK_MONOTONIC domains (the profiler then puts GPU scopes on the CPU's clock too).
+fn calibration_domains(instance: &Instance, physical: vk::PhysicalDevice) -> bool {
+    // SAFETY: queries on a valid instance and physical device.
+    let exts = unsafe { instance.raw.enumerate_device_extension_properties(physical) }.unwrap_or_default();
+    let has = exts.iter().any(|e| {
+        e.extension_name_as_c_str().map(|n| n == ash::ext::calibrated_timestamps::NAME).unwrap_or(false)
+    });
+    if !has {
+        return false;
+    }
+    let loader = ash::ext::calibrated_timestamps::Instance::new(&instance.entry, &instance.raw);
+    // SAFETY: the extension is there; a plain query.
+    let domains =
+        unsafe { loader.get_physical_device_calibrateable_time_domains(physical) }.unwrap_or_default();
+    domains.contains(&vk::TimeDomainEXT::DEVICE) && domains.contains(&vk::TimeDomainEXT::CLOCK_MONOTONIC)
 }
