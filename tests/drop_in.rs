@@ -59,6 +59,7 @@ fn drop_in_mismatched_sizes_and_wrong_layouts_are_errors_before_anything_is_reco
     let device = Device::new(&DeviceDesc {
         instance: InstanceDesc { validation: false, sync_validation: false, ..Default::default() },
         device_name: None,
+        extensions: Vec::new(),
     })
     .expect("device");
     let scene = small_scene();

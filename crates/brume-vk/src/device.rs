@@ -31,12 +31,14 @@ pub struct DeviceDesc {
     pub instance: InstanceDesc,
     /// Device name substring to pick; default: `BRUME_DEVICE` from the environment.
     pub device_name: Option<String>,
+    /// More device extensions to enable (`VK_KHR_swapchain` for a window). Default none.
+    pub extensions: Vec<std::ffi::CString>,
 }
 
 impl DeviceDesc {
     /// Validation and synchronization validation on: what every GPU test uses.
     pub fn validated() -> Self {
-        DeviceDesc { instance: InstanceDesc::validated(), device_name: None }
+        DeviceDesc { instance: InstanceDesc::validated(), device_name: None, extensions: Vec::new() }
     }
 }
 
@@ -161,7 +163,8 @@ impl Device {
     /// Creates instance and device as `desc` says.
     pub fn new(desc: &DeviceDesc) -> Result<Arc<Device>> {
         let instance = Instance::new(&desc.instance)?;
-        Self::from_instance(instance, desc.device_name.clone().or_else(|| std::env::var("BRUME_DEVICE").ok()))
+        let wanted = desc.device_name.clone().or_else(|| std::env::var("BRUME_DEVICE").ok());
+        Self::from_instance_with(instance, wanted, &desc.extensions)
     }
 
     /// A device with validation and synchronization validation on, for tests.
@@ -171,6 +174,15 @@ impl Device {
 
     /// Creates the device on an existing instance.
     pub fn from_instance(instance: Arc<Instance>, wanted: Option<String>) -> Result<Arc<Device>> {
+        Self::from_instance_with(instance, wanted, &[])
+    }
+
+    /// [`Device::from_instance`] with more device extensions enabled.
+    pub fn from_instance_with(
+        instance: Arc<Instance>,
+        wanted: Option<String>,
+        extra_extensions: &[std::ffi::CString],
+    ) -> Result<Arc<Device>> {
         let inst = &instance.raw;
         // SAFETY: queries on a valid instance.
         let physicals = unsafe { inst.enumerate_physical_devices() }?;
@@ -223,8 +235,11 @@ impl Device {
             vk::PhysicalDeviceVulkan13Features::default().synchronization2(true).dynamic_rendering(true);
         let features = vk::PhysicalDeviceFeatures::default().shader_storage_image_write_without_format(true);
         let calibrated = calibration_domains(&instance, physical);
-        let extensions =
-            if calibrated { vec![ash::ext::calibrated_timestamps::NAME.as_ptr()] } else { Vec::new() };
+        let mut extensions: Vec<*const std::ffi::c_char> =
+            extra_extensions.iter().map(|e| e.as_ptr()).collect();
+        if calibrated {
+            extensions.push(ash::ext::calibrated_timestamps::NAME.as_ptr());
+        }
         let info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_infos)
             .enabled_features(&features)

@@ -16,12 +16,15 @@ pub struct InstanceDesc {
     pub validation: bool,
     /// Also enable synchronization validation (needs `validation`). Default: same as `validation`.
     pub sync_validation: bool,
+    /// More instance extensions to enable, by name (a window's surface extensions, from
+    /// `ash_window::enumerate_required_extensions`). Default none.
+    pub extensions: Vec<std::ffi::CString>,
 }
 
 impl Default for InstanceDesc {
     fn default() -> Self {
         let on = std::env::var("BRUME_VALIDATION").map(|v| v != "0" && !v.is_empty()).unwrap_or(false);
-        InstanceDesc { app_name: "brume".into(), validation: on, sync_validation: on }
+        InstanceDesc { app_name: "brume".into(), validation: on, sync_validation: on, extensions: Vec::new() }
     }
 }
 
@@ -76,6 +79,12 @@ impl Instance {
         }
         if debug_utils {
             ext_ptrs.push(ash::ext::debug_utils::NAME.as_ptr());
+        }
+        for e in &desc.extensions {
+            if !has_ext(e) {
+                return Err(Error::Invalid(format!("the Vulkan loader has no instance extension {e:?}")));
+            }
+            ext_ptrs.push(e.as_ptr());
         }
         let log = Arc::new(ValidationLog::default());
         let features = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];

@@ -26,6 +26,7 @@ mod pipeline;
 mod queues;
 mod sampler;
 pub mod spirv;
+mod swapchain;
 mod sync;
 mod transfer;
 
@@ -48,4 +49,5 @@ pub use pipeline::{
 };
 pub use queues::{plan_queues, QueueFamilyDesc, QueuePlan};
 pub use sampler::{Sampler, SamplerDesc};
+pub use swapchain::{BinarySemaphore, Swapchain};
 pub use sync::{submit, FramesInFlight, TimelineSemaphore};

@@ -135,15 +135,36 @@ impl FramesInFlight {
 
     /// Ends and submits the current frame to `queue`, signalling its timeline value; returns it.
     pub fn submit(&mut self, queue: Queue) -> Result<u64> {
+        self.submit_with(queue, &[], &[])
+    }
+
+    /// [`FramesInFlight::submit`], also waiting on binary semaphores `(semaphore, stage)`
+    /// and signalling binary `signals` (a swapchain's acquire and present semaphores).
+    pub fn submit_with(
+        &mut self,
+        queue: Queue,
+        waits: &[(vk::Semaphore, vk::PipelineStageFlags2)],
+        signals: &[vk::Semaphore],
+    ) -> Result<u64> {
         let (_, slot) = self.frame();
         self.slots[slot].end()?;
         let value = self.frame + 1;
         let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(self.slots[slot].raw())];
-        let signal = [vk::SemaphoreSubmitInfo::default()
+        let mut signal = vec![vk::SemaphoreSubmitInfo::default()
             .semaphore(self.timeline.raw())
             .value(value)
             .stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)];
-        let submit = [vk::SubmitInfo2::default().command_buffer_infos(&cmds).signal_semaphore_infos(&signal)];
+        signal.extend(signals.iter().map(|s| {
+            vk::SemaphoreSubmitInfo::default().semaphore(*s).stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+        }));
+        let wait: Vec<_> = waits
+            .iter()
+            .map(|(s, stage)| vk::SemaphoreSubmitInfo::default().semaphore(*s).stage_mask(*stage))
+            .collect();
+        let submit = [vk::SubmitInfo2::default()
+            .command_buffer_infos(&cmds)
+            .wait_semaphore_infos(&wait)
+            .signal_semaphore_infos(&signal)];
         // SAFETY: recorded buffer, live semaphore.
         unsafe { self.device.raw.queue_submit2(queue.raw, &submit, vk::Fence::null()) }?;
         self.frame += 1;

@@ -11,6 +11,7 @@
 
 pub mod budget;
 pub mod compare;
+pub mod demo;
 pub mod image_io;
 pub mod output;
 pub mod plot;

@@ -112,6 +112,24 @@ enum Command {
         #[arg(long, num_args = 2, value_names = ["W", "H"])]
         timing_size: Option<Vec<u32>>,
     },
+    /// A window with the fog and a free-fly camera (WASD, Q/E, right mouse button to look,
+    /// wheel for speed; Esc quits).
+    Demo {
+        /// The scene (default assets/scenes/colonnade.toml).
+        scene: Option<PathBuf>,
+        /// Save the last frame as PNG here (with --frames).
+        #[arg(long)]
+        screenshot: Option<PathBuf>,
+        /// Frames to render, then exit.
+        #[arg(long)]
+        frames: Option<u32>,
+        /// Window width and height.
+        #[arg(long, num_args = 2, value_names = ["W", "H"], default_values_t = [960, 540])]
+        size: Vec<u32>,
+        /// Validation and synchronization validation on; any error fails the command.
+        #[arg(long)]
+        validation: bool,
+    },
     /// Render the CPU float64 reference of a scene (S and T, with an error estimate).
     Reference {
         #[command(flatten)]
@@ -300,6 +318,22 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
                 out.display()
             );
             Ok(ExitCode::SUCCESS)
+        }
+        Command::Demo { scene, screenshot, frames, size, validation } => {
+            let path = scene.unwrap_or_else(|| PathBuf::from("assets/scenes/colonnade.toml"));
+            let scene = brume_scene::Scene::load(&path)?;
+            let r = brume_cli::demo::run(brume_cli::demo::DemoOptions {
+                scene,
+                size: [size[0].max(1), size[1].max(1)],
+                screenshot: screenshot.clone(),
+                frames,
+                validation,
+            })?;
+            println!("{} frames presented, {} validation errors", r.frames, r.validation_errors);
+            if let Some(p) = screenshot {
+                println!("wrote {}", p.display());
+            }
+            Ok(ok(r.validation_errors == 0))
         }
         Command::Reference { target: SceneArgs { scene, out, width, height } } => {
             let scene = brume_scene::Scene::load(&scene)?;

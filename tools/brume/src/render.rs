@@ -181,7 +181,7 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderResult> {
         instance.sync_validation = true;
     }
     let validation = instance.validation;
-    let device = Device::new(&DeviceDesc { instance, device_name: None })?;
+    let device = Device::new(&DeviceDesc { instance, device_name: None, extensions: Vec::new() })?;
     let log = device.validation_log();
     let result = render_on(&device, &scene, opts);
     let name = device.name().to_string();

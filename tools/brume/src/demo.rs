@@ -1,0 +1,396 @@
+//! `brume demo`: a window (winit) with a Vulkan swapchain, the host renderer and the fog,
+//! and a free-fly camera: WASD to move, Q/E down/up, the right mouse button held to look,
+//! the wheel for speed. Resize and minimise are handled. `--screenshot PATH --frames N`
+//! renders N frames, saves the last one and exits (for automation).
+use crate::image_io::{tonemap, write_png, RgbImage};
+use crate::{CliError, Result};
+use brume_fog::glam::Vec3;
+use brume_fog::{Executor, FogPlugin, FogPluginDesc};
+use brume_host::{Host, HostDesc};
+use brume_scene::Scene;
+use brume_vk::{barrier, vk, BinarySemaphore, Device, DeviceDesc, FramesInFlight, InstanceDesc, Swapchain};
+use std::collections::HashSet;
+use std::path::PathBuf;
+use std::sync::Arc;
+use winit::application::ApplicationHandler;
+use winit::event::{DeviceEvent, ElementState, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, EventLoop};
+use winit::keyboard::{KeyCode, PhysicalKey};
+use winit::raw_window_handle::{HasDisplayHandle, HasWindowHandle};
+use winit::window::{Window, WindowId};
+
+/// How to run the demo.
+#[derive(Clone, Debug)]
+pub struct DemoOptions {
+    /// The scene (TOML, with OBJ or glTF geometry).
+    pub scene: Scene,
+    /// Window size, pixels.
+    pub size: [u32; 2],
+    /// Save the last frame here and exit after `frames`.
+    pub screenshot: Option<PathBuf>,
+    /// Frames to render before exiting (default: until the window closes).
+    pub frames: Option<u32>,
+    /// Validation and synchronization validation on.
+    pub validation: bool,
+}
+
+/// What a demo run did.
+#[derive(Clone, Debug, Default)]
+pub struct DemoResult {
+    /// Frames presented.
+    pub frames: u32,
+    /// Validation errors (0 without validation).
+    pub validation_errors: u32,
+}
+
+const IN_FLIGHT: usize = 2;
+
+struct Gpu {
+    device: Arc<Device>,
+    swapchain: Swapchain,
+    host: Host,
+    fog: FogPlugin,
+    ring: FramesInFlight,
+    acquired: Vec<BinarySemaphore>,
+    rendered: Vec<BinarySemaphore>,
+}
+
+struct Demo {
+    opts: DemoOptions,
+    window: Option<Window>,
+    gpu: Option<Gpu>,
+    error: Option<CliError>,
+    result: DemoResult,
+    keys: HashSet<KeyCode>,
+    looking: bool,
+    yaw_pitch: (f32, f32),
+    speed: f32,
+    last: std::time::Instant,
+    resized: bool,
+}
+
+fn err(e: impl std::fmt::Display) -> CliError {
+    CliError::Other(format!("demo: {e}"))
+}
+
+impl Demo {
+    fn start(&mut self, event_loop: &ActiveEventLoop) -> Result<()> {
+        let attrs = Window::default_attributes()
+            .with_title("Brume")
+            .with_inner_size(winit::dpi::PhysicalSize::new(self.opts.size[0], self.opts.size[1]));
+        let window = event_loop.create_window(attrs).map_err(err)?;
+        let display = window.display_handle().map_err(err)?.as_raw();
+        let handle = window.window_handle().map_err(err)?.as_raw();
+        let extensions = ash_window::enumerate_required_extensions(display)
+            .map_err(err)?
+            .iter()
+            // SAFETY: ash-window returns static NUL-terminated names.
+            .map(|p| unsafe { std::ffi::CStr::from_ptr(*p) }.to_owned())
+            .collect();
+        let mut instance = InstanceDesc { extensions, ..Default::default() };
+        if self.opts.validation {
+            instance.validation = true;
+            instance.sync_validation = true;
+        }
+        let device = Device::new(&DeviceDesc {
+            instance,
+            device_name: None,
+            extensions: vec![Swapchain::EXTENSION.to_owned()],
+        })?;
+        let inst = device.instance();
+        // SAFETY: the window outlives the surface (the swapchain is dropped first).
+        let surface = unsafe { ash_window::create_surface(inst.entry(), inst.raw(), display, handle, None) }
+            .map_err(err)?;
+        let size = window.inner_size();
+        let swapchain = Swapchain::new(&device, surface, [size.width.max(1), size.height.max(1)])?;
+        let (host, fog) = self.renderer(&device, swapchain.extent())?;
+        let acquired =
+            (0..IN_FLIGHT).map(|_| BinarySemaphore::new(&device)).collect::<brume_vk::Result<_>>()?;
+        let rendered = (0..swapchain.image_count())
+            .map(|_| BinarySemaphore::new(&device))
+            .collect::<brume_vk::Result<_>>()?;
+        let ring = FramesInFlight::new(&device, device.graphics_queue().family, IN_FLIGHT)?;
+        self.gpu = Some(Gpu { device, swapchain, host, fog, ring, acquired, rendered });
+        self.window = Some(window);
+        Ok(())
+    }
+
+    fn renderer(&mut self, device: &Arc<Device>, size: [u32; 2]) -> Result<(Host, FogPlugin)> {
+        self.opts.scene.fog.camera.aspect = size[0] as f32 / size[1] as f32;
+        let fog_scene = &self.opts.scene.fog;
+        let host = Host::new(&HostDesc {
+            device,
+            geometry: &self.opts.scene.geometry,
+            size,
+            shadow_resolution: 1024,
+            light_shadow_faces: brume_host::light_shadows::face_count(fog_scene),
+            light_shadow_resolution: 256,
+        })?;
+        let fog = FogPlugin::new(&FogPluginDesc {
+            device,
+            settings: &fog_scene.settings,
+            output_size: size,
+            frames_in_flight: IN_FLIGHT as u32,
+            sun_atlas: Some(host.sun_atlas_desc()),
+            debug_outputs: false,
+        })?;
+        Ok((host, fog))
+    }
+
+    /// Moves the camera by the keys held, for the time since the last frame.
+    fn fly(&mut self) {
+        let dt = self.last.elapsed().as_secs_f32().min(0.1);
+        self.last = std::time::Instant::now();
+        let cam = &mut self.opts.scene.fog.camera;
+        let (yaw, pitch) = self.yaw_pitch;
+        let fwd = Vec3::new(yaw.sin() * pitch.cos(), pitch.sin(), -yaw.cos() * pitch.cos());
+        let right = fwd.cross(Vec3::Y).normalize_or_zero();
+        let mut v = Vec3::ZERO;
+        for (key, dir) in [
+            (KeyCode::KeyW, fwd),
+            (KeyCode::KeyS, -fwd),
+            (KeyCode::KeyD, right),
+            (KeyCode::KeyA, -right),
+            (KeyCode::KeyE, Vec3::Y),
+            (KeyCode::KeyQ, -Vec3::Y),
+        ] {
+            if self.keys.contains(&key) {
+                v += dir;
+            }
+        }
+        cam.position += v * self.speed * dt;
+        cam.look_at = cam.position + fwd;
+    }
+
+    fn frame(&mut self) -> Result<bool> {
+        let Some(window) = &self.window else { return Ok(true) };
+        let size = window.inner_size();
+        if size.width == 0 || size.height == 0 {
+            return Ok(true); // minimised
+        }
+        if self.resized {
+            self.resized = false;
+            let extent = {
+                let Some(gpu) = self.gpu.as_mut() else { return Ok(true) };
+                gpu.ring.wait_all()?;
+                gpu.swapchain.recreate([size.width, size.height])?;
+                gpu.swapchain.extent()
+            };
+            let device = self.gpu.as_ref().map(|g| g.device.clone()).ok_or_else(|| err("no device"))?;
+            let (host, fog) = self.renderer(&device, extent)?;
+            if let Some(gpu) = self.gpu.as_mut() {
+                gpu.host = host;
+                gpu.fog = fog;
+            }
+        }
+        self.fly();
+        let scene = self.opts.scene.fog.clone();
+        let Some(gpu) = self.gpu.as_mut() else { return Ok(true) };
+        let cmd = gpu.ring.begin()?;
+        let slot = (gpu.ring.frame().1) % IN_FLIGHT;
+        let Some(index) = gpu.swapchain.acquire(gpu.acquired[slot].raw())? else {
+            gpu.ring.submit(gpu.device.graphics_queue())?;
+            self.resized = true;
+            return Ok(true);
+        };
+        let device = gpu.device.clone();
+        {
+            let mut exec = Executor::new(&device, cmd, None, "graphics");
+            let shadows = gpu.host.record(&mut exec, &scene)?;
+            gpu.fog.record(&mut exec, &scene, &gpu.host.frame_inputs(&shadows))?;
+        }
+        blit(&device, cmd, gpu.host.final_color(), gpu.swapchain.image(index), gpu.swapchain.extent());
+        gpu.ring.submit_with(
+            device.graphics_queue(),
+            &[(gpu.acquired[slot].raw(), vk::PipelineStageFlags2::BLIT)],
+            &[gpu.rendered[index as usize].raw()],
+        )?;
+        if !gpu.swapchain.present(index, gpu.rendered[index as usize].raw())? {
+            self.resized = true;
+        }
+        self.result.frames += 1;
+        if self.opts.frames.is_some_and(|n| self.result.frames >= n) {
+            gpu.ring.wait_all()?;
+            if let Some(path) = &self.opts.screenshot {
+                let img = gpu.host.final_color();
+                let bytes = img.read_back(&device, vk::ImageLayout::GENERAL)?;
+                let [w, h, _] = img.extent();
+                let pixels = bytes
+                    .chunks_exact(16)
+                    .map(|c| [0, 4, 8].map(|i| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]])))
+                    .collect();
+                write_png(path, &RgbImage { width: w, height: h, pixels }, tonemap)?;
+            }
+            return Ok(false);
+        }
+        Ok(true)
+    }
+}
+
+/// The host's composite (RGBA32F, GENERAL) scaled into the swapchain image, left ready to
+/// present.
+fn blit(device: &Device, cmd: vk::CommandBuffer, src: &brume_vk::Image, dst: vk::Image, extent: [u32; 2]) {
+    let range = vk::ImageSubresourceRange::default()
+        .aspect_mask(vk::ImageAspectFlags::COLOR)
+        .level_count(1)
+        .layer_count(1);
+    let to_dst = [vk::ImageMemoryBarrier2::default()
+        .src_stage_mask(vk::PipelineStageFlags2::BLIT)
+        .dst_stage_mask(vk::PipelineStageFlags2::BLIT)
+        .dst_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
+        .old_layout(vk::ImageLayout::UNDEFINED)
+        .new_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
+        .image(dst)
+        .subresource_range(range)];
+    // SAFETY: recording; the image was acquired (the submit waits at BLIT).
+    unsafe {
+        device.raw().cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&to_dst))
+    };
+    barrier::memory(
+        device,
+        cmd,
+        (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE),
+        (vk::PipelineStageFlags2::BLIT, vk::AccessFlags2::TRANSFER_READ),
+    );
+    let [sw, sh, _] = src.extent();
+    let layers =
+        vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1);
+    let region = vk::ImageBlit::default()
+        .src_subresource(layers)
+        .src_offsets([vk::Offset3D::default(), vk::Offset3D { x: sw as i32, y: sh as i32, z: 1 }])
+        .dst_subresource(layers)
+        .dst_offsets([
+            vk::Offset3D::default(),
+            vk::Offset3D { x: extent[0] as i32, y: extent[1] as i32, z: 1 },
+        ]);
+    // SAFETY: both images in the layouts named.
+    unsafe {
+        device.raw().cmd_blit_image(
+            cmd,
+            src.raw(),
+            vk::ImageLayout::GENERAL,
+            dst,
+            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            &[region],
+            vk::Filter::LINEAR,
+        )
+    };
+    let to_present = [vk::ImageMemoryBarrier2::default()
+        .src_stage_mask(vk::PipelineStageFlags2::BLIT)
+        .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
+        .dst_stage_mask(vk::PipelineStageFlags2::BOTTOM_OF_PIPE)
+        .old_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
+        .new_layout(vk::ImageLayout::PRESENT_SRC_KHR)
+        .image(dst)
+        .subresource_range(range)];
+    // SAFETY: recording.
+    unsafe {
+        device
+            .raw()
+            .cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&to_present))
+    };
+    // The host's next write of its composite waits for copies (COPY) and compute: chain the
+    // blit's read into that stage.
+    barrier::memory(
+        device,
+        cmd,
+        (vk::PipelineStageFlags2::BLIT, vk::AccessFlags2::NONE),
+        (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::NONE),
+    );
+}
+
+impl ApplicationHandler for Demo {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.window.is_none() {
+            if let Err(e) = self.start(event_loop) {
+                self.error = Some(e);
+                event_loop.exit();
+            }
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _: WindowId, event: WindowEvent) {
+        match event {
+            WindowEvent::CloseRequested => event_loop.exit(),
+            WindowEvent::Resized(_) => self.resized = true,
+            WindowEvent::KeyboardInput { event, .. } => {
+                if let PhysicalKey::Code(code) = event.physical_key {
+                    if code == KeyCode::Escape {
+                        event_loop.exit();
+                    } else if event.state == ElementState::Pressed {
+                        self.keys.insert(code);
+                    } else {
+                        self.keys.remove(&code);
+                    }
+                }
+            }
+            WindowEvent::MouseInput { state, button: MouseButton::Right, .. } => {
+                self.looking = state == ElementState::Pressed;
+            }
+            WindowEvent::MouseWheel { delta, .. } => {
+                let steps = match delta {
+                    MouseScrollDelta::LineDelta(_, y) => y,
+                    MouseScrollDelta::PixelDelta(p) => p.y as f32 / 40.0,
+                };
+                self.speed = (self.speed * 1.2f32.powf(steps)).clamp(0.1, 200.0);
+            }
+            WindowEvent::RedrawRequested => match self.frame() {
+                Ok(true) => {}
+                Ok(false) => event_loop.exit(),
+                Err(e) => {
+                    self.error = Some(e);
+                    event_loop.exit();
+                }
+            },
+            _ => {}
+        }
+    }
+
+    fn device_event(&mut self, _: &ActiveEventLoop, _: winit::event::DeviceId, event: DeviceEvent) {
+        if let (DeviceEvent::MouseMotion { delta }, true) = (event, self.looking) {
+            let (yaw, pitch) = self.yaw_pitch;
+            self.yaw_pitch =
+                (yaw + delta.0 as f32 * 0.003, (pitch - delta.1 as f32 * 0.003).clamp(-1.5, 1.5));
+        }
+    }
+
+    fn about_to_wait(&mut self, _: &ActiveEventLoop) {
+        if let Some(w) = &self.window {
+            w.request_redraw();
+        }
+    }
+}
+
+/// Runs the demo until the window closes (or `frames` are done).
+pub fn run(opts: DemoOptions) -> Result<DemoResult> {
+    let cam = &opts.scene.fog.camera;
+    let d = (cam.look_at - cam.position).normalize_or_zero();
+    let yaw_pitch = (d.x.atan2(-d.z), d.y.asin());
+    let event_loop = EventLoop::new().map_err(err)?;
+    let mut demo = Demo {
+        opts,
+        window: None,
+        gpu: None,
+        error: None,
+        result: DemoResult::default(),
+        keys: HashSet::new(),
+        looking: false,
+        yaw_pitch,
+        speed: 4.0,
+        last: std::time::Instant::now(),
+        resized: false,
+    };
+    event_loop.run_app(&mut demo).map_err(err)?;
+    let log = demo.gpu.as_ref().map(|g| g.device.validation_log());
+    if let Some(gpu) = &demo.gpu {
+        gpu.ring.wait_all()?;
+    }
+    // The swapchain and surface go before the window.
+    drop(demo.gpu.take());
+    drop(demo.window.take());
+    if let Some(e) = demo.error {
+        return Err(e);
+    }
+    demo.result.validation_errors = log.map(|l| l.error_count()).unwrap_or(0);
+    Ok(demo.result)
+}

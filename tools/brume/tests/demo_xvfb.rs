@@ -1,0 +1,42 @@
+//! `brume demo` in a real window under Xvfb: it starts, presents frames with zero
+//! validation errors (synchronization validation on) and the screenshot is not blank.
+//! `cargo test demo` runs it; .ci/apt-packages.sh installs xvfb.
+use std::process::Command;
+
+#[test]
+fn demo_under_xvfb_presents_frames_clean_and_the_screenshot_is_not_blank() {
+    if Command::new("xvfb-run").arg("--help").output().is_err() {
+        panic!("xvfb-run is missing: bash .ci/apt-packages.sh installs it");
+    }
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let shot = std::env::temp_dir().join(format!("brume-demo-{}.png", std::process::id()));
+    let runtime = std::env::temp_dir().join("brume-xdg");
+    std::fs::create_dir_all(&runtime).expect("runtime dir");
+    let out = Command::new("xvfb-run")
+        .args([
+            "-a",
+            "-s",
+            "-screen 0 1280x720x24",
+            env!("CARGO_BIN_EXE_brume"),
+            "demo",
+            "assets/scenes/colonnade.toml",
+        ])
+        .args(["--frames", "4", "--size", "320", "180", "--validation", "--screenshot"])
+        .arg(&shot)
+        .env("XDG_RUNTIME_DIR", &runtime)
+        .current_dir(root)
+        .output()
+        .expect("runs");
+    let text = String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{text}");
+    assert!(text.contains("4 frames presented, 0 validation errors"), "{text}");
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).expect("screenshot")));
+    let mut reader = decoder.read_info().expect("png");
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).expect("frame");
+    let pixels = &buf[..info.buffer_size()];
+    let lit = pixels.chunks(3).filter(|p| p.iter().any(|&c| c > 20)).count();
+    assert!((info.width, info.height) == (320, 180), "{}x{}", info.width, info.height);
+    assert!(lit > pixels.len() / 3 / 4, "the screenshot is nearly blank: {lit} lit pixels");
+    let _ = std::fs::remove_file(&shot);
+}
