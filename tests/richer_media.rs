@@ -18,11 +18,7 @@ const SKY: &str = "format = 1\n[camera]\nposition = [0.0, 2.0, 0.0]\nlook_at = [
 
 fn reference(s: &brume_scene::Scene) -> (RgbImage, RgbImage) {
     let img = brume_reference::render(s, s.width, s.height, &Default::default(), None);
-    let rgb = |v: &[[f64; 3]]| RgbImage {
-        width: s.width,
-        height: s.height,
-        pixels: v.iter().map(|p| p.map(|x| x as f32)).collect(),
-    };
+    let rgb = |v: &[[f64; 3]]| brume_cli::reference::to_rgb(s.width, s.height, v);
     (rgb(&img.inscatter), rgb(&img.transmittance))
 }
 
@@ -111,7 +107,7 @@ fn richer_media_temporal_converges_to_the_same_error_and_follows_a_moving_camera
         .expect("scene");
     let (w, h) = (96, 54);
     let s = base.clone().with_size(w, h);
-    let (s_ref, _) = reference(&s);
+    let (s_ref, t_ref) = reference(&s);
     let opts = |frames| RenderOptions {
         width: Some(w),
         height: Some(h),
@@ -178,16 +174,7 @@ fn richer_media_temporal_converges_to_the_same_error_and_follows_a_moving_camera
     ring.wait_all().expect("wait");
     assert_eq!(moving.camera, t.fog.camera, "the last frame is the scene's own view");
     let (s_img, _) = fog.debug_outputs().expect("debug");
-    let bytes = s_img.read_back(&device, brume_vk::vk::ImageLayout::GENERAL).expect("read back");
-    let moved = RgbImage {
-        width: w,
-        height: h,
-        pixels: bytes
-            .chunks_exact(16)
-            .map(|c| [0, 4, 8].map(|i| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]])))
-            .collect(),
-    };
-    let (_, t_ref) = reference(&s);
+    let moved = brume_cli::render::read_rgb(s_img, &device).expect("read back");
     let outside = |img: &RgbImage, tt: &RgbImage| {
         brume_cli::compare::comparison(&s.fog, (img, tt), (&s_ref, &t_ref))
             .expect("sizes")
@@ -201,7 +188,7 @@ fn richer_media_temporal_converges_to_the_same_error_and_follows_a_moving_camera
     );
     eprintln!("temporal, S outside the light cores: plain {e_plain:.3e}, still 16 frames {e_still:.3e}, moving 16 frames {e_moved:.3e}");
     // Still: as good as without history. Moving 0.3 m and turning each frame: the
-    // resampled history blurs a little (measured 2.0% against 1.3%), bounded here.
+    // resampled history blurs a little (measured 1.9% against 1.3%), bounded here.
     assert!(e_still < 1.1 * e_plain, "{e_still} vs {e_plain}");
     assert!(e_moved < 2.0 * e_plain, "{e_moved} vs {e_plain}");
     drop(ring);

@@ -2,7 +2,7 @@
 //! and a free-fly camera: WASD to move, Q/E down/up, the right mouse button held to look,
 //! the wheel for speed. Resize and minimise are handled. `--screenshot PATH --frames N`
 //! renders N frames, saves the last one and exits (for automation).
-use crate::image_io::{tonemap, write_png, RgbImage};
+use crate::image_io::{tonemap, write_png};
 use crate::{CliError, Result};
 use brume_fog::glam::Vec3;
 use brume_fog::{Executor, FogPlugin, FogPluginDesc};
@@ -212,14 +212,8 @@ impl Demo {
         if self.opts.frames.is_some_and(|n| self.result.frames >= n) {
             gpu.ring.wait_all()?;
             if let Some(path) = &self.opts.screenshot {
-                let img = gpu.host.final_color();
-                let bytes = img.read_back(&device, vk::ImageLayout::GENERAL)?;
-                let [w, h, _] = img.extent();
-                let pixels = bytes
-                    .chunks_exact(16)
-                    .map(|c| [0, 4, 8].map(|i| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]])))
-                    .collect();
-                write_png(path, &RgbImage { width: w, height: h, pixels }, tonemap)?;
+                let image = crate::render::read_rgb(gpu.host.final_color(), &device)?;
+                write_png(path, &image, tonemap)?;
             }
             return Ok(false);
         }

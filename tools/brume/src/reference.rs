@@ -55,7 +55,8 @@ pub fn run(
     ReferenceRun { error: estimate(&image, &half), image, seconds, half_seconds, options: *options }
 }
 
-fn to_rgb(w: u32, h: u32, v: &[[f64; 3]]) -> RgbImage {
+/// A reference image channel (f64) as an f32 RGB image.
+pub fn to_rgb(w: u32, h: u32, v: &[[f64; 3]]) -> RgbImage {
     RgbImage { width: w, height: h, pixels: v.iter().map(|p| p.map(|x| x as f32)).collect() }
 }
 

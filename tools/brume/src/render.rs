@@ -154,7 +154,8 @@ impl PlanReport {
     }
 }
 
-fn rgb(image: &Image, device: &Arc<Device>) -> Result<RgbImage> {
+/// An RGBA32F image (in GENERAL layout) read back as RGB.
+pub fn read_rgb(image: &Image, device: &Arc<Device>) -> Result<RgbImage> {
     let bytes = image.read_back(device, vk::ImageLayout::GENERAL)?;
     let [w, h, _] = image.extent();
     let pixels = bytes
@@ -352,7 +353,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
     let final_image = host.final_color();
     let empty = || RgbImage { width: 0, height: 0, pixels: Vec::new() };
     let (inscatter, transmittance) = match fog.debug_outputs() {
-        Some((s_image, t_image)) => (rgb(s_image, device)?, rgb(t_image, device)?),
+        Some((s_image, t_image)) => (read_rgb(s_image, device)?, read_rgb(t_image, device)?),
         None => (empty(), empty()),
     };
     let calibration_ms = stats.passes().iter().find(|p| p.0 == CALIBRATION_SCOPE).map(|p| p.2.median);
@@ -385,7 +386,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         device: String::new(),
         inscatter,
         transmittance,
-        final_color: rgb(final_image, device)?,
+        final_color: read_rgb(final_image, device)?,
         passes,
         total_gpu_ms: Summary::of(&fog_series),
         host_gpu_ms: Summary::of(&host_series),

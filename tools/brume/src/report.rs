@@ -268,11 +268,7 @@ pub fn cached_reference(
     }
     let scene = scene.clone().with_size(size[0], size[1]);
     let image = brume_reference::render(&scene, size[0], size[1], &Default::default(), None);
-    let rgb = |v: &[[f64; 3]]| RgbImage {
-        width: size[0],
-        height: size[1],
-        pixels: v.iter().map(|p| p.map(|x| x as f32)).collect(),
-    };
+    let rgb = |v: &[[f64; 3]]| crate::reference::to_rgb(size[0], size[1], v);
     let (s, t) = (rgb(&image.inscatter), rgb(&image.transmittance));
     std::fs::create_dir_all(&dir).map_err(|e| io(&dir, e))?;
     write_exr(&s_path, &s)?;
