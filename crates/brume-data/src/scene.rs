@@ -195,6 +195,8 @@ pub struct Medium {
     pub height_falloff: f32,
     /// Height where the falloff factor is 1, metres. Default 0.
     pub base_height: f32,
+    /// Density noise (amplitude 0: none). Default off.
+    pub noise: crate::Noise,
 }
 
 impl Medium {
@@ -366,6 +368,11 @@ pub struct FogScene {
     pub sky_sh: [Vec3; 9],
     /// Local lights (only those with `atmosphere` light the fog). Default none.
     pub lights: Vec<LocalLight>,
+    /// Local fog volumes, added to the global medium. Default none.
+    pub volumes: Vec<crate::FogVolume>,
+    /// Seconds since any fixed moment: what the noise's wind moves with. f64, so hours of
+    /// play keep their digits. Default 0.
+    pub time: f64,
     /// Volume settings.
     pub settings: FogSettings,
 }
@@ -380,6 +387,9 @@ impl FogScene {
         self.validate_view()?;
         for (i, l) in self.lights.iter().enumerate() {
             l.validate(format_args!("light[{i}]"))?;
+        }
+        for (i, v) in self.volumes.iter().enumerate() {
+            v.validate(&format!("volume[{i}]"))?;
         }
         Ok(())
     }
@@ -441,6 +451,10 @@ impl FogScene {
                     "min must be below max on every axis, all finite",
                 ));
             }
+        }
+        m.noise.validate()?;
+        if !self.time.is_finite() {
+            return Err(InputError::invalid("time", "must be finite"));
         }
         if let Some(s) = &self.sun {
             s.validate()?;

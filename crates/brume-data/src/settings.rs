@@ -32,6 +32,12 @@ pub struct FogSettings {
     /// a running mean while the history is young, then this weight. Default `None`: off
     /// (each frame stands alone); on, it turns off the early out.
     pub temporal: Option<f32>,
+    /// Texels of the extinction volume: a world-space grid, aligned with the sun, over the
+    /// froxel frustum, that holds what density noise and fog volumes add to σt and the
+    /// optical depth from each texel toward the sun. The sun and the dimmed local lights
+    /// read it, so they are dimmed by any medium. Built only when the scene has noise or
+    /// volumes and something is dimmed. Default `[64, 64, 64]`.
+    pub extinction_volume: [u32; 3],
 }
 
 /// The scatter pass's slice integral.
@@ -69,6 +75,7 @@ impl Default for FogSettings {
             integration: Integration::default(),
             lod_distance: None,
             temporal: None,
+            extinction_volume: [64, 64, 64],
         }
     }
 }
@@ -77,8 +84,8 @@ impl FogSettings {
     /// Assassin's Creed IV's own choices (Wronski 2014), as a preset: 160×90×64 froxels
     /// over 100 m (AC4 used 50 to 128 m), AC4's Riemann sum instead of the exact slice
     /// integral, the exponential shadow map for the sun. With it the scene format also
-    /// leaves the sun and the lights undimmed by the medium, as AC4 did. AC4's animated
-    /// noise octave is not in this build ("Richer media").
+    /// leaves the sun and the lights undimmed by the medium, as AC4 did, and gives the
+    /// noise AC4's single octave.
     pub fn ac4() -> FogSettings {
         FogSettings {
             resolution: [160, 90, 64],
@@ -127,6 +134,12 @@ impl FogSettings {
                     format!("{w} is not a history weight in (0, 1)"),
                 ));
             }
+        }
+        if let Some(n) = self.extinction_volume.iter().find(|&&n| !(4..=256).contains(&n)) {
+            return Err(InputError::invalid(
+                "fog.extinction_volume",
+                format!("{n} is outside 4..=256 texels"),
+            ));
         }
         if !(self.esm_sharpness.is_finite() && self.esm_sharpness > 0.0 && self.esm_sharpness <= 1000.0) {
             return Err(InputError::invalid(

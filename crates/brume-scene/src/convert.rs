@@ -1,7 +1,10 @@
 //! File structs → checked plain data, with errors that name the key.
 use crate::file::*;
 use crate::{BoxShape, Geometry, Scene, SceneError, Triangle};
-use brume_data::{Aabb, Camera, FogScene, FogSettings, LightKind, LocalLight, Medium, Sun};
+use brume_data::{
+    Aabb, Camera, DensityTexture, FogScene, FogSettings, FogVolume, LightKind, LocalLight, Medium, Noise, Sun,
+    VolumeShape,
+};
 use glam::Vec3;
 use std::path::Path;
 
@@ -95,6 +98,7 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
             .unwrap_or(d.esm_sharpness),
         lod_distance: f.fog.lod_distance.map(|v| ck.finite("fog.lod_distance", v)).transpose()?,
         temporal: f.fog.temporal.map(|v| ck.finite("fog.temporal", v)).transpose()?,
+        extinction_volume: f.fog.extinction_volume.unwrap_or(d.extinction_volume),
         integration: match f.fog.integration.as_deref() {
             None => d.integration,
             Some("energy_conserving") => brume_data::Integration::EnergyConserving,
@@ -116,14 +120,18 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         },
     };
     let m = &f.medium;
-    if let Some(n) = &m.noise {
-        ck.finite("medium.noise.amplitude", n.amplitude)?;
-        ck.finite("medium.noise.frequency", n.frequency)?;
-        ck.vec("medium.noise.wind", n.wind)?;
-        if n.amplitude != 0.0 {
-            return Err(ck.err("medium.noise.amplitude", "noise is not implemented in this build yet; use 0"));
+    let noise = match &m.noise {
+        Some(n) => {
+            let d = Noise::default();
+            Noise {
+                amplitude: ck.finite("medium.noise.amplitude", n.amplitude)?,
+                frequency: n.frequency.map(|v| ck.positive("medium.noise.frequency", v)).transpose()?.unwrap_or(d.frequency),
+                octaves: n.octaves.unwrap_or(d.octaves),
+                wind: ck.vec("medium.noise.wind", n.wind)?,
+            }
         }
-    }
+        None => Noise::default(),
+    };
     let bounds = match &m.bounds {
         Some(b) => {
             let (min, max) = (ck.vec("medium.bounds.min", b.min)?, ck.vec("medium.bounds.max", b.max)?);
@@ -143,7 +151,12 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         bounds,
         height_falloff: ck.finite("medium.height_falloff", m.height_falloff)?,
         base_height: ck.finite("medium.base_height", m.base_height)?,
+        noise,
     };
+    let mut volumes = Vec::new();
+    for (i, v) in f.volume.iter().enumerate() {
+        volumes.push(volume(&ck, v, i, path)?);
+    }
     let sun = match &f.sun {
         Some(s) => Some(Sun {
             direction_to_sun: ck.direction("sun.direction_to_sun", s.direction_to_sun)?,
@@ -220,11 +233,76 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         ambient: ck.non_negative("ambient.radiance", f.ambient.radiance)?,
         sky_sh,
         lights,
+        volumes,
+        time: if f.time.is_finite() { f.time } else { return Err(ck.err("time", "is not a finite number")) },
         settings,
     };
     // The plugin's own checks (ranges, angles, camera degeneracy) with the file named.
     fog.validate().map_err(|e| ck.err(e.field, e.problem))?;
     Ok(Scene { path: path.to_owned(), fog, geometry, width: c.width, height: c.height })
+}
+
+fn volume(ck: &Check, v: &VolumeFile, i: usize, path: &Path) -> Result<FogVolume, SceneError> {
+    let k = |s: &str| format!("volume[{i}].{s}");
+    let d = FogVolume::default();
+    let (shape, half_extents) = match v.shape.as_str() {
+        "box" | "ellipsoid" => {
+            if v.radius.is_some() {
+                return Err(ck.err(k("radius"), "is for a sphere; a box or ellipsoid takes half_extents"));
+            }
+            let h = v.half_extents.ok_or_else(|| ck.err(k("half_extents"), "is required for a box or ellipsoid"))?;
+            let shape = if v.shape == "box" { VolumeShape::Box } else { VolumeShape::Ellipsoid };
+            (shape, ck.vec(&k("half_extents"), h)?)
+        }
+        "sphere" => {
+            if v.half_extents.is_some() {
+                return Err(ck.err(k("half_extents"), "is for a box or ellipsoid; a sphere takes radius"));
+            }
+            let r = v.radius.ok_or_else(|| ck.err(k("radius"), "is required for a sphere"))?;
+            (VolumeShape::Ellipsoid, Vec3::splat(ck.positive(&k("radius"), r)?))
+        }
+        other => return Err(ck.err(k("shape"), format!("{other:?} is not \"box\", \"sphere\" or \"ellipsoid\""))),
+    };
+    let rotation = match v.rotation_deg {
+        Some(r) => {
+            let r = ck.vec(&k("rotation_deg"), r)?;
+            let (x, y, z) = (r.x.to_radians(), r.y.to_radians(), r.z.to_radians());
+            glam::Quat::from_euler(glam::EulerRot::ZYX, z, y, x)
+        }
+        None => d.rotation,
+    };
+    let density = match (&v.density_texture, v.density_size) {
+        (None, None) => None,
+        (Some(_), None) => return Err(ck.err(k("density_size"), "a density_texture needs its density_size")),
+        (None, Some(_)) => return Err(ck.err(k("density_texture"), "density_size is given without a texture file")),
+        (Some(file), Some(size)) => {
+            let file = path.parent().unwrap_or(Path::new(".")).join(file);
+            let bytes = std::fs::read(&file)
+                .map_err(|e| ck.err(k("density_texture"), format!("{}: {e}", file.display())))?;
+            if bytes.len() % 4 != 0 {
+                return Err(SceneError::new(&file, "", format!("{} bytes is not a whole number of f32 texels", bytes.len())));
+            }
+            let texels = bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+            let t = DensityTexture { size, texels };
+            t.validate("texture").map_err(|e| SceneError::new(&file, e.field, e.problem))?;
+            Some(std::sync::Arc::new(t))
+        }
+    };
+    let opt3 = |key: &str, v: Option<[f32; 3]>, default: Vec3| -> Result<Vec3, SceneError> {
+        v.map(|v| ck.non_negative(&k(key), v)).transpose().map(|v| v.unwrap_or(default))
+    };
+    Ok(FogVolume {
+        shape,
+        center: ck.vec(&k("center"), v.center)?,
+        half_extents,
+        rotation,
+        scattering: opt3("scattering", v.scattering, d.scattering)?,
+        absorption: opt3("absorption", v.absorption, d.absorption)?,
+        anisotropy: v.anisotropy.map(|g| ck.finite(&k("anisotropy"), g)).transpose()?.unwrap_or(d.anisotropy),
+        emission: opt3("emission", v.emission, d.emission)?,
+        edge_fade: v.edge_fade.map(|e| ck.finite(&k("edge_fade"), e)).transpose()?.unwrap_or(d.edge_fade),
+        density,
+    })
 }
 
 fn load_mesh(file: &Path, albedo: Vec3, scene: &Path, index: usize) -> Result<Vec<Triangle>, SceneError> {

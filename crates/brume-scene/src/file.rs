@@ -20,6 +20,11 @@ pub struct SceneFile {
     pub boxes: Vec<BoxFile>,
     #[serde(default)]
     pub mesh: Vec<MeshFile>,
+    #[serde(default)]
+    pub volume: Vec<VolumeFile>,
+    /// Seconds: what the noise's wind moves with (FogScene::time).
+    #[serde(default)]
+    pub time: f64,
 }
 
 #[derive(Deserialize, Debug)]
@@ -67,6 +72,7 @@ pub struct FogFile {
     pub integration: Option<String>,
     pub lod_distance: Option<f32>,
     pub temporal: Option<f32>,
+    pub extinction_volume: Option<[u32; 3]>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -81,10 +87,32 @@ pub struct BoundsFile {
 pub struct NoiseFile {
     #[serde(default)]
     pub amplitude: f32,
-    #[serde(default)]
-    pub frequency: f32,
+    pub frequency: Option<f32>,
+    pub octaves: Option<u32>,
     #[serde(default)]
     pub wind: [f32; 3],
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct VolumeFile {
+    /// "box", "sphere" or "ellipsoid".
+    pub shape: String,
+    pub center: [f32; 3],
+    /// Box and ellipsoid.
+    pub half_extents: Option<[f32; 3]>,
+    /// Sphere.
+    pub radius: Option<f32>,
+    /// Euler angles about x, then y, then z, degrees.
+    pub rotation_deg: Option<[f32; 3]>,
+    pub scattering: Option<[f32; 3]>,
+    pub absorption: Option<[f32; 3]>,
+    pub anisotropy: Option<f32>,
+    pub emission: Option<[f32; 3]>,
+    pub edge_fade: Option<f32>,
+    /// Raw little-endian f32 texels, x fastest, relative to the scene file.
+    pub density_texture: Option<String>,
+    pub density_size: Option<[u32; 3]>,
 }
 
 #[derive(Deserialize, Debug, Default)]
