@@ -15,11 +15,11 @@ mod settings;
 mod shadows;
 
 pub use error::{InputError, Result};
+pub use glam;
 pub use media::{
     visible_volumes, DensityTexture, FogVolume, Noise, VolumeShape, MAX_DENSITY_TEXELS, MAX_FOG_VOLUMES,
     MAX_NOISE_OCTAVES,
 };
-pub use glam;
 pub use scene::{sh_basis, Aabb, Camera, DepthEncoding, FogScene, LightKind, LocalLight, Medium, Sun};
 pub use settings::{
     check_output_size, slice_boundary_depth, FogSettings, Integration, SunShadowFilter, MAX_OUTPUT_SIZE,

@@ -44,7 +44,10 @@ impl Noise {
     /// Rejects values that cannot be rendered, naming the field.
     pub fn validate(&self) -> Result<()> {
         if !(self.amplitude.is_finite() && (0.0..=1.0).contains(&self.amplitude)) {
-            return Err(InputError::invalid("medium.noise.amplitude", format!("{} is not in [0, 1]", self.amplitude)));
+            return Err(InputError::invalid(
+                "medium.noise.amplitude",
+                format!("{} is not in [0, 1]", self.amplitude),
+            ));
         }
         if !(self.frequency.is_finite() && self.frequency > 0.0 && self.frequency <= 100.0) {
             return Err(InputError::invalid(
@@ -109,7 +112,10 @@ impl DensityTexture {
     pub fn validate(&self, name: &str) -> Result<()> {
         let [x, y, z] = self.size;
         if [x, y, z].iter().any(|&n| !(1..=512).contains(&n)) {
-            return Err(InputError::invalid(format!("{name}.size"), format!("{:?}: each must be in 1..=512", self.size)));
+            return Err(InputError::invalid(
+                format!("{name}.size"),
+                format!("{:?}: each must be in 1..=512", self.size),
+            ));
         }
         let n = x as usize * y as usize * z as usize;
         if n != self.texels.len() {
@@ -196,18 +202,26 @@ impl FogVolume {
             return Err(InputError::invalid(f("center"), "must be finite"));
         }
         if !(self.half_extents.is_finite() && self.half_extents.min_element() > 1e-4) {
-            return Err(InputError::invalid(f("half_extents"), format!("{:?}: each must be > 1e-4 m", self.half_extents)));
+            return Err(InputError::invalid(
+                f("half_extents"),
+                format!("{:?}: each must be > 1e-4 m", self.half_extents),
+            ));
         }
         if !(self.rotation.is_finite() && (self.rotation.length() - 1.0).abs() < 1e-3) {
             return Err(InputError::invalid(f("rotation"), "must be a finite unit quaternion"));
         }
-        for (k, v) in [("scattering", self.scattering), ("absorption", self.absorption), ("emission", self.emission)] {
+        for (k, v) in
+            [("scattering", self.scattering), ("absorption", self.absorption), ("emission", self.emission)]
+        {
             if !(v.is_finite() && v.min_element() >= 0.0) {
                 return Err(InputError::invalid(f(k), format!("{v:?} must be finite and >= 0")));
             }
         }
         if !(self.anisotropy.is_finite() && self.anisotropy.abs() < 1.0) {
-            return Err(InputError::invalid(f("anisotropy"), format!("{} is not in (-1, 1)", self.anisotropy)));
+            return Err(InputError::invalid(
+                f("anisotropy"),
+                format!("{} is not in (-1, 1)", self.anisotropy),
+            ));
         }
         if !(self.edge_fade.is_finite() && (0.0..=1.0).contains(&self.edge_fade)) {
             return Err(InputError::invalid(f("edge_fade"), format!("{} is not in [0, 1]", self.edge_fade)));

@@ -672,7 +672,10 @@ impl FogPlugin {
         }
         scene.validate()?;
         if scene.medium.noise.is_on() || !scene.volumes.is_empty() {
-            return Err(FogError::invalid("medium.noise", "noise and fog volumes are not on the GPU in this commit"));
+            return Err(FogError::invalid(
+                "medium.noise",
+                "noise and fog volumes are not on the GPU in this commit",
+            ));
         }
         if scene.settings.resolution != self.settings.resolution {
             return Err(FogError::invalid(

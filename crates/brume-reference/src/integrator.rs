@@ -17,6 +17,7 @@
 //!   SH integrated against the phase over the sphere by quadrature ([`crate::sky`]).
 use crate::closed_form::phase_hg;
 use crate::geometry::Bvh;
+use crate::hetero::HeteroMedium;
 use crate::medium::MediumModel;
 use crate::quadrature::gauss_legendre;
 use brume_data::{FogScene, LightKind, LocalLight};
@@ -36,11 +37,22 @@ pub struct ReferenceOptions {
     pub light_nodes: usize,
     /// Equal-angle panels per light and medium piece. Default 8.
     pub light_panels: usize,
+    /// Gauss–Legendre nodes per panel of a heterogeneous medium (noise, volumes). Default 8.
+    pub medium_nodes: usize,
+    /// Panels per cell of the finest noise octave. Default 4.
+    pub panels_per_cell: usize,
 }
 
 impl Default for ReferenceOptions {
     fn default() -> Self {
-        ReferenceOptions { sun_nodes: 16, visibility_samples: 512, light_nodes: 24, light_panels: 8 }
+        ReferenceOptions {
+            sun_nodes: 16,
+            visibility_samples: 512,
+            light_nodes: 24,
+            light_panels: 8,
+            medium_nodes: 8,
+            panels_per_cell: 4,
+        }
     }
 }
 
@@ -52,6 +64,8 @@ impl ReferenceOptions {
             visibility_samples: (self.visibility_samples / 2).max(1),
             light_nodes: (self.light_nodes / 2).max(1),
             light_panels: (self.light_panels / 2).max(1),
+            medium_nodes: (self.medium_nodes / 2).max(1),
+            panels_per_cell: (self.panels_per_cell / 2).max(1),
         }
     }
 }
@@ -69,13 +83,16 @@ pub struct ReferenceImage {
     pub transmittance: Vec<[f64; 3]>,
 }
 
-struct Context<'a> {
-    fog: &'a FogScene,
-    bvh: Bvh,
+pub(crate) struct Context<'a> {
+    pub(crate) fog: &'a FogScene,
+    pub(crate) bvh: Bvh,
     medium: MediumModel,
-    opts: ReferenceOptions,
+    pub(crate) opts: ReferenceOptions,
     sun_rule: Vec<(f64, f64)>,
     light_rule: Vec<(f64, f64)>,
+    /// Noise or volumes: the numerical path ([`crate::hetero`]).
+    pub(crate) hetero: Option<HeteroMedium>,
+    pub(crate) medium_rule: Vec<(f64, f64)>,
 }
 
 /// Renders the reference at `width`×`height`. `progress` is called with the number of rows
@@ -94,6 +111,8 @@ pub fn render(
         opts: *opts,
         sun_rule: gauss_legendre(opts.sun_nodes),
         light_rule: gauss_legendre(opts.light_nodes),
+        hetero: HeteroMedium::new(&scene.fog, opts.panels_per_cell),
+        medium_rule: gauss_legendre(opts.medium_nodes),
     };
     let done = AtomicUsize::new(0);
     let rows: Vec<Vec<([f64; 3], [f64; 3])>> = (0..height)
@@ -129,7 +148,7 @@ pub fn pixel_ray(fog: &FogScene, i: u32, j: u32, w: u32, h: u32) -> (DVec3, f64)
 /// Optical depth past which a ray's remaining medium is one quadrature panel.
 const MAX_PANEL_DEPTH: f64 = 40.0;
 
-fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
+pub(crate) fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
     let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
     t * t * (3.0 - 2.0 * t)
 }
@@ -145,6 +164,9 @@ impl Context<'_> {
 
     /// (S, T) along o + t·d for t in [0, t_end].
     fn trace(&self, o: DVec3, d: DVec3, t_end: f64) -> ([f64; 3], [f64; 3]) {
+        if let Some(h) = &self.hetero {
+            return self.trace_hetero(h, o, d, t_end);
+        }
         let m = &self.medium;
         let Some((ta, tb)) = m.segment(o, d, 0.0, t_end).filter(|_| !m.is_empty()) else {
             return ([0.0; 3], [1.0; 3]);
@@ -237,7 +259,15 @@ impl Context<'_> {
     }
 
     /// The sub-intervals of [a, b] where the sun is visible.
-    fn lit_pieces(&self, o: DVec3, d: DVec3, l: DVec3, a: f64, b: f64, shadows: bool) -> Vec<(f64, f64)> {
+    pub(crate) fn lit_pieces(
+        &self,
+        o: DVec3,
+        d: DVec3,
+        l: DVec3,
+        a: f64,
+        b: f64,
+        shadows: bool,
+    ) -> Vec<(f64, f64)> {
         if !shadows || b <= a {
             return vec![(a, b)];
         }
@@ -383,7 +413,7 @@ impl Context<'_> {
 
 /// The sub-intervals of [a, b] where `visible` holds, from its values at the sorted
 /// samples `ts`: each change between neighbouring samples is bisected to 1e-10 relative.
-fn visible_pieces(a: f64, b: f64, ts: &[f64], visible: impl Fn(f64) -> bool) -> Vec<(f64, f64)> {
+pub(crate) fn visible_pieces(a: f64, b: f64, ts: &[f64], visible: impl Fn(f64) -> bool) -> Vec<(f64, f64)> {
     let Some(&first) = ts.first() else { return vec![(a, b)] };
     let vis: Vec<bool> = ts.iter().map(|&t| visible(t)).collect();
     let mut pieces = Vec::new();

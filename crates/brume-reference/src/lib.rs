@@ -13,10 +13,14 @@
 
 pub mod closed_form;
 pub mod geometry;
+pub mod hetero;
+mod hetero_trace;
 pub mod integrator;
 pub mod medium;
+pub mod noise;
 pub mod quadrature;
 pub mod sky;
+pub mod volumes;
 
 pub use integrator::{pixel_ray, render, ReferenceImage, ReferenceOptions};
 

@@ -2,8 +2,8 @@
 use crate::file::*;
 use crate::{BoxShape, Geometry, Scene, SceneError, Triangle};
 use brume_data::{
-    Aabb, Camera, DensityTexture, FogScene, FogSettings, FogVolume, LightKind, LocalLight, Medium, Noise, Sun,
-    VolumeShape,
+    Aabb, Camera, DensityTexture, FogScene, FogSettings, FogVolume, LightKind, LocalLight, Medium, Noise,
+    Sun, VolumeShape,
 };
 use glam::Vec3;
 use std::path::Path;
@@ -125,7 +125,11 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
             let d = Noise::default();
             Noise {
                 amplitude: ck.finite("medium.noise.amplitude", n.amplitude)?,
-                frequency: n.frequency.map(|v| ck.positive("medium.noise.frequency", v)).transpose()?.unwrap_or(d.frequency),
+                frequency: n
+                    .frequency
+                    .map(|v| ck.positive("medium.noise.frequency", v))
+                    .transpose()?
+                    .unwrap_or(d.frequency),
                 octaves: n.octaves.unwrap_or(d.octaves),
                 wind: ck.vec("medium.noise.wind", n.wind)?,
             }
@@ -250,7 +254,9 @@ fn volume(ck: &Check, v: &VolumeFile, i: usize, path: &Path) -> Result<FogVolume
             if v.radius.is_some() {
                 return Err(ck.err(k("radius"), "is for a sphere; a box or ellipsoid takes half_extents"));
             }
-            let h = v.half_extents.ok_or_else(|| ck.err(k("half_extents"), "is required for a box or ellipsoid"))?;
+            let h = v
+                .half_extents
+                .ok_or_else(|| ck.err(k("half_extents"), "is required for a box or ellipsoid"))?;
             let shape = if v.shape == "box" { VolumeShape::Box } else { VolumeShape::Ellipsoid };
             (shape, ck.vec(&k("half_extents"), h)?)
         }
@@ -261,7 +267,9 @@ fn volume(ck: &Check, v: &VolumeFile, i: usize, path: &Path) -> Result<FogVolume
             let r = v.radius.ok_or_else(|| ck.err(k("radius"), "is required for a sphere"))?;
             (VolumeShape::Ellipsoid, Vec3::splat(ck.positive(&k("radius"), r)?))
         }
-        other => return Err(ck.err(k("shape"), format!("{other:?} is not \"box\", \"sphere\" or \"ellipsoid\""))),
+        other => {
+            return Err(ck.err(k("shape"), format!("{other:?} is not \"box\", \"sphere\" or \"ellipsoid\"")))
+        }
     };
     let rotation = match v.rotation_deg {
         Some(r) => {
@@ -274,15 +282,22 @@ fn volume(ck: &Check, v: &VolumeFile, i: usize, path: &Path) -> Result<FogVolume
     let density = match (&v.density_texture, v.density_size) {
         (None, None) => None,
         (Some(_), None) => return Err(ck.err(k("density_size"), "a density_texture needs its density_size")),
-        (None, Some(_)) => return Err(ck.err(k("density_texture"), "density_size is given without a texture file")),
+        (None, Some(_)) => {
+            return Err(ck.err(k("density_texture"), "density_size is given without a texture file"))
+        }
         (Some(file), Some(size)) => {
             let file = path.parent().unwrap_or(Path::new(".")).join(file);
             let bytes = std::fs::read(&file)
                 .map_err(|e| ck.err(k("density_texture"), format!("{}: {e}", file.display())))?;
             if bytes.len() % 4 != 0 {
-                return Err(SceneError::new(&file, "", format!("{} bytes is not a whole number of f32 texels", bytes.len())));
+                return Err(SceneError::new(
+                    &file,
+                    "",
+                    format!("{} bytes is not a whole number of f32 texels", bytes.len()),
+                ));
             }
-            let texels = bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+            let texels =
+                bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
             let t = DensityTexture { size, texels };
             t.validate("texture").map_err(|e| SceneError::new(&file, e.field, e.problem))?;
             Some(std::sync::Arc::new(t))
