@@ -12,6 +12,7 @@
 #include "fog_light_shadow.hlsli"
 #include "fog_sun_shadow.hlsli"
 #include "fog_light.hlsli"
+#include "fog_media.hlsli"
 
 [[vk::binding(1, 0)]] StructuredBuffer<LocalLight> lights;
 [[vk::binding(4, 0)]] RWTexture3D<float4> out_source;     // rgb J (W/(m^3 sr)), a unused
@@ -26,6 +27,132 @@ static const float SUN_W[4] = { 0.1739274226, 0.3260725774, 0.3260725774, 0.1739
 static const float LIGHT_X[3] = { 0.1127016654, 0.5, 0.8872983346 };
 static const float LIGHT_W[3] = { 0.2777777778, 0.4444444444, 0.2777777778 };
 
+
+// Local lights over the cell's segment [a, b] of view depth, each in its equiangular angle.
+// Returns the sum over lights of I * factor * w * e^(-tau_camera(z)) averaged over the cell
+// (1/dz), where w is the relative density times the phase (homogeneous: sigma_s applied by
+// the caller, tau in closed form from a) or, with `het`, the phase-weighted scattering of
+// every medium component, tau from the cell's four strata of sigma_t (from z0).
+float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a, float b, float z0, float dz,
+                           float3 ext_a, float k_rho, bool het, float3 strata_sigma[4], float strata_rho[4], uint mask)
+{
+    float g = fog.scattering.w;
+    float3 lights_rho = 0.0;
+    // Local lights over [a, b] in ray distance t = z * sec. With t = tc + h tan(theta),
+    // dt / r^2 = dtheta / h, so the 1/r^2 peak is integrated exactly; h is softened by
+    // the froxel's lateral half-size s so a light on the column ray stays finite (the
+    // cell's mean source is then at most sigma_s I pi / (s dz sec)).
+    float ta = a * sec, tb = b * sec;
+    uint light_count = HAS(V_LIGHTS) ? fog.volume.w : 0u;
+    uint bin = 0;
+    bool binned = false;
+    if (HAS(V_LIGHT_BINS) && light_count > 0u)
+    {
+        uint3 clusters = light_clusters();
+        uint3 c = id / BIN_SIZE;
+        bin = c.x + clusters.x * (c.y + clusters.y * c.z);
+        uint n = bin_counts[bin];
+        binned = n <= BIN_CAPACITY;  // an overflowing cluster loops over every light
+        if (binned) light_count = n;
+    }
+    for (uint li = 0; li < light_count; ++li)
+    {
+        uint i = binned ? bin_lights[bin * BIN_CAPACITY + li] : li;
+        LocalLight light = lights[i];
+        float3 lp = light.pos_range.xyz;
+        // An empty or unflagged slot of the host's light table (LightChanges).
+        if (light.pos_range.w < 0.0) continue;
+        float tc = dot(lp - fog.cam_pos.xyz, view);
+        // Outside the light's range sphere the whole segment gets nothing.
+        if (light.pos_range.w > 0.0
+            && length(fog.cam_pos.xyz + view * clamp(tc, ta, tb) - lp) >= light.pos_range.w)
+            continue;
+        float h_geo = length(fog.cam_pos.xyz + view * tc - lp);
+        float s = 0.5 * max(abs(tc), 1e-3) * length(fog.cam_right.xyz) / float(fog.volume.x);
+        float h = sqrt(h_geo * h_geo + s * s);
+        // The segment's angle, as one atan2 so a far segment keeps its digits.
+        float th_a = atan((ta - tc) / h);
+        float width = atan2((tb - ta) * h, h * h + (ta - tc) * (tb - tc));
+        // A segment that the light sees under less than 0.1 rad is smooth in the angle:
+        // its midpoint is good to about width^2 / 24 relative. Nearer segments get 3 nodes.
+        int nodes = (width < 0.1 || z0 > fog.bounds_max.w) ? 1 : 3;
+        float3 sum = 0.0;
+        for (int k = 0; k < nodes; ++k)
+        {
+            bool strata = fog.temporal.y > 0.5;
+            float xk = strata ? (float(k) + fog.temporal.z) / float(nodes) : (nodes == 1 ? 0.5 : LIGHT_X[k]);
+            float wk = strata ? 1.0 / float(nodes) : (nodes == 1 ? 1.0 : LIGHT_W[k]);
+            float th = th_a + width * xk;
+            float t = tc + h * tan(th);
+            float3 p = fog.cam_pos.xyz + view * t;
+            float3 to_light = lp - p;
+            float3 l = to_light / max(length(to_light), 1e-20);  // a node on the light: no NaN
+            float x = clamp(t / sec, a, b) - a;
+            if (het)
+            {
+                // Camera optical depth from z0 through the strata (sigma_t constant in each).
+                float q = (x + a - z0) * 4.0 / dz;
+                float3 tau = 0.0;
+                for (int j = 0; j < 4; ++j) tau += strata_sigma[j] * clamp(q - float(j), 0.0, 1.0);
+                // The global density of the node's stratum (noise is not evaluated again).
+                float3 ph = scatter_toward_rho(strata_rho[min(int(q), 3)], view * t, -l, view, mask);
+                sum += wk * ph * exp(-tau * (0.25 * dz * sec)) * light_factor(light, p);
+            }
+            else
+            {
+                float3 w = wk * density_unbounded(p.y) * exp(-ext_a * x * one_minus_exp_over_x1(k_rho * x));
+                sum += w * phase_hg_dirs(g, -l, -view) * light_factor(light, p);
+            }
+        }
+        // (1/dz) * integral over z = (1 / (dz sec)) * integral over t = width / (h dz sec) * mean.
+        lights_rho += light.intensity.rgb * sum * (width / (h * dz * sec));
+    }
+    return lights_rho;
+}
+
+// A cell of a heterogeneous medium (noise, fog volumes): the medium at four stratified
+// nodes of the segment (midpoints, or a per-frame offset under temporal reprojection),
+// sigma_t taken constant over each quarter; the source at each node weighted by the camera
+// transmittance from z0 and divided by the homogeneous cell's mean weight, as below.
+void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, float z1, uint mask)
+{
+    float dz = z1 - z0;
+    float3 sigma[4];
+    float rho[4];
+    float3 sum = 0.0;
+
+    float3 tau = 0.0;  // optical depth of the strata before this one, per unit of 0.25 dz sec
+    bool strata = fog.temporal.y > 0.5;
+    bool lod = z0 > fog.bounds_max.w;
+    float3 sun_light = 0.0;
+    for (int k = 0; k < 4; ++k)
+    {
+        float xk = (float(k) + (strata ? fog.temporal.z : 0.5)) * 0.25;
+        float z = z0 + dz * xk;
+        float3 r = dir * z;
+        float3 p = fog.cam_pos.xyz + r;
+        MediumPoint m = medium_at(r, p, view, mask);
+        float3 src = m.emission + m.scatter_sky;
+        // Distance LOD: the sun's shadow and dimming looked up once per cell, at its first node.
+        if (HAS(V_SUN) && (fog.screen.z & FLAG_SUN) != 0u)
+        {
+            if (!lod || k == 0) sun_light = sun_visibility(p, z) * sun_transmittance_any(r, p);
+            src += fog.sun_illum.rgb * m.scatter_sun * sun_light;
+        }
+        sigma[k] = m.sigma_t;
+        rho[k] = m.rho;
+        float frac_k = strata ? fog.temporal.z : 0.5;
+        sum += src * exp(-(tau + m.sigma_t * frac_k) * (0.25 * dz * sec));
+        tau += m.sigma_t;
+    }
+    float3 sigma_t = 0.25 * (sigma[0] + sigma[1] + sigma[2] + sigma[3]);
+    float3 w_mean = max(one_minus_exp_over_x(sigma_t * sec * dz), 1e-30);
+    float3 J = 0.25 * sum;
+    if (HAS(V_LIGHTS))
+        J += lights_over_segment(id, dir, sec, view, z0, z1, z0, dz, 0.0, 0.0, true, sigma, rho, mask);
+    out_source[id] = float4(J / w_mean, 0.0);
+    out_extinction[id] = float4(sigma_t, 0.0);
+}
 
 [numthreads(8, 8, 1)]
 void main(uint3 id : SV_DispatchThreadID)
@@ -44,6 +171,19 @@ void main(uint3 id : SV_DispatchThreadID)
         return;
     }
     float z1 = slice_boundary_depth(float(id.z) + 1.0);
+    if (HAS(V_NOISE) || HAS(V_VOLUMES))
+    {
+        // The volumes this cell's segment can touch: a sphere around it (its depth
+        // half-length and its lateral half-diagonal at the far end). A cell that touches
+        // none, without noise, is the global medium alone: the closed forms below.
+        float lateral = z1 * length(fog.cam_right.xyz / float(fog.volume.x) + fog.cam_up.xyz / float(fog.volume.y));
+        uint mask = volumes_touching(dir * (0.5 * (z0 + z1)), 0.5 * (z1 - z0) * sec + lateral);
+        if (fog.media.y != 0u || mask != 0u || fog.media.x > 32u)
+        {
+            heterogeneous_cell(id, dir, sec, view, z0, max(z1, z0 + 1e-30), mask);
+            return;
+        }
+    }
     float dz = max(z1 - z0, 1e-30);
     // The part of the segment inside the medium.
     float a = z0, b = z1;
@@ -121,70 +261,16 @@ void main(uint3 id : SV_DispatchThreadID)
             // Exact at every node: interpolating the sun's optical depth between the
             // segment's ends saves 14 ms here but misses the kinks where the sun's exit
             // face changes (box scene 0.92% -> 1.38%).
-            sum += w * sun_visibility(p, z) * sun_transmittance(p);
+            sum += w * sun_visibility(p, z) * sun_transmittance_any(dir * z, p);
             wsum += w;
         }
         float3 mean = sum / max(wsum, 1e-37);
         // light travels along -sun_dir; toward the camera is -view
         radiance_rho += fog.sun_illum.rgb * phase_hg_dirs(g, -fog.sun_dir.xyz, -view) * mean * rho_mean;
     }
-    float3 lights_rho = 0.0;  // weighted by e^(-tau(z)), divided by w_mean at the end
-    // Local lights over [a, b] in ray distance t = z * sec. With t = tc + h tan(theta),
-    // dt / r^2 = dtheta / h, so the 1/r^2 peak is integrated exactly; h is softened by
-    // the froxel's lateral half-size s so a light on the column ray stays finite (the
-    // cell's mean source is then at most sigma_s I pi / (s dz sec)).
-    float ta = a * sec, tb = b * sec;
-    uint light_count = HAS(V_LIGHTS) ? fog.volume.w : 0u;
-    uint bin = 0;
-    bool binned = false;
-    if (HAS(V_LIGHT_BINS) && light_count > 0u)
-    {
-        uint3 clusters = light_clusters();
-        uint3 c = id / BIN_SIZE;
-        bin = c.x + clusters.x * (c.y + clusters.y * c.z);
-        uint n = bin_counts[bin];
-        binned = n <= BIN_CAPACITY;  // an overflowing cluster loops over every light
-        if (binned) light_count = n;
-    }
-    for (uint li = 0; li < light_count; ++li)
-    {
-        uint i = binned ? bin_lights[bin * BIN_CAPACITY + li] : li;
-        LocalLight light = lights[i];
-        float3 lp = light.pos_range.xyz;
-        // An empty or unflagged slot of the host's light table (LightChanges).
-        if (light.pos_range.w < 0.0) continue;
-        float tc = dot(lp - fog.cam_pos.xyz, view);
-        // Outside the light's range sphere the whole segment gets nothing.
-        if (light.pos_range.w > 0.0
-            && length(fog.cam_pos.xyz + view * clamp(tc, ta, tb) - lp) >= light.pos_range.w)
-            continue;
-        float h_geo = length(fog.cam_pos.xyz + view * tc - lp);
-        float s = 0.5 * max(abs(tc), 1e-3) * length(fog.cam_right.xyz) / float(fog.volume.x);
-        float h = sqrt(h_geo * h_geo + s * s);
-        // The segment's angle, as one atan2 so a far segment keeps its digits.
-        float th_a = atan((ta - tc) / h);
-        float width = atan2((tb - ta) * h, h * h + (ta - tc) * (tb - tc));
-        // A segment that the light sees under less than 0.1 rad is smooth in the angle:
-        // its midpoint is good to about width^2 / 24 relative. Nearer segments get 3 nodes.
-        int nodes = (width < 0.1 || z0 > fog.bounds_max.w) ? 1 : 3;
-        float3 sum = 0.0;
-        for (int k = 0; k < nodes; ++k)
-        {
-            bool strata = fog.temporal.y > 0.5;
-            float xk = strata ? (float(k) + fog.temporal.z) / float(nodes) : (nodes == 1 ? 0.5 : LIGHT_X[k]);
-            float wk = strata ? 1.0 / float(nodes) : (nodes == 1 ? 1.0 : LIGHT_W[k]);
-            float th = th_a + width * xk;
-            float t = tc + h * tan(th);
-            float3 p = fog.cam_pos.xyz + view * t;
-            float3 to_light = lp - p;
-            float3 l = to_light / max(length(to_light), 1e-20);  // a node on the light: no NaN
-            float x = clamp(t / sec, a, b) - a;
-            float3 w = wk * density_unbounded(p.y) * exp(-ext_a * x * one_minus_exp_over_x1(k_rho * x));
-            sum += w * phase_hg_dirs(g, -l, -view) * light_factor(light, p);
-        }
-        // (1/dz) * integral over z = (1 / (dz sec)) * integral over t = width / (h dz sec) * mean.
-        lights_rho += light.intensity.rgb * sum * (width / (h * dz * sec));
-    }
+    float3 strata_sigma[4] = { 0.0, 0.0, 0.0, 0.0 };  // unused on this path
+    float strata_rho[4] = { 0.0, 0.0, 0.0, 0.0 };
+    float3 lights_rho = lights_over_segment(id, dir, sec, view, a, b, z0, dz, ext_a, k_rho, false, strata_sigma, strata_rho, 0u);
     out_source[id] = float4(fog.scattering.rgb * (radiance_rho + lights_rho / w_mean), 0.0);
     out_extinction[id] = float4(sigma_t, 0.0);
 }

@@ -10,6 +10,7 @@
 #include "fog_light_shadow.hlsli"
 #include "fog_sun_shadow.hlsli"
 #include "fog_light.hlsli"
+#include "fog_media.hlsli"
 
 [[vk::binding(1, 0)]] StructuredBuffer<LocalLight> lights;
 [[vk::binding(12, 0)]] Texture2D<float> scene_depth;
@@ -42,7 +43,9 @@ void main(uint3 id : SV_DispatchThreadID)
     float3 view = dir / sec;
     float z_end = min(view_depth_of(scene_depth.Load(int3(id.xy, 0))), fog.cam_fwd.w);
     float a = 0.0, b = z_end;
-    if ((fog.screen.z & FLAG_BOUNDED) != 0u)
+    // Noise or fog volumes: the medium sampled at every step (fog_media.hlsli).
+    bool het = fog.media.x != 0u || fog.media.y != 0u;
+    if (!het && (fog.screen.z & FLAG_BOUNDED) != 0u)
     {
         float2 t = ray_box(fog.cam_pos.xyz, dir, fog.bounds_min.xyz, fog.bounds_max.xyz);
         a = max(a, t.x);
@@ -51,7 +54,7 @@ void main(uint3 id : SV_DispatchThreadID)
     float3 S = 0.0;
     float3 T = 1.0;
     float g = fog.scattering.w;
-    if (b > a && any(fog.extinction.rgb > 0.0))
+    if (b > a && (het || any(fog.extinction.rgb > 0.0)))
     {
         uint n = max(march.steps, 1u);
         float dz = (b - a) / float(n);
@@ -59,13 +62,25 @@ void main(uint3 id : SV_DispatchThreadID)
         for (uint k = 0; k < n; ++k)
         {
             float z = a + (float(k) + xi) * dz;
-            float3 p = fog.cam_pos.xyz + dir * z;
-            float rho = density_unbounded(p.y);
-            float3 sigma_t = fog.extinction.rgb * rho;
-            float3 radiance = fog.ambient.rgb + sky_in_scatter(view, g);
-            if ((fog.screen.z & FLAG_SUN) != 0u)
-                radiance += fog.sun_illum.rgb * phase_hg_dirs(g, -fog.sun_dir.xyz, -view)
-                          * sun_visibility(p, z) * sun_transmittance(p);
+            float3 r = dir * z;
+            float3 p = fog.cam_pos.xyz + r;
+            float3 sigma_t;
+            float3 source;  // sigma_s-weighted in-scattered radiance plus emission
+            float sun = (fog.screen.z & FLAG_SUN) != 0u ? 1.0 : 0.0;
+            float3 sun_light = sun > 0.0 ? sun_visibility(p, z) * sun_transmittance_any(r, p) : 0.0;
+            if (het)
+            {
+                MediumPoint m = medium_at(r, p, view, 0xFFFFFFFFu);
+                sigma_t = m.sigma_t;
+                source = m.emission + m.scatter_sky + fog.sun_illum.rgb * m.scatter_sun * sun_light;
+            }
+            else
+            {
+                float rho = density_unbounded(p.y);
+                sigma_t = fog.extinction.rgb * rho;
+                source = fog.scattering.rgb * rho * (fog.ambient.rgb + sky_in_scatter(view, g)
+                         + fog.sun_illum.rgb * phase_hg_dirs(g, -fog.sun_dir.xyz, -view) * sun_light);
+            }
             for (uint i = 0; i < fog.volume.w; ++i)
             {
                 LocalLight light = lights[i];
@@ -73,12 +88,14 @@ void main(uint3 id : SV_DispatchThreadID)
                 float3 to_light = light.pos_range.xyz - p;
                 float r2 = max(dot(to_light, to_light), 1e-8);
                 float3 l = to_light * rsqrt(r2);
-                radiance += light.intensity.rgb / r2 * phase_hg_dirs(g, -l, -view) * light_factor(light, p);
+                float3 scatter = het ? scatter_toward(r, p, -l, view)
+                                     : fog.scattering.rgb * density_unbounded(p.y) * phase_hg_dirs(g, -l, -view);
+                source += light.intensity.rgb / r2 * scatter * light_factor(light, p);
             }
             // The step as a homogeneous segment of length dz * sec: exact for constant
             // coefficients and source, finite as sigma_t -> 0.
             float3 tau = sigma_t * dz * sec;
-            S += T * fog.scattering.rgb * rho * radiance * dz * sec * one_minus_exp_over_x(tau);
+            S += T * source * dz * sec * one_minus_exp_over_x(tau);
             T *= exp(-tau);
         }
     }

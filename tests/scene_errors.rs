@@ -86,3 +86,51 @@ fn asset_obj_loads() {
     let s = Scene::load(&root().join("assets/scenes/default.toml")).expect("default scene");
     assert!(s.geometry.triangles.len() >= 2 && !s.geometry.boxes.is_empty());
 }
+
+#[test]
+fn bad_noise_and_fog_volumes_are_named() {
+    let noise = |n: &str| err(&GOOD.replace("[medium]", &format!("[medium]\nnoise = {{ {n} }}")));
+    let e = noise("amplitude = 1.5");
+    assert!(e.contains("medium.noise.amplitude") && e.contains("[0, 1]"), "{e}");
+    let e = noise("amplitude = 0.5, octaves = 9");
+    assert!(e.contains("medium.noise.octaves"), "{e}");
+    let e = noise("amplitude = 0.5, frequency = -1.0");
+    assert!(e.contains("medium.noise.frequency"), "{e}");
+    let e = noise("amplitude = 0.5, wind = [nan, 0.0, 0.0]");
+    assert!(e.contains("medium.noise.wind"), "{e}");
+    let vol = |v: &str| err(&format!("{GOOD}[[volume]]\n{v}\n"));
+    let e = vol("shape = \"cone\"\ncenter = [0.0, 0.0, 0.0]\nhalf_extents = [1.0, 1.0, 1.0]");
+    assert!(e.contains("volume[0].shape") && e.contains("cone"), "{e}");
+    let e = vol("shape = \"sphere\"\ncenter = [0.0, 0.0, 0.0]");
+    assert!(e.contains("volume[0].radius"), "{e}");
+    let e = vol("shape = \"box\"\ncenter = [0.0, 0.0, 0.0]\nhalf_extents = [1.0, 0.0, 1.0]");
+    assert!(e.contains("volume[0].half_extents"), "{e}");
+    let e =
+        vol("shape = \"box\"\ncenter = [0.0, 0.0, 0.0]\nhalf_extents = [1.0, 1.0, 1.0]\nanisotropy = 1.0");
+    assert!(e.contains("volume[0].anisotropy"), "{e}");
+    let e = vol("shape = \"box\"\ncenter = [0.0, 0.0, 0.0]\nhalf_extents = [1.0, 1.0, 1.0]\nedge_fade = 2.0");
+    assert!(e.contains("volume[0].edge_fade"), "{e}");
+    let e = vol("shape = \"ellipsoid\"\ncenter = [0.0, 0.0, 0.0]\nhalf_extents = [1.0, 1.0, 1.0]\n\
+                 density_texture = \"smoke_16.f32\"\ndensity_size = [16, 16, 16]");
+    assert!(e.contains("volume[0]"), "{e}");
+    let e = vol("shape = \"box\"\ncenter = [0.0, 0.0, 0.0]\nhalf_extents = [1.0, 1.0, 1.0]\n\
+                 density_texture = \"missing.f32\"\ndensity_size = [4, 4, 4]");
+    assert!(e.contains("volume[0].density_texture") && e.contains("missing.f32"), "{e}");
+}
+
+#[test]
+fn a_density_texture_of_the_wrong_size_names_the_file() {
+    let dir = std::env::temp_dir().join(format!("brume-texture-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    std::fs::write(dir.join("t.f32"), [0u8; 4 * 7]).expect("write");
+    let text = format!(
+        "{GOOD}[[volume]]\nshape = \"box\"\ncenter = [0.0, 0.0, 0.0]\nhalf_extents = [1.0, 1.0, 1.0]\n\
+         density_texture = \"t.f32\"\ndensity_size = [2, 2, 2]\n"
+    );
+    let e = Scene::parse(&text, &dir.join("scene.toml")).expect_err("rejected").to_string();
+    assert!(e.contains("t.f32") && e.contains("7 values"), "{e}");
+    std::fs::write(dir.join("t.f32"), f32::NAN.to_le_bytes().repeat(8)).expect("write");
+    let e = Scene::parse(&text, &dir.join("scene.toml")).expect_err("rejected").to_string();
+    assert!(e.contains("t.f32") && e.contains("texels[0]"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

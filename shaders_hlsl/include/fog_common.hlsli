@@ -37,6 +37,15 @@ struct FogConstants
     float4 prev_cam_right;
     float4 prev_cam_up;
     float4 prev_cam_fwd;
+    // The heterogeneous medium (fog_media.hlsli).
+    uint4  media;          // x = fog volumes in view, y = noise octaves (0: none), z = 1 when the extinction volume is built,
+                           // w = fog volumes in the buffer (those in view first, then those shading it from the sun)
+    float4 noise;          // x = amplitude, y = frequency of octave 0 (cells per metre)
+    float4 noise_frac[8];  // per octave: the camera's lattice position, fraction (xyz)
+    uint4  noise_cell[8];  // per octave: the camera's lattice cell, wrapped to the period 256
+    float4 grid_origin;    // extinction volume: its corner, camera-relative (m); w = texel length toward the sun (m)
+    float4 grid_step[3];   // one texel along each of its axes (m, world axes); [2] points toward the sun
+    float4 grid_rows[3];   // camera-relative position -> texture coordinate in [0, 1]^3
 };
 
 struct LocalLight
@@ -64,6 +73,9 @@ struct LocalLight
 #define V_LIGHT_BINS    512u
 #define V_EARLY_OUT     1024u
 #define V_SKY_SH        2048u
+#define V_NOISE         4096u
+#define V_VOLUMES       8192u
+#define V_MEDIA_GRID    16384u
 #define V_APPLY_FOG     65536u
 #define HAS(bit) ((VARIANT & (bit)) != 0u)
 

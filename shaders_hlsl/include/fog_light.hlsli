@@ -4,9 +4,11 @@
 #define BRUME_FOG_LIGHT
 #include "fog_common.hlsli"
 #include "fog_light_shadow.hlsli"
+#include "fog_media.hlsli"
 
 // Radiance-per-intensity factor of light `light` at p without 1/r^2: range window, spot
-// cone, shadow, and the medium's extinction between the light and p, per channel.
+// cone, shadow, and the medium's extinction between the light and p (noise and volumes
+// through the extinction volume), per channel.
 float3 light_factor(LocalLight light, float3 p)
 {
     float3 to_light = light.pos_range.xyz - p;
@@ -25,7 +27,13 @@ float3 light_factor(LocalLight light, float3 p)
     if (HAS(V_LIGHT_SHADOWS)) att *= light_visibility(light, p);
     float3 transmittance = 1.0;
     if (HAS(V_LIGHT_DIMMING) && light.spot_extra.z > 0.5)
-        transmittance = exp(-optical_depth_between(light.pos_range.xyz, p));
+    {
+        float3 tau = optical_depth_between(light.pos_range.xyz, p);
+        // What noise and volumes add, from the extinction volume.
+        if (HAS(V_MEDIA_GRID))
+            tau = max(tau + grid_depth_between(light.pos_range.xyz - fog.cam_pos.xyz, p - fog.cam_pos.xyz), 0.0);
+        transmittance = exp(-tau);
+    }
     return att * transmittance;
 }
 #endif

@@ -2,12 +2,12 @@
 use crate::{FogScene, LightKind, LightShadows, LocalLight, ShadowCascades, SunShadowFilter};
 use std::ops::Range;
 
-/// `FogConstants` of fog_common.hlsli: 28 float4s.
+/// `FogConstants` of fog_common.hlsli: 67 float4s.
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
 pub struct FogConstants {
     /// Every float4 in declaration order (uint4 members carry their bits).
-    pub data: [[f32; 4]; 42],
+    pub data: [[f32; 4]; 67],
 }
 
 const FLAG_SUN: u32 = 1;
@@ -29,7 +29,7 @@ fn u4(v: [u32; 4]) -> [f32; 4] {
 
 impl Default for FogConstants {
     fn default() -> Self {
-        FogConstants { data: [[0.0; 4]; 42] }
+        FogConstants { data: [[0.0; 4]; 67] }
     }
 }
 
@@ -72,7 +72,7 @@ impl FogConstants {
             m.bounds.unwrap_or(crate::Aabb { min: glam::Vec3::splat(-1e30), max: glam::Vec3::splat(1e30) });
         let (sun_dir, sun_illum) =
             scene.sun.as_ref().map(|s| (s.direction_to_sun, s.illuminance)).unwrap_or_default();
-        let mut d = [[0.0f32; 4]; 42];
+        let mut d = [[0.0f32; 4]; 67];
         d[0] = v4(cam.position, cam.near);
         d[1] = v4(right * tx, cam.offset[0]);
         d[2] = v4(up * ty, cam.offset[1]);
@@ -102,6 +102,16 @@ impl FogConstants {
         for k in 0..4 {
             d[38 + k] = d[k];
         }
+        // The noise: octaves and the camera's lattice origin per octave (f64 on the CPU).
+        let noise = &m.noise;
+        let octaves = if noise.is_on() && m.extinction().max_element() > 0.0 { noise.octaves } else { 0 };
+        d[42] = u4([0, octaves, 0, 0]);
+        d[43] = [noise.amplitude, noise.frequency, 0.0, 0.0];
+        let (cells, fracs) = crate::media::noise_rows(scene);
+        for o in 0..8 {
+            d[44 + o] = fracs[o];
+            d[52 + o] = u4(cells[o]);
+        }
         FogConstants { data: d }
     }
 
@@ -117,6 +127,27 @@ impl FogConstants {
         let (strata, offset) = node_offset.map(|o| (1.0, o)).unwrap_or((0.0, 0.0));
         self.data[37] = [weight, strata, offset, 0.0];
         self.data[38..42].copy_from_slice(previous_camera);
+    }
+
+    /// The fog volumes on the GPU this frame (the visible ones, which density + lighting
+    /// loops over) and the extinction volume, if built.
+    pub fn set_media(
+        &mut self,
+        visible_volumes: u32,
+        all_volumes: u32,
+        grid: Option<&crate::media::ExtinctionGrid>,
+    ) {
+        self.data[42][0] = f32::from_bits(visible_volumes);
+        self.data[42][3] = f32::from_bits(all_volumes);
+        self.data[42][2] = f32::from_bits(grid.is_some() as u32);
+        if let Some(g) = grid {
+            self.data[60] = v4(g.origin, g.steps[2].length());
+            for k in 0..3 {
+                self.data[61 + k] = v4(g.steps[k], 0.0);
+            }
+            let rows = g.rows();
+            self.data[64..67].copy_from_slice(&rows);
+        }
     }
 
     /// Sets a FLAG_* bit (fog_common.hlsli) in the flags word.

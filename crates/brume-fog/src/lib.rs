@@ -10,8 +10,11 @@
 //!    a leading barrier from the host's declared last uses, the frame constants;
 //!    `depth_tiles` (early out) and `light_bins` (per-cluster light lists) when planned;
 //! 1. `shadow_downsample` + `shadow_blur` (ESM filter only): cascades → exponential shadow map;
+//!    `extinction_volume` (density noise or fog volumes, something dimmed): what they add to
+//!    σt on a sun-aligned world grid and its optical depth toward the sun ([`media`]);
 //! 2. `density_lighting`: per froxel, extinction σt and in-scattered source J averaged over
-//!    the froxel's depth segment (sun, sky SH and lights shadowed and dimmed by the medium);
+//!    the froxel's depth segment (sun, sky SH and lights shadowed and dimmed by the medium;
+//!    with noise or volumes, the medium sampled at four nodes of the segment);
 //!    `temporal` (when on) blends them with the reprojected history;
 //! 3. `scatter`: front-to-back march per froxel column (energy-conserving integral);
 //! 4. `apply`: per pixel, `target = surface·T + S` at the pixel's depth; a trailing barrier
@@ -55,6 +58,7 @@ mod constants;
 mod error;
 mod executor;
 mod inputs;
+pub mod media;
 mod plan;
 mod plugin;
 
@@ -68,14 +72,16 @@ pub use plan::{FramePlan, Omission, PlanInputs, ViewVolume};
 pub mod variant {
     pub use crate::plan::{
         VARIANT_NAMES, V_ALL, V_AMBIENT, V_APPLY_FOG, V_BOUNDED, V_EARLY_OUT, V_FALLOFF, V_LIGHTS,
-        V_LIGHT_BINS, V_LIGHT_DIMMING, V_LIGHT_SHADOWS, V_SKY_SH, V_SUN, V_SUN_DIMMED, V_SUN_SHADOWS,
+        V_LIGHT_BINS, V_LIGHT_DIMMING, V_LIGHT_SHADOWS, V_MEDIA_GRID, V_NOISE, V_SKY_SH, V_SUN, V_SUN_DIMMED,
+        V_SUN_SHADOWS, V_VOLUMES,
     };
 }
 pub use brume_data::{
     check_output_size, slice_boundary_depth, FogSettings, Integration, SunShadowFilter, MAX_OUTPUT_SIZE,
 };
 pub use brume_data::{
-    sh_basis, Aabb, Camera, DepthEncoding, FogScene, InputError, LightKind, LocalLight, Medium, Sun,
+    sh_basis, Aabb, Camera, DensityTexture, DepthEncoding, FogScene, FogVolume, InputError, LightKind,
+    LocalLight, Medium, Noise, Sun, VolumeShape, MAX_DENSITY_TEXELS, MAX_FOG_VOLUMES,
 };
 pub use brume_data::{
     Cascade, FrameShadows, LightShadowFace, LightShadows, ShadowCascades, MAX_LIGHT_SHADOW_FACES,

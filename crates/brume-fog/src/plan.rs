@@ -31,6 +31,12 @@ pub const V_LIGHT_BINS: u32 = 1 << 9;
 pub const V_EARLY_OUT: u32 = 1 << 10;
 /// The sky's spherical harmonics (bands 1 and 2; band 0 folds into the ambient path).
 pub const V_SKY_SH: u32 = 1 << 11;
+/// Density noise on the global medium.
+pub const V_NOISE: u32 = 1 << 12;
+/// Local fog volumes (the loop over this frame's visible ones).
+pub const V_VOLUMES: u32 = 1 << 13;
+/// The extinction volume: the sun and the dimmed lights see noise and volumes through it.
+pub const V_MEDIA_GRID: u32 = 1 << 14;
 /// From this many light slots the plan bins them (measured crossover, docs/frame-plan.md).
 pub const LIGHT_BIN_CROSSOVER: usize = 2;
 /// The apply pass composites the fog; without it, it copies the surface through.
@@ -52,6 +58,9 @@ pub const VARIANT_NAMES: &[(u32, &str)] = &[
     (V_LIGHT_BINS, "light_bins"),
     (V_EARLY_OUT, "early_out"),
     (V_SKY_SH, "sky_sh"),
+    (V_NOISE, "noise"),
+    (V_VOLUMES, "volumes"),
+    (V_MEDIA_GRID, "media_grid"),
     (V_APPLY_FOG, "apply_fog"),
 ];
 
@@ -94,7 +103,7 @@ impl FramePlan {
         if settings.sun_shadow_filter == SunShadowFilter::Esm {
             passes.extend(["shadow_downsample", "shadow_blur_x", "shadow_blur_y"]);
         }
-        passes.extend(["light_bins", "density_lighting"]);
+        passes.extend(["extinction_volume", "light_bins", "density_lighting"]);
         if settings.temporal.is_some() {
             passes.push("temporal");
         }
@@ -108,7 +117,9 @@ impl FramePlan {
         let mut omitted = Vec::new();
         let mut omit = |what: &'static str, why: &str| omitted.push(Omission { what, why: why.to_string() });
         let m = &scene.medium;
-        let fog = m.extinction().max_element() > 0.0;
+        let visible = crate::media::select(scene, false).0;
+        let volumes_on = visible.visible > 0;
+        let fog = m.extinction().max_element() > 0.0 || volumes_on;
         if !fog {
             omit("density_lighting", "no medium: sigma_t is 0 everywhere");
             omit("scatter", "no medium");
@@ -116,7 +127,21 @@ impl FramePlan {
             return FramePlan { passes: vec!["fog_constants", "apply"], variant: 0, omitted, full: false };
         }
         v |= V_APPLY_FOG;
-        let scatters = m.scattering.max_element() > 0.0;
+        let scatters = m.scattering.max_element() > 0.0
+            || visible.indices.iter().any(|&i| scene.volumes[i].scattering.max_element() > 0.0);
+        let noise_on = m.noise.is_on() && m.extinction().max_element() > 0.0;
+        if noise_on {
+            v |= V_NOISE;
+        } else {
+            omit("noise", "no density noise");
+        }
+        if volumes_on {
+            v |= V_VOLUMES;
+        } else if scene.volumes.is_empty() {
+            omit("volumes", "no fog volumes");
+        } else {
+            omit("volumes", "every fog volume is outside the view");
+        }
         match &scene.sun {
             None => omit("sun", "no sun"),
             Some(s) if s.illuminance.max_element() <= 0.0 => omit("sun", "sun illuminance is 0"),
@@ -161,6 +186,16 @@ impl FramePlan {
                 omit("light_shadows", "no light has a shadow map");
             }
         }
+        // Noise or volumes anywhere that can shade the view (those toward the sun too).
+        let shading = noise_on || !crate::media::select(scene, true).0.indices.is_empty();
+        let dimmed = v & (V_SUN_DIMMED | V_LIGHT_DIMMING) != 0;
+        if shading && dimmed {
+            v |= V_MEDIA_GRID;
+        } else if !shading {
+            omit("extinction_volume", "no noise or fog volumes to dim the sun or lights through");
+        } else {
+            omit("extinction_volume", "neither the sun nor a light is dimmed by the medium");
+        }
         if scene.ambient.max_element() > 0.0 && scatters {
             v |= V_AMBIENT;
         } else {
@@ -202,6 +237,9 @@ impl FramePlan {
                 "shadow_downsample",
                 if v & V_SUN_SHADOWS == 0 { "no sun shadows" } else { "PCF reads the raw cascades" },
             );
+        }
+        if v & V_MEDIA_GRID != 0 {
+            passes.push("extinction_volume");
         }
         if v & V_EARLY_OUT != 0 {
             passes.push("depth_tiles");
@@ -318,6 +356,9 @@ mod tests {
             ("V_BOUNDED", V_BOUNDED),
             ("V_FALLOFF", V_FALLOFF),
             ("V_SKY_SH", V_SKY_SH),
+            ("V_NOISE", V_NOISE),
+            ("V_VOLUMES", V_VOLUMES),
+            ("V_MEDIA_GRID", V_MEDIA_GRID),
             ("V_LIGHT_BINS", V_LIGHT_BINS),
             ("V_EARLY_OUT", V_EARLY_OUT),
             ("V_APPLY_FOG", V_APPLY_FOG),

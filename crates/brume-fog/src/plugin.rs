@@ -6,6 +6,7 @@
 //! freed when their slot comes round again, so the host may hand different images every
 //! frame; anything `resize` replaces is kept until no frame in flight can use it.
 use crate::constants::FLAG_DEBUG_OUTPUTS;
+use crate::media::GpuVolume;
 use crate::plan::{FramePlan, PlanInputs, V_APPLY_FOG};
 use crate::{
     Executor, FogConstants, FogError, FogScene, FogSettings, FrameInputs, FrameShadows, GpuLight,
@@ -67,6 +68,17 @@ const INJECT: &[Binding] = &[
     Binding::new(9, K::StorageBuffer),
     Binding::new(10, K::StorageBuffer),
     Binding::new(11, K::SampledImage),
+    Binding::new(17, K::StorageBuffer),
+    Binding::new(18, K::StorageBuffer),
+    Binding::new(19, K::SampledImage),
+    Binding::new(20, K::SampledImage),
+];
+const EXTINCTION: &[Binding] = &[
+    Binding::new(0, K::UniformBuffer),
+    Binding::new(17, K::StorageBuffer),
+    Binding::new(18, K::StorageBuffer),
+    Binding::new(21, K::StorageImage),
+    Binding::new(22, K::StorageImage),
 ];
 const TILES: &[Binding] = &[
     Binding::new(0, K::UniformBuffer),
@@ -155,6 +167,7 @@ struct Pipelines {
     blur: ComputePipeline,
     scatter: ComputePipeline,
     temporal: ComputePipeline,
+    extinction: ComputePipeline,
     /// density + lighting and apply, one per variant key, built on first use.
     inject: HashMap<u32, ComputePipeline>,
     apply: HashMap<u32, ComputePipeline>,
@@ -178,6 +191,26 @@ impl Pipelines {
 struct Volumes {
     source: Image,
     extinction: Image,
+}
+
+/// The heterogeneous medium's GPU state (noise needs none: it is constants).
+struct Media {
+    /// This frame's fog volumes (`GpuVolume`), visible ones first.
+    volumes: Buffer,
+    /// Every uploaded volume's density texels, one after another.
+    texels: Buffer,
+    /// f32s `texels` holds.
+    texel_capacity: usize,
+    /// The textures in `texels`, in upload order: held, so that an `Arc` the host drops
+    /// cannot come back at the same address with other texels.
+    textures: Vec<Arc<brume_data::DensityTexture>>,
+    /// Whether a recorded frame holds `textures`' upload (false until a record succeeds).
+    textures_current: bool,
+    /// The extinction volume: (extra σt, its optical depth toward the sun).
+    grid: (Image, Image),
+    /// Scratch: this frame's packed volumes and texels to upload.
+    volume_bytes: Vec<u8>,
+    texel_bytes: Vec<u8>,
 }
 
 /// What one frame in flight owns: its constants, its scatter volume (q, tau: what apply
@@ -226,6 +259,7 @@ struct Esm {
 struct Retired {
     frame: u64,
     _images: Vec<Image>,
+    _buffers: Vec<Buffer>,
 }
 
 /// The fog plugin. Create it from the host's device, then call [`FogPlugin::record`]
@@ -256,6 +290,7 @@ pub struct FogPlugin {
     light_faces: Buffer,
     sampler: Sampler,
     volumes: Volumes,
+    media: Media,
     esm: Option<Esm>,
     /// Per-cluster light lists: (counts, indices).
     bins: (Buffer, Buffer),
@@ -307,6 +342,10 @@ const MARCH: &[Binding] = &[
     Binding::new(14, K::StorageImage),
     Binding::new(15, K::StorageImage),
     Binding::new(16, K::StorageImage),
+    Binding::new(17, K::StorageBuffer),
+    Binding::new(18, K::StorageBuffer),
+    Binding::new(19, K::SampledImage),
+    Binding::new(20, K::SampledImage),
 ];
 
 fn storage_image(device: &Arc<Device>, name: &str, extent: [u32; 3], format: vk::Format) -> Result<Image> {
@@ -370,6 +409,7 @@ impl FogPlugin {
             blur: pipeline(device, "fog_shadow_blur.cs", BLUR, 16, false)?,
             scatter: pipeline(device, "fog_scatter.cs", SCATTER, 0, false)?,
             temporal: pipeline(device, "fog_temporal.cs", TEMPORAL, 0, false)?,
+            extinction: pipeline(device, "fog_extinction.cs", EXTINCTION, 0, false)?,
             inject: HashMap::new(),
             apply: HashMap::new(),
         };
@@ -398,6 +438,19 @@ impl FogPlugin {
         let volumes = Volumes {
             source: volume(device, "fog source J", r)?,
             extinction: volume(device, "fog extinction", r)?,
+        };
+        let media = Media {
+            volumes: storage("fog volumes", brume_data::MAX_FOG_VOLUMES * std::mem::size_of::<GpuVolume>())?,
+            texels: storage("fog density texels", 16)?,
+            texel_capacity: 4,
+            textures: Vec::new(),
+            textures_current: false,
+            grid: (
+                volume(device, "fog extinction volume sigma_t", desc.settings.extinction_volume)?,
+                volume(device, "fog extinction volume sun depth", desc.settings.extinction_volume)?,
+            ),
+            volume_bytes: Vec::new(),
+            texel_bytes: Vec::new(),
         };
         let esm = match desc.sun_atlas {
             Some(a) => {
@@ -470,6 +523,7 @@ impl FogPlugin {
             light_faces,
             sampler,
             volumes,
+            media,
             esm,
             bins: (bin_counts, bin_lights),
             tile_depth,
@@ -511,7 +565,7 @@ impl FogPlugin {
         if self.debug.is_some() {
             let new = Self::debug_images(&self.device, output_size)?;
             if let Some((s, t)) = self.debug.replace(new) {
-                self.retired.push(Retired { frame: self.frame, _images: vec![s, t] });
+                self.retired.push(Retired { frame: self.frame, _images: vec![s, t], _buffers: Vec::new() });
             }
             self.debug_uninitialised = true;
         }
@@ -592,6 +646,7 @@ impl FogPlugin {
         self.uninitialised = false;
         self.debug_uninitialised = false;
         self.lights_current = true;
+        self.media.textures_current = true;
         if let (Some(camera), Some(h)) = (advance_history, self.history.as_mut()) {
             h.read = 1 - h.read;
             h.frames = h.frames.saturating_add(1);
@@ -671,10 +726,10 @@ impl FogPlugin {
             ));
         }
         scene.validate()?;
-        if scene.medium.noise.is_on() || !scene.volumes.is_empty() {
+        if scene.settings.extinction_volume != self.settings.extinction_volume {
             return Err(FogError::invalid(
-                "medium.noise",
-                "noise and fog volumes are not on the GPU in this commit",
+                "settings.extinction_volume",
+                "differs from the plugin's; create a new plugin",
             ));
         }
         if scene.settings.resolution != self.settings.resolution {
@@ -716,7 +771,14 @@ impl FogPlugin {
             Some(_) => {
                 let mut p = FramePlan::full(&scene.settings);
                 p.passes.retain(|q| {
-                    ["fog_constants", "shadow_downsample", "shadow_blur_x", "shadow_blur_y"].contains(q)
+                    [
+                        "fog_constants",
+                        "shadow_downsample",
+                        "shadow_blur_x",
+                        "shadow_blur_y",
+                        "extinction_volume",
+                    ]
+                    .contains(q)
                 });
                 p.passes.push("ray_march");
                 p
@@ -747,6 +809,8 @@ impl FogPlugin {
         if self.debug.is_some() {
             constants.set_flag(FLAG_DEBUG_OUTPUTS);
         }
+        let (visible_volumes, all_volumes, grid) = self.prepare_media(scene, &plan)?;
+        constants.set_media(visible_volumes, all_volumes, grid.as_ref());
         let temporal = runs("temporal");
         if temporal {
             if self.history.is_none() {
@@ -805,6 +869,8 @@ impl FogPlugin {
         let (cbuf, lbuf, fbuf) =
             (self.slots[slot].constants.raw(), self.lights.raw(), self.light_faces.raw());
         let (light_bytes, light_uploads) = (&self.light_bytes, &self.light_uploads);
+        let (vbuf, tbuf) = (self.media.volumes.raw(), self.media.texels.raw());
+        let (volume_bytes, texel_bytes) = (&self.media.volume_bytes, &self.media.texel_bytes);
         let slot_bytes = std::mem::size_of::<GpuLight>();
         let (host_stage, host_access) = if exec.compute_only() {
             // On the compute queue the host's last uses are graphics stages this queue does
@@ -824,6 +890,8 @@ impl FogPlugin {
                 &self.volumes.source,
                 &self.volumes.extinction,
                 &self.stand_in,
+                &self.media.grid.0,
+                &self.media.grid.1,
             ]);
             own_images.extend(self.slots.iter().flat_map(|s| [&s.q, &s.tau]));
             own_images.extend(self.esm.iter().flat_map(|e| [&e.a, &e.b]));
@@ -877,6 +945,12 @@ impl FogPlugin {
                 if !faces.is_empty() {
                     device.raw().cmd_update_buffer(cmd, fbuf, 0, &faces);
                 }
+                if !volume_bytes.is_empty() {
+                    device.raw().cmd_update_buffer(cmd, vbuf, 0, volume_bytes);
+                }
+                for (i, chunk) in texel_bytes.chunks(65536).enumerate() {
+                    device.raw().cmd_update_buffer(cmd, tbuf, (i * 65536) as u64, chunk);
+                }
             }
             barrier::memory(
                 &device,
@@ -904,11 +978,14 @@ impl FogPlugin {
             exec.pass("shadow_blur_x").compute(&self.pipelines.blur, blur_x).push(&blur(1, 0)).dispatch(g)?;
             exec.pass("shadow_blur_y").compute(&self.pipelines.blur, blur_y).push(&blur(0, 1)).dispatch(g)?;
         }
-        if self.ray_march.is_none() {
-            let mut extra = Vec::new();
-            self.record_froxels(exec, &plan, &sets, slot, &mut extra)?;
-            self.ring[slot].extend(extra);
+        let mut extra = Vec::new();
+        if runs("extinction_volume") {
+            self.record_extinction(exec, slot, &mut extra)?;
         }
+        if self.ray_march.is_none() {
+            self.record_froxels(exec, &plan, &sets, slot, &mut extra)?;
+        }
+        self.ring[slot].extend(extra);
         let advance_history = (temporal && self.ray_march.is_none()).then(|| constants.camera_rows());
         self.pending = Some(Pending { slot, plan, sets, use_esm, advance_history });
         Ok(())
@@ -963,7 +1040,37 @@ impl FogPlugin {
             (14, view(&inputs.target.image)),
             (15, s),
             (16, t),
+            (17, Resource::Buffer(&self.media.volumes)),
+            (18, Resource::Buffer(&self.media.texels)),
+            (19, Resource::Image(&self.media.grid.0, GENERAL)),
+            (20, Resource::Image(&self.media.grid.1, GENERAL)),
         ])?)
+    }
+
+    /// The extinction volume pass (noise and fog volumes for the sun and the lights).
+    fn record_extinction(
+        &self,
+        exec: &mut Executor,
+        slot: usize,
+        sets_out: &mut Vec<DescriptorSet>,
+    ) -> Result<()> {
+        let groups = |n: u32, g: u32| n.div_ceil(g);
+        let g = &self.media.grid;
+        let set = self.pipelines.extinction.descriptor_set(&[
+            (0, Resource::Buffer(&self.slots[slot].constants)),
+            (17, Resource::Buffer(&self.media.volumes)),
+            (18, Resource::Buffer(&self.media.texels)),
+            (21, Resource::Image(&g.0, GENERAL)),
+            (22, Resource::Image(&g.1, GENERAL)),
+        ])?;
+        let [gx, gy, _] = g.0.extent();
+        exec.pass("extinction_volume").compute(&self.pipelines.extinction, &set).dispatch([
+            groups(gx, 8),
+            groups(gy, 8),
+            1,
+        ])?;
+        sets_out.push(set);
+        Ok(())
     }
 
     /// The froxel passes after the ESM filter: early-out tiles, light bins, density +
@@ -1034,6 +1141,93 @@ impl FogPlugin {
                 .dispatch([groups(x, 8), groups(y, 8), 1])?;
         }
         Ok(())
+    }
+
+    /// This frame's fog volumes and density textures, packed for upload into
+    /// `media.volume_bytes` and (only when the set of textures changed) `media.texel_bytes`,
+    /// and the extinction volume's placement. Returns (volumes in view, volumes uploaded,
+    /// the grid if the plan builds it).
+    fn prepare_media(
+        &mut self,
+        scene: &FogScene,
+        plan: &FramePlan,
+    ) -> Result<(u32, u32, Option<crate::media::ExtinctionGrid>)> {
+        use crate::plan::{V_MEDIA_GRID, V_VOLUMES};
+        let media = &mut self.media;
+        media.volume_bytes.clear();
+        media.texel_bytes.clear();
+        let need_grid = plan.variant & V_MEDIA_GRID != 0 || plan.full;
+        if plan.variant & (V_VOLUMES | V_MEDIA_GRID) == 0 || scene.volumes.is_empty() {
+            let grid = need_grid.then(|| crate::media::select(scene, true).1).flatten();
+            return Ok((0, 0, grid));
+        }
+        let (sel, grid) = crate::media::select(scene, need_grid);
+        if sel.indices.len() > brume_data::MAX_FOG_VOLUMES {
+            return Err(FogError::invalid(
+                "volumes",
+                format!(
+                    "{} fog volumes reach the view (in it or shading it), at most {}",
+                    sel.indices.len(),
+                    brume_data::MAX_FOG_VOLUMES
+                ),
+            ));
+        }
+        // Each distinct texture (by Arc) once; uploaded again only when the list changes.
+        let mut textures: Vec<&Arc<brume_data::DensityTexture>> = Vec::new();
+        let mut key_first: Vec<u32> = Vec::new();
+        let mut firsts = Vec::with_capacity(sel.indices.len());
+        let mut total = 0usize;
+        for &i in &sel.indices {
+            let first = scene.volumes[i].density.as_ref().map(|t| {
+                match textures.iter().position(|k| Arc::ptr_eq(k, t)) {
+                    Some(pos) => key_first[pos],
+                    None => {
+                        textures.push(t);
+                        key_first.push(total as u32);
+                        total += t.texels.len();
+                        *key_first.last().unwrap_or(&0)
+                    }
+                }
+            });
+            firsts.push(first);
+        }
+        if total > brume_data::MAX_DENSITY_TEXELS {
+            return Err(FogError::invalid(
+                "volumes.density",
+                format!("{total} density texels reach the view, at most {}", brume_data::MAX_DENSITY_TEXELS),
+            ));
+        }
+        let same = media.textures_current
+            && textures.len() == media.textures.len()
+            && textures.iter().zip(&media.textures).all(|(a, b)| Arc::ptr_eq(a, b));
+        if !same {
+            if total > media.texel_capacity {
+                let capacity = total.next_power_of_two();
+                let texels = Buffer::new(
+                    &self.device,
+                    &BufferDesc {
+                        name: "fog density texels",
+                        size: (capacity * 4) as u64,
+                        usage: vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                        location: MemoryLocation::GpuOnly,
+                    },
+                )?;
+                let old = std::mem::replace(&mut media.texels, texels);
+                self.retired.push(Retired { frame: self.frame, _images: Vec::new(), _buffers: vec![old] });
+                media.texel_capacity = capacity;
+            }
+            for t in &textures {
+                media.texel_bytes.extend(t.texels.iter().flat_map(|v| v.to_le_bytes()));
+            }
+            media.textures = textures.into_iter().cloned().collect();
+            media.textures_current = false;
+        }
+        let eye = scene.camera.position.as_dvec3();
+        for (&i, first) in sel.indices.iter().zip(&firsts) {
+            let packed = GpuVolume::pack(&scene.volumes[i], eye, *first);
+            media.volume_bytes.extend(packed.data.iter().flatten().flat_map(|f| f.to_le_bytes()));
+        }
+        Ok((sel.visible as u32, sel.indices.len() as u32, grid))
     }
 
     /// Packs the light slots this frame uploads into `light_bytes`, split into
@@ -1126,6 +1320,10 @@ impl FogPlugin {
             (9, Resource::Buffer(&self.bins.0)),
             (10, Resource::Buffer(&self.bins.1)),
             (11, Resource::Image(&self.tile_depth.1, GENERAL)),
+            (17, Resource::Buffer(&self.media.volumes)),
+            (18, Resource::Buffer(&self.media.texels)),
+            (19, Resource::Image(&self.media.grid.0, GENERAL)),
+            (20, Resource::Image(&self.media.grid.1, GENERAL)),
         ])?;
         let tiles = self.pipelines.tiles.descriptor_set(&[
             (0, Resource::Buffer(constants)),

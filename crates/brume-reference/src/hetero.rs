@@ -1,10 +1,12 @@
 //! A medium that is not one closed form: the global medium with density noise, plus local
 //! fog volumes. Everything here is numerical quadrature over pieces cut at every place the
-//! density is not smooth, with panels no longer than a quarter of the finest noise cell
-//! ([`crate::ReferenceOptions::panels_per_cell`]) and of optical depth at most 0.5; the
-//! noise-free global medium keeps its closed forms, and only what noise and volumes add
-//! on top is integrated numerically (so a long unbounded sun path costs nothing extra
-//! where there is no noise).
+//! density is not smooth — volume surfaces, fade starts, texel-centre planes, and every
+//! lattice plane of the finest noise octave (inside one lattice cell of every octave the
+//! noise along a line is a polynomial of degree 16, so Gauss–Legendre on such a piece is
+//! all but exact) — with panels of optical depth at most 0.5 on the camera ray. The
+//! noise-free global medium keeps its closed forms, and only what noise and volumes add on
+//! top is integrated numerically (so a long unbounded sun path costs nothing extra where
+//! there is no noise).
 // Per-channel arithmetic indexes several arrays with one channel index.
 #![allow(clippy::needless_range_loop)]
 use crate::medium::MediumModel;
@@ -13,9 +15,6 @@ use crate::quadrature::gauss_legendre;
 use crate::volumes::VolumeModel;
 use brume_data::{FogScene, Noise};
 use glam::DVec3;
-
-/// Gauss–Legendre nodes per panel of the along-path depth integrals.
-const DEPTH_NODES: usize = 8;
 
 /// The heterogeneous medium.
 #[derive(Clone, Debug)]
@@ -28,27 +27,23 @@ pub struct HeteroMedium {
     time: f64,
     /// The local volumes.
     pub volumes: Vec<VolumeModel>,
-    /// Longest panel, m.
+    /// Longest panel, m (a cap: the lattice cuts already keep pieces within one cell).
     pub max_step: f64,
+    /// Cells per metre of the finest octave.
+    finest: f64,
     depth_rule: Vec<(f64, f64)>,
 }
 
 impl HeteroMedium {
     /// The scene's medium, or `None` when it has neither noise nor volumes (the closed-form
     /// path then applies as it is).
-    pub fn new(fog: &FogScene, panels_per_cell: usize) -> Option<HeteroMedium> {
+    pub fn new(fog: &FogScene, nodes: usize) -> Option<HeteroMedium> {
         let noise = fog.medium.noise.is_on().then_some(fog.medium.noise);
         if noise.is_none() && fog.volumes.is_empty() {
             return None;
         }
-        let max_step = match &noise {
-            Some(n) => {
-                1.0 / (n.frequency as f64
-                    * f64::from(1u32 << (n.octaves - 1))
-                    * panels_per_cell.max(1) as f64)
-            }
-            None => f64::INFINITY,
-        };
+        let finest = noise.map(|n| n.frequency as f64 * f64::from(1u32 << (n.octaves - 1))).unwrap_or(0.0);
+        let max_step = if finest > 0.0 { 2.0 / finest } else { f64::INFINITY };
         Some(HeteroMedium {
             global: MediumModel::new(&fog.medium),
             global_g: fog.medium.anisotropy as f64,
@@ -56,7 +51,8 @@ impl HeteroMedium {
             time: fog.time,
             volumes: fog.volumes.iter().map(VolumeModel::new).collect(),
             max_step,
-            depth_rule: gauss_legendre(DEPTH_NODES),
+            finest,
+            depth_rule: gauss_legendre(nodes.max(1)),
         })
     }
 
@@ -149,9 +145,30 @@ impl HeteroMedium {
     /// Distances in (t0, t1) along o + t·d where the density is not smooth: the global
     /// bounds and every volume's surface, fade and texel planes.
     pub fn breakpoints(&self, o: DVec3, d: DVec3, t0: f64, t1: f64, out: &mut Vec<f64>) {
-        if self.noise.is_some() {
+        if let Some(n) = &self.noise {
             if let Some((a, b)) = self.global.segment(o, d, f64::NEG_INFINITY, f64::INFINITY) {
                 out.extend([a, b].into_iter().filter(|&t| t > t0 && t < t1));
+                // The finest octave's lattice planes (coarser octaves' are among them):
+                // q_k(t) = finest · (o_k + t d_k − wind_k · time) crosses an integer.
+                let (lo, hi) = (a.max(t0), b.min(t1));
+                if hi > lo {
+                    let x = o - n.wind.as_dvec3() * self.time;
+                    for k in 0..3 {
+                        if d[k] == 0.0 {
+                            continue;
+                        }
+                        let (qa, qb) = (self.finest * (x[k] + lo * d[k]), self.finest * (x[k] + hi * d[k]));
+                        let (first, last) = (qa.min(qb).ceil(), qa.max(qb).floor());
+                        if last - first > 1e6 {
+                            continue;
+                        }
+                        let mut q = first;
+                        while q <= last {
+                            out.push((q / self.finest - x[k]) / d[k]);
+                            q += 1.0;
+                        }
+                    }
+                }
             }
         }
         for v in &self.volumes {

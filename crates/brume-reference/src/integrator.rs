@@ -37,10 +37,9 @@ pub struct ReferenceOptions {
     pub light_nodes: usize,
     /// Equal-angle panels per light and medium piece. Default 8.
     pub light_panels: usize,
-    /// Gauss–Legendre nodes per panel of a heterogeneous medium (noise, volumes). Default 8.
+    /// Gauss–Legendre nodes per piece of a heterogeneous medium (noise, volumes), on the
+    /// camera ray and along the paths toward the sun and the lights. Default 8.
     pub medium_nodes: usize,
-    /// Panels per cell of the finest noise octave. Default 4.
-    pub panels_per_cell: usize,
 }
 
 impl Default for ReferenceOptions {
@@ -51,7 +50,6 @@ impl Default for ReferenceOptions {
             light_nodes: 24,
             light_panels: 8,
             medium_nodes: 8,
-            panels_per_cell: 4,
         }
     }
 }
@@ -65,7 +63,6 @@ impl ReferenceOptions {
             light_nodes: (self.light_nodes / 2).max(1),
             light_panels: (self.light_panels / 2).max(1),
             medium_nodes: (self.medium_nodes / 2).max(1),
-            panels_per_cell: (self.panels_per_cell / 2).max(1),
         }
     }
 }
@@ -111,7 +108,7 @@ pub fn render(
         opts: *opts,
         sun_rule: gauss_legendre(opts.sun_nodes),
         light_rule: gauss_legendre(opts.light_nodes),
-        hetero: HeteroMedium::new(&scene.fog, opts.panels_per_cell),
+        hetero: HeteroMedium::new(&scene.fog, opts.medium_nodes),
         medium_rule: gauss_legendre(opts.medium_nodes),
     };
     let done = AtomicUsize::new(0);

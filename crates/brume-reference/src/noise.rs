@@ -1,27 +1,12 @@
 //! The density noise of docs/richer-media.md in f64, at absolute world positions: Perlin
-//! gradient noise on a lattice of period 256 (corner gradients from the 12 cube edges,
-//! picked by the `lowbias32` integer hash of the wrapped corner), quintic fade, octaves at
-//! doubling frequency and halving weight. The GPU evaluates the same function relative to
+//! gradient noise on a lattice of period 256 (corner gradients from Perlin's improved set
+//! of the 12 cube edges, picked by the low 4 bits of the `lowbias32` hash of the wrapped
+//! corner), quintic fade, octaves at doubling frequency and halving weight. The GPU evaluates the same function relative to
 //! the camera in f32 (fog_media.hlsli).
 // Per-channel arithmetic indexes several arrays with one channel index.
 #![allow(clippy::needless_range_loop)]
 use brume_data::Noise;
 use glam::DVec3;
-
-const GRADIENTS: [[f64; 3]; 12] = [
-    [1.0, 1.0, 0.0],
-    [-1.0, 1.0, 0.0],
-    [1.0, -1.0, 0.0],
-    [-1.0, -1.0, 0.0],
-    [1.0, 0.0, 1.0],
-    [-1.0, 0.0, 1.0],
-    [1.0, 0.0, -1.0],
-    [-1.0, 0.0, -1.0],
-    [0.0, 1.0, 1.0],
-    [0.0, -1.0, 1.0],
-    [0.0, 1.0, -1.0],
-    [0.0, -1.0, -1.0],
-];
 
 /// The integer hash of a wrapped lattice corner (each coordinate in 0..256).
 pub fn hash(x: u32, y: u32, z: u32) -> u32 {
@@ -32,6 +17,20 @@ pub fn hash(x: u32, y: u32, z: u32) -> u32 {
     h = h.wrapping_mul(0x846c_a68b);
     h ^= h >> 16;
     h
+}
+
+/// Perlin's improved-noise gradient set: hash h (4 bits) picks one of the 12 cube edges
+/// (four of them twice); returns its dot product with (x, y, z).
+pub fn gradient_dot(h: u32, x: f64, y: f64, z: f64) -> f64 {
+    let u = if h < 8 { x } else { y };
+    let v = if h < 4 {
+        y
+    } else if h == 12 || h == 14 {
+        x
+    } else {
+        z
+    };
+    (if h & 1 != 0 { -u } else { u }) + (if h & 2 != 0 { -v } else { v })
 }
 
 fn fade(t: f64) -> f64 {
@@ -45,8 +44,8 @@ pub fn perlin(q: DVec3) -> f64 {
     let wrap = |c: f64| c.rem_euclid(256.0) as u32;
     let (ix, iy, iz) = (wrap(cell.x), wrap(cell.y), wrap(cell.z));
     let corner = |dx: u32, dy: u32, dz: u32| {
-        let g = GRADIENTS[(hash((ix + dx) & 255, (iy + dy) & 255, (iz + dz) & 255) % 12) as usize];
-        g[0] * (f.x - dx as f64) + g[1] * (f.y - dy as f64) + g[2] * (f.z - dz as f64)
+        let h = hash((ix + dx) & 255, (iy + dy) & 255, (iz + dz) & 255) & 15;
+        gradient_dot(h, f.x - dx as f64, f.y - dy as f64, f.z - dz as f64)
     };
     let (u, v, w) = (fade(f.x), fade(f.y), fade(f.z));
     let lerp = |a: f64, b: f64, t: f64| a + (b - a) * t;

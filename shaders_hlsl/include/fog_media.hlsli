@@ -1,0 +1,287 @@
+// The heterogeneous medium: density noise on the global medium, local fog volumes, and the
+// extinction volume that dims the sun and the lights through them. Positions here are
+// camera-relative (r = p - camera), so a camera 1e5 m from the origin loses no digits:
+// the noise lattice origin and the volume centres are offset on the CPU in f64. The
+// function is the one docs/richer-media.md defines; brume-reference evaluates it in f64.
+#ifndef BRUME_FOG_MEDIA
+#define BRUME_FOG_MEDIA
+#include "fog_common.hlsli"
+#include "fog_sun_shadow.hlsli"  // linear_clamp
+
+struct FogVolume
+{
+    float4 center_shape;   // xyz centre, camera-relative (m), w = 0 box, 1 ellipsoid
+    float4 row0_fade;      // rows: camera-relative offset from the centre -> local u (|u| <= 1 inside),
+    float4 row1_g;         //   w: edge fade (fraction), Henyey-Greenstein g,
+    float4 row2_radius;    //   bounding radius (m)
+    float4 sigma_s_tex;    // rgb sigma_s (1/m), w = first texel in density_texels (-1: none)
+    float4 sigma_t_nx;     // rgb sigma_t (1/m), w = texels along x
+    float4 emission_ny;    // rgb emission (W/(m^3 sr)), w = texels along y
+    float4 nz;             // x = texels along z
+};
+
+[[vk::binding(17, 0)]] StructuredBuffer<FogVolume> fog_volumes;   // visible ones, this frame
+[[vk::binding(18, 0)]] StructuredBuffer<float> density_texels;    // every volume's texture
+[[vk::binding(19, 0)]] Texture3D<float4> grid_sigma;        // rgb: sigma_t noise and volumes add (1/m)
+[[vk::binding(20, 0)]] Texture3D<float4> grid_sun_depth;    // rgb: that sigma_t's optical depth toward the sun
+
+// lowbias32 of a wrapped lattice corner (each coordinate in 0..255).
+uint noise_hash(uint3 c)
+{
+    uint h = c.x | (c.y << 8) | (c.z << 16);
+    h ^= h >> 16;
+    h *= 0x7feb352du;
+    h ^= h >> 15;
+    h *= 0x846ca68bu;
+    h ^= h >> 16;
+    return h;
+}
+
+// The corner's gradient, dotted with the offset f - d: Perlin's improved-noise set (the 12
+// cube edges, four of them twice), picked by the hash's low 4 bits without a table.
+float noise_corner(uint3 cell, uint3 d, float3 f)
+{
+    uint h = noise_hash((cell + d) & 255u) & 15u;
+    float3 x = f - float3(d);
+    float u = h < 8u ? x.x : x.y;
+    float v = h < 4u ? x.y : ((h == 12u || h == 14u) ? x.x : x.z);
+    return ((h & 1u) != 0u ? -u : u) + ((h & 2u) != 0u ? -v : v);
+}
+
+float3 noise_fade(float3 t) { return t * t * t * (t * (t * 6.0 - 15.0) + 10.0); }
+
+// One octave at lattice position cell + q (q small: the camera's fraction plus the offset).
+float perlin(uint3 cell, float3 q)
+{
+    float3 i = floor(q);
+    float3 f = q - i;
+    uint3 c = uint3(int3(cell) + int3(i)) & 255u;
+    float3 u = noise_fade(f);
+    float x00 = lerp(noise_corner(c, uint3(0, 0, 0), f), noise_corner(c, uint3(1, 0, 0), f), u.x);
+    float x10 = lerp(noise_corner(c, uint3(0, 1, 0), f), noise_corner(c, uint3(1, 1, 0), f), u.x);
+    float x01 = lerp(noise_corner(c, uint3(0, 0, 1), f), noise_corner(c, uint3(1, 0, 1), f), u.x);
+    float x11 = lerp(noise_corner(c, uint3(0, 1, 1), f), noise_corner(c, uint3(1, 1, 1), f), u.x);
+    return lerp(lerp(x00, x10, u.y), lerp(x01, x11, u.y), u.z);
+}
+
+// max(0, 1 + amplitude * fbm) at camera-relative r.
+float noise_factor(float3 r)
+{
+    if (!HAS(V_NOISE) || fog.media.y == 0u) return 1.0;
+    float sum = 0.0, total = 0.0, w = 1.0, f = fog.noise.y;
+    for (uint o = 0; o < fog.media.y; ++o)
+    {
+        sum += w * perlin(fog.noise_cell[o].xyz, fog.noise_frac[o].xyz + r * f);
+        total += w;
+        w *= 0.5;
+        f *= 2.0;
+    }
+    return max(1.0 + fog.noise.x * sum / total, 0.0);
+}
+
+// Relative density of the global medium at camera-relative r (absolute p), noise included,
+// 0 outside its bounds.
+float global_density(float3 r, float3 p)
+{
+    if (HAS(V_BOUNDED) && (fog.screen.z & FLAG_BOUNDED) != 0u
+        && (any(p < fog.bounds_min.xyz) || any(p > fog.bounds_max.xyz)))
+        return 0.0;
+    return density_unbounded(p.y) * noise_factor(r);
+}
+
+float smooth_fade(float e, float x)
+{
+    if (e <= 0.0) return x > 0.0 ? 1.0 : 0.0;
+    float t = saturate(x / e);
+    return t * t * (3.0 - 2.0 * t);
+}
+
+float texel(uint first, uint3 n, uint3 i)
+{
+    return density_texels[first + i.x + n.x * (i.y + n.y * i.z)];
+}
+
+// Relative density of volume v at camera-relative r: shape, edge fade, texture.
+float volume_density(FogVolume v, float3 r)
+{
+    float3 o = r - v.center_shape.xyz;
+    if (dot(o, o) >= v.row2_radius.w * v.row2_radius.w) return 0.0;
+    float3 u = float3(dot(v.row0_fade.xyz, o), dot(v.row1_g.xyz, o), dot(v.row2_radius.xyz, o));
+    float fade = v.row0_fade.w;
+    float d;
+    if (v.center_shape.w < 0.5)
+    {
+        float3 a = abs(u);
+        if (any(a >= 1.0)) return 0.0;
+        d = smooth_fade(fade, 1.0 - a.x) * smooth_fade(fade, 1.0 - a.y) * smooth_fade(fade, 1.0 - a.z);
+    }
+    else
+    {
+        float l = length(u);
+        if (l >= 1.0) return 0.0;
+        d = smooth_fade(fade, 1.0 - l);
+    }
+    if (v.sigma_s_tex.w >= 0.0)
+    {
+        // Trilinear over texel centres, clamped at the edges (as the reference does).
+        uint3 n = uint3(v.sigma_t_nx.w, v.emission_ny.w, v.nz.x);
+        float3 x = clamp((u + 1.0) * 0.5 * float3(n) - 0.5, 0.0, float3(n) - 1.0);
+        float3 i0 = floor(x);
+        float3 f = x - i0;
+        uint3 a = uint3(i0);
+        uint3 b = min(a + 1u, n - 1u);
+        uint first = uint(v.sigma_s_tex.w);
+        float c00 = lerp(texel(first, n, a), texel(first, n, uint3(b.x, a.y, a.z)), f.x);
+        float c10 = lerp(texel(first, n, uint3(a.x, b.y, a.z)), texel(first, n, uint3(b.x, b.y, a.z)), f.x);
+        float c01 = lerp(texel(first, n, uint3(a.x, a.y, b.z)), texel(first, n, uint3(b.x, a.y, b.z)), f.x);
+        float c11 = lerp(texel(first, n, uint3(a.x, b.y, b.z)), texel(first, n, b), f.x);
+        d *= lerp(lerp(c00, c10, f.y), lerp(c01, c11, f.y), f.z);
+    }
+    return d;
+}
+
+// Which of the first 32 visible volumes a sphere (camera-relative centre c, radius s) may
+// touch; volumes past the 32nd are always looped over.
+uint volumes_touching(float3 c, float s)
+{
+    uint mask = 0u;
+    if (!HAS(V_VOLUMES)) return mask;
+    for (uint i = 0; i < min(fog.media.x, 32u); ++i)
+    {
+        float3 o = fog_volumes[i].center_shape.xyz - c;
+        float r = fog_volumes[i].row2_radius.w + s;
+        if (dot(o, o) < r * r) mask |= 1u << i;
+    }
+    return mask;
+}
+
+bool volume_in_mask(uint mask, uint i)
+{
+    return i >= 32u || ((mask >> i) & 1u) != 0u;
+}
+
+// The medium at a point, with the scattering already weighted by each component's phase:
+//   sigma_t, emission;
+//   scatter_sun  = sum_k sigma_s,k p_k(sun)            (light travelling along -fog.sun_dir)
+//   scatter_sky  = sum_k sigma_s,k (ambient + SH sky through p_k)
+// toward the camera along -view.
+struct MediumPoint
+{
+    float rho;             // the global medium's relative density (noise included)
+    float3 sigma_t;
+    float3 emission;
+    float3 scatter_sun;
+    float3 scatter_sky;
+};
+
+MediumPoint medium_at(float3 r, float3 p, float3 view, uint mask)
+{
+    MediumPoint m;
+    float rho = global_density(r, p);
+    m.rho = rho;
+    float g = fog.scattering.w;
+    float3 ss = fog.scattering.rgb * rho;
+    m.sigma_t = fog.extinction.rgb * rho;
+    m.emission = 0.0;
+    m.scatter_sun = ss * phase_hg_dirs(g, -fog.sun_dir.xyz, -view);
+    float3 sky = HAS(V_AMBIENT) ? fog.ambient.rgb : 0.0;
+    m.scatter_sky = ss * (HAS(V_SKY_SH) ? sky + sky_in_scatter(view, g) : sky);
+    if (HAS(V_VOLUMES))
+    {
+        for (uint i = 0; i < fog.media.x; ++i)
+        {
+            if (!volume_in_mask(mask, i)) continue;
+            FogVolume v = fog_volumes[i];
+            float d = volume_density(v, r);
+            if (d <= 0.0) continue;
+            float gv = v.row1_g.w;
+            float3 s = v.sigma_s_tex.rgb * d;
+            m.sigma_t += v.sigma_t_nx.rgb * d;
+            m.emission += v.emission_ny.rgb * d;
+            m.scatter_sun += s * phase_hg_dirs(gv, -fog.sun_dir.xyz, -view);
+            m.scatter_sky += s * (HAS(V_SKY_SH) ? sky + sky_in_scatter(view, gv) : sky);
+        }
+    }
+    return m;
+}
+
+// sum_k sigma_s,k p_k for light travelling along light_dir toward the camera (-view), with
+// the global medium's relative density rho given.
+float3 scatter_toward_rho(float rho, float3 r, float3 light_dir, float3 view, uint mask)
+{
+    float3 s = fog.scattering.rgb * rho * phase_hg_dirs(fog.scattering.w, light_dir, -view);
+    if (HAS(V_VOLUMES))
+    {
+        for (uint i = 0; i < fog.media.x; ++i)
+        {
+            if (!volume_in_mask(mask, i)) continue;
+            FogVolume v = fog_volumes[i];
+            float d = volume_density(v, r);
+            if (d > 0.0) s += v.sigma_s_tex.rgb * d * phase_hg_dirs(v.row1_g.w, light_dir, -view);
+        }
+    }
+    return s;
+}
+
+float3 scatter_toward(float3 r, float3 p, float3 light_dir, float3 view)
+{
+    return scatter_toward_rho(global_density(r, p), r, light_dir, view, 0xFFFFFFFFu);
+}
+
+// What noise and the first `volumes` fog volumes add to the noise-free global sigma_t at
+// camera-relative r (absolute p); negative where the noise thins the medium.
+float3 extra_sigma_t(float3 r, float3 p, uint volumes)
+{
+    float3 e = 0.0;
+    if (HAS(V_NOISE) && fog.media.y != 0u)
+    {
+        bool outside = HAS(V_BOUNDED) && (fog.screen.z & FLAG_BOUNDED) != 0u
+                       && (any(p < fog.bounds_min.xyz) || any(p > fog.bounds_max.xyz));
+        if (!outside) e = fog.extinction.rgb * density_unbounded(p.y) * (noise_factor(r) - 1.0);
+    }
+    if (HAS(V_VOLUMES))
+        for (uint i = 0; i < volumes; ++i)
+        {
+            FogVolume v = fog_volumes[i];
+            e += v.sigma_t_nx.rgb * volume_density(v, r);
+        }
+    return e;
+}
+
+// Texture coordinate of camera-relative r in the extinction volume.
+float3 grid_coord(float3 r)
+{
+    return float3(dot(fog.grid_rows[0].xyz, r) + fog.grid_rows[0].w,
+                  dot(fog.grid_rows[1].xyz, r) + fog.grid_rows[1].w,
+                  dot(fog.grid_rows[2].xyz, r) + fog.grid_rows[2].w);
+}
+
+// Optical depth toward the sun that noise and volumes add at camera-relative r.
+float3 grid_sun_tau(float3 r)
+{
+    if (!HAS(V_MEDIA_GRID) || fog.media.z == 0u) return 0.0;
+    return grid_sun_depth.SampleLevel(linear_clamp, grid_coord(r), 0.0).rgb;
+}
+
+// Optical depth that noise and volumes add between camera-relative points a and b, from the
+// extinction volume at 4 points (0 outside it).
+float3 grid_depth_between(float3 a, float3 b)
+{
+    if (!HAS(V_MEDIA_GRID) || fog.media.z == 0u) return 0.0;
+    float3 sum = 0.0;
+    for (int k = 0; k < 4; ++k)
+    {
+        float3 c = grid_coord(lerp(a, b, (float(k) + 0.5) * 0.25));
+        if (all(c >= 0.0) && all(c <= 1.0)) sum += grid_sigma.SampleLevel(linear_clamp, c, 0.0).rgb;
+    }
+    return sum * 0.25 * length(b - a);
+}
+// Transmittance toward the sun from p (camera-relative r) through any medium: the closed
+// form of the global medium times what the extinction volume adds.
+float3 sun_transmittance_any(float3 r, float3 p)
+{
+    float3 t = sun_transmittance(p);
+    if (HAS(V_MEDIA_GRID) && (fog.screen.z & FLAG_SUN_DIMMED) != 0u) t = min(t * exp(-grid_sun_tau(r)), 1.0);
+    return t;
+}
+#endif
