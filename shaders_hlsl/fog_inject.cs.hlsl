@@ -91,12 +91,13 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
             if (het)
             {
                 // Camera optical depth from z0 through the strata (sigma_t constant in each).
-                float q = (x + a - z0) * 4.0 / dz;
+                // The strata cover [a, b].
+                float q = x * 4.0 / max(b - a, 1e-30);
                 float3 tau = 0.0;
                 for (int j = 0; j < 4; ++j) tau += strata_sigma[j] * clamp(q - float(j), 0.0, 1.0);
                 // The global density of the node's stratum (noise is not evaluated again).
                 float3 ph = scatter_toward_rho(strata_rho[min(int(q), 3)], view * t, -l, view, mask);
-                sum += wk * ph * exp(-tau * (0.25 * dz * sec)) * light_factor(light, p);
+                sum += wk * ph * exp(-tau * (0.25 * (b - a) * sec)) * light_factor(light, p);
             }
             else
             {
@@ -117,18 +118,33 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
 void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, float z1, uint mask)
 {
     float dz = z1 - z0;
+    // Where the medium can be: the whole segment, or (noise only, no volume near) its part
+    // inside the global medium's bounds.
+    float a = z0, b = z1;
+    if (mask == 0u && fog.media.x <= 32u && HAS(V_BOUNDED) && (fog.screen.z & FLAG_BOUNDED) != 0u)
+    {
+        float2 t = ray_box(fog.cam_pos.xyz, dir, fog.bounds_min.xyz, fog.bounds_max.xyz);
+        a = max(a, t.x);
+        b = min(b, t.y);
+        if (!(b > a))
+        {
+            out_source[id] = 0.0;
+            out_extinction[id] = 0.0;
+            return;
+        }
+    }
+    float len = b - a;
     float3 sigma[4];
     float rho[4];
     float3 sum = 0.0;
-
-    float3 tau = 0.0;  // optical depth of the strata before this one, per unit of 0.25 dz sec
+    float3 tau = 0.0;  // optical depth of the strata before this one, per unit of 0.25 len sec
     bool strata = fog.temporal.y > 0.5;
     bool lod = z0 > fog.bounds_max.w;
     float3 sun_light = 0.0;
     for (int k = 0; k < 4; ++k)
     {
-        float xk = (float(k) + (strata ? fog.temporal.z : 0.5)) * 0.25;
-        float z = z0 + dz * xk;
+        float frac_k = strata ? fog.temporal.z : 0.5;
+        float z = a + len * (float(k) + frac_k) * 0.25;
         float3 r = dir * z;
         float3 p = fog.cam_pos.xyz + r;
         MediumPoint m = medium_at(r, p, view, mask);
@@ -141,15 +157,16 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
         }
         sigma[k] = m.sigma_t;
         rho[k] = m.rho;
-        float frac_k = strata ? fog.temporal.z : 0.5;
-        sum += src * exp(-(tau + m.sigma_t * frac_k) * (0.25 * dz * sec));
+        sum += src * exp(-(tau + m.sigma_t * frac_k) * (0.25 * len * sec));
         tau += m.sigma_t;
     }
-    float3 sigma_t = 0.25 * (sigma[0] + sigma[1] + sigma[2] + sigma[3]);
+    // Cell means over [z0, z1]: the medium fills len / dz of it.
+    float fill = len / dz;
+    float3 sigma_t = 0.25 * fill * (sigma[0] + sigma[1] + sigma[2] + sigma[3]);
     float3 w_mean = max(one_minus_exp_over_x(sigma_t * sec * dz), 1e-30);
-    float3 J = 0.25 * sum;
+    float3 J = 0.25 * fill * sum;
     if (HAS(V_LIGHTS))
-        J += lights_over_segment(id, dir, sec, view, z0, z1, z0, dz, 0.0, 0.0, true, sigma, rho, mask);
+        J += lights_over_segment(id, dir, sec, view, a, b, z0, dz, 0.0, 0.0, true, sigma, rho, mask);
     out_source[id] = float4(J / w_mean, 0.0);
     out_extinction[id] = float4(sigma_t, 0.0);
 }

@@ -35,8 +35,8 @@ fn against_reference(scene: &Scene, w: u32, h: u32) -> (f64, f64, f64) {
 /// (scene, S rRMSE bound outside the light cores, T rRMSE bound): just above what lavapipe
 /// measured at 160×90 (docs/richer-media.md), so a regression fails.
 const ASSETS: &[(&str, f64, f64)] = &[
-    ("noise_fog.toml", 0.02, 0.004),   // measured 0.0109, T 1.6e-3
-    ("fog_volumes.toml", 0.02, 0.003), // measured 0.0114, T 1.1e-3
+    ("noise_fog.toml", 0.012, 0.001),    // measured 0.0077, T 3.3e-4
+    ("fog_volumes.toml", 0.008, 0.0002), // measured 0.0046, T 3.7e-5
 ];
 
 #[test]

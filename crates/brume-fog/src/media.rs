@@ -195,9 +195,10 @@ mod tests {
 
     #[test]
     fn volumes_behind_the_camera_are_culled_but_sun_casters_kept() {
-        let v = |z: f32| FogVolume { center: Vec3::new(0.0, 5.0, z), ..Default::default() };
+        // Behind the camera on the eye's ray toward the sun, and in front of it.
+        let v = |y: f32, z: f32| FogVolume { center: Vec3::new(0.0, y, z), ..Default::default() };
         let scene = FogScene {
-            volumes: vec![v(20.0), v(-20.0)],
+            volumes: vec![v(12.0, 16.0), v(5.0, -20.0)],
             sun: Some(Sun { direction_to_sun: Vec3::new(0.0, 0.6, 0.8), ..Default::default() }),
             ..Default::default()
         };

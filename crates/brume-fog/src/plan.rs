@@ -426,6 +426,8 @@ mod tests {
         s.medium.bounds = Some(Aabb { min: Vec3::splat(-10.0), max: Vec3::splat(10.0) });
         s.medium.height_falloff = 0.1;
         s.sky_sh[2] = Vec3::splat(0.05);
+        s.medium.noise.amplitude = 0.5;
+        s.volumes.push(crate::FogVolume { center: Vec3::new(0.0, 0.0, -5.0), ..Default::default() });
         let p = plan(&s, true);
         assert_eq!(p.variant, VARIANT_NAMES.iter().fold(0, |a, (b, _)| a | b) & !V_LIGHT_BINS);
         assert_eq!(
