@@ -5,7 +5,10 @@
 //! parallel with rayon: exact first hit through [`geometry::Bvh`], the medium along the
 //! ray in closed form through [`medium::MediumModel`], quadrature that follows the
 //! integrand: importance sampling of the camera extinction for the sun, equiangular
-//! sampling for local lights, exact ambient) → [`ReferenceImage`] of S and T;
+//! sampling for local lights, exact ambient; with density noise or fog volumes,
+//! [`hetero`] instead: numerical quadrature over pieces cut at every lattice plane, volume
+//! surface and fade, the sun and lights dimmed by the exact integral of the same medium)
+//! → [`ReferenceImage`] of S and T;
 //! [`estimate`] re-runs at half the nodes to state the error. [`closed_form`] holds the
 //! analytic oracles the integrator is tested against.
 
