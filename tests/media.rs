@@ -258,3 +258,29 @@ fn media_volumes_outside_the_view_are_culled_unless_they_shade_it() {
     );
     assert!(e < 0.03, "{e}");
 }
+
+/// The per-pixel ray march (`brume report`'s peer) samples the same heterogeneous medium.
+#[test]
+fn media_the_ray_march_samples_volumes_too() {
+    let (w, h) = (96, 54);
+    let s = asset("fog_volumes.toml", w, h);
+    let opts = brume_cli::render::RenderOptions {
+        width: Some(w),
+        height: Some(h),
+        validation: true,
+        ray_march: Some(brume_fog::RayMarchSettings { steps: 128, jitter: false }),
+        ..Default::default()
+    };
+    let march = brume_cli::render::render(&s, &opts).expect("march");
+    assert_eq!(march.validation_errors, 0);
+    let r = reference(&s, w, h, &ReferenceOptions::default(), None);
+    let c = comparison(
+        &s.fog,
+        (&march.inscatter, &march.transmittance),
+        (&rgb(w, h, &r.inscatter), &rgb(w, h, &r.transmittance)),
+    )
+    .expect("sizes");
+    let e = c.inscatter_outside_cores.relative_rmse;
+    eprintln!("fog_volumes, ray march 128 steps: S rRMSE {e:.4}");
+    assert!(e < 0.01, "{e}");
+}

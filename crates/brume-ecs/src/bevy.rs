@@ -1,7 +1,7 @@
 //! bevy_ecs: the [`BrumeFog`] resource, the gather systems and [`BrumePlugin`] for
 //! bevy_app (no dependency on Bevy's renderer).
 use crate::{flagged_light, AtmosphereLight, DirectionalLight, FogCamera, FogLightSource, GatheredScene};
-use crate::{PointLight, SpotLight};
+use crate::{LocalFogVolume, PointLight, SpotLight};
 use bevy_app::{App, Plugin, PostUpdate};
 use bevy_ecs::prelude::*;
 use std::marker::PhantomData;
@@ -33,7 +33,10 @@ impl Plugin for BrumePlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<BrumeFog>()
             .configure_sets(PostUpdate, (BrumeSystems::Removals, BrumeSystems::Gather).chain())
-            .add_systems(PostUpdate, (gather_fog_camera, gather_sun).in_set(BrumeSystems::Gather))
+            .add_systems(
+                PostUpdate,
+                (gather_fog_camera, gather_sun, gather_volumes).in_set(BrumeSystems::Gather),
+            )
             .add_plugins((
                 BrumeLightPlugin::<PointLight>::default(),
                 BrumeLightPlugin::<SpotLight>::default(),
@@ -63,7 +66,13 @@ pub fn add_systems(schedule: &mut Schedule) {
     schedule.add_systems(
         (
             (remove_lights::<PointLight>, remove_lights::<SpotLight>),
-            (gather_fog_camera, gather_sun, gather_lights::<PointLight>, gather_lights::<SpotLight>),
+            (
+                gather_fog_camera,
+                gather_sun,
+                gather_volumes,
+                gather_lights::<PointLight>,
+                gather_lights::<SpotLight>,
+            ),
         )
             .chain(),
     );
@@ -89,6 +98,23 @@ pub fn remove_lights<L: Component>(
     for entity in lost_light.read().chain(lost_flag.read()) {
         fog.gathered.remove_light(entity);
     }
+}
+
+/// When any [`LocalFogVolume`] was added, changed or removed, the scene's volumes are
+/// gathered again, sorted by `Entity` (volumes are few; lights are the many).
+pub fn gather_volumes(
+    all: Query<(Entity, &LocalFogVolume)>,
+    changed: Query<(), Changed<LocalFogVolume>>,
+    mut removed: RemovedComponents<LocalFogVolume>,
+    mut fog: ResMut<BrumeFog>,
+) {
+    let gone = removed.read().count() > 0;
+    if changed.is_empty() && !gone {
+        return;
+    }
+    let mut list: Vec<(Entity, &LocalFogVolume)> = all.iter().collect();
+    list.sort_by_key(|(e, _)| *e);
+    fog.gathered.set_volumes(list.iter().map(|(e, v)| (*e, &v.0)));
 }
 
 /// The first flagged directional light is the sun; none flagged, no sun.

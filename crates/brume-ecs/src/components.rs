@@ -127,6 +127,14 @@ impl DirectionalLight {
     }
 }
 
+/// A local fog volume on an entity (box, sphere or ellipsoid with its own medium; see
+/// `brume_data::FogVolume` for every field, in world space). Every entity with one is
+/// gathered (bevy: sorted by `Entity`; hecs: in query order); a volume with invalid values
+/// is skipped with a warning.
+#[derive(Clone, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "bevy", derive(Component))]
+pub struct LocalFogVolume(pub brume_data::FogVolume);
+
 /// The camera the fog is rendered for, with its fog: put it on the camera entity. The
 /// first one gathered is used.
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -2,7 +2,7 @@
 //! each gathered light is compared with its slot (a changed value marks the slot dirty)
 //! and slots whose entity was not seen this frame are freed.
 use crate::{flagged_light, AtmosphereLight, DirectionalLight, FogCamera, FogLightSource, GatheredScene};
-use crate::{PointLight, SpotLight};
+use crate::{LocalFogVolume, PointLight, SpotLight};
 
 /// The bridge's state for one `hecs::World`.
 #[derive(Debug, Default)]
@@ -15,6 +15,8 @@ pub struct HecsBridge {
     /// map lookup (checked against the slot's owner, so a reused index cannot alias).
     hint: Vec<u32>,
     frame: u32,
+    /// This frame's fog volumes, before they are compared with the scene's.
+    volumes: Vec<(hecs::Entity, brume_data::FogVolume)>,
 }
 
 impl HecsBridge {
@@ -38,6 +40,13 @@ impl HecsBridge {
         let mut suns = world.query::<(&DirectionalLight, &AtmosphereLight)>();
         let sun = suns.iter().next().map(|(d, m)| d.sun(m));
         crate::set_sun(&mut self.gathered, sun);
+        // Fog volumes (few): compared with the scene's, gathered again when they differ.
+        // (A scratch list reused across frames: cloning a volume allocates nothing.)
+        self.volumes.clear();
+        for (e, v) in world.query::<(hecs::Entity, &LocalFogVolume)>().iter() {
+            self.volumes.push((e, v.0.clone()));
+        }
+        self.gathered.set_volumes(self.volumes.iter().map(|(e, v)| (*e, v)));
     }
 
     /// Gathers the flagged lights of type `L`.

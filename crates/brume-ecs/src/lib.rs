@@ -1,6 +1,6 @@
 //! brume-ecs: the ECS bridge. It gathers the lights flagged with [`AtmosphereLight`], the
-//! sun and the [`FogCamera`] of a bevy_ecs or hecs world into brume-data's `FogScene`,
-//! and needs no GPU.
+//! sun, the [`FogCamera`] and every [`LocalFogVolume`] of a bevy_ecs or hecs world into
+//! brume-data's `FogScene`, and needs no GPU.
 //!
 //! Data flow: components ([`PointLight`], [`SpotLight`], [`DirectionalLight`], or an
 //! engine's own type through [`FogLightSource`]) → the bevy systems ([`BrumePlugin`],
@@ -39,12 +39,13 @@ mod hecs;
 
 #[cfg(feature = "bevy")]
 pub use bevy::{
-    add_systems, gather_fog_camera, gather_lights, gather_sun, remove_lights, BrumeFog, BrumeLightPlugin,
-    BrumePlugin, BrumeSystems,
+    add_systems, gather_fog_camera, gather_lights, gather_sun, gather_volumes, remove_lights, BrumeFog,
+    BrumeLightPlugin, BrumePlugin, BrumeSystems,
 };
 pub use brume_data;
 pub use components::{
-    flagged_light, AtmosphereLight, DirectionalLight, FogCamera, FogLightSource, PointLight, SpotLight,
+    flagged_light, AtmosphereLight, DirectionalLight, FogCamera, FogLightSource, LocalFogVolume, PointLight,
+    SpotLight,
 };
 #[cfg(feature = "hecs")]
 pub use hecs::HecsBridge;

@@ -91,7 +91,48 @@ impl<K: Copy + Eq + Hash + std::fmt::Debug> GatheredScene<K> {
             sun: &mut s.sun,
             ambient: &mut s.ambient,
             settings: &mut s.settings,
+            time: &mut s.time,
         }
+    }
+
+    /// Replaces the scene's fog volumes with `volumes` when they differ (texture `Arc`s
+    /// compared by address), skipping invalid ones with a warning naming `key`. Returns
+    /// whether anything changed; allocates only then.
+    pub fn set_volumes<'v>(
+        &mut self,
+        volumes: impl Iterator<Item = (K, &'v brume_data::FogVolume)> + Clone,
+    ) -> bool {
+        let valid = |(k, v): &(K, &brume_data::FogVolume)| match v.validate("volume") {
+            Ok(()) => true,
+            Err(e) => {
+                log::warn!("brume-ecs: skipping the fog volume of {k:?}: {e}");
+                false
+            }
+        };
+        let same_volume = |a: &brume_data::FogVolume, b: &brume_data::FogVolume| {
+            let tex = match (&a.density, &b.density) {
+                (None, None) => true,
+                (Some(x), Some(y)) => std::sync::Arc::ptr_eq(x, y),
+                _ => false,
+            };
+            tex && brume_data::FogVolume { density: None, ..a.clone() }
+                == brume_data::FogVolume { density: None, ..b.clone() }
+        };
+        let current = &self.scene.volumes;
+        let mut n = 0;
+        let mut same = true;
+        for (_, v) in volumes.clone().filter(|x| x.1.validate("volume").is_ok()) {
+            if current.get(n).map(|c| !same_volume(c, v)).unwrap_or(true) {
+                same = false;
+                break;
+            }
+            n += 1;
+        }
+        if same && n == current.len() {
+            return false;
+        }
+        self.scene.volumes = volumes.filter(valid).map(|(_, v)| v.clone()).collect();
+        true
     }
 
     /// Whether a valid `FogCamera` was gathered: render only then (the default camera
@@ -282,6 +323,8 @@ pub struct SceneParts<'a> {
     pub ambient: &'a mut brume_data::glam::Vec3,
     /// Volume settings.
     pub settings: &'a mut brume_data::FogSettings,
+    /// Scene time, seconds (what the noise's wind moves with): the host sets it each frame.
+    pub time: &'a mut f64,
 }
 
 #[cfg(test)]

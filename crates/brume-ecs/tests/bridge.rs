@@ -212,3 +212,46 @@ fn bevy_and_hecs_gather_the_same_scene() {
     assert_eq!(x, y);
     assert_eq!(app.world().resource::<BrumeFog>().gathered.scene().camera, b.gathered.scene().camera);
 }
+
+#[test]
+fn fog_volumes_are_gathered_changed_and_removed_in_both_ecs() {
+    use brume_ecs::brume_data::{glam::Vec3, FogVolume};
+    use brume_ecs::LocalFogVolume;
+    let v = |x: f32| LocalFogVolume(FogVolume { center: Vec3::new(x, 1.0, -5.0), ..Default::default() });
+    let bad = LocalFogVolume(FogVolume { anisotropy: 2.0, ..Default::default() });
+    // hecs
+    let mut world = hecs::World::new();
+    let a = world.spawn((v(1.0),));
+    world.spawn((bad.clone(),));
+    let mut bridge = brume_ecs::HecsBridge::default();
+    bridge.gather(&world);
+    assert_eq!(bridge.gathered.scene().volumes.len(), 1, "the invalid one is skipped");
+    world.get::<&mut LocalFogVolume>(a).unwrap().0.center.x = 3.0;
+    bridge.gather(&world);
+    assert_eq!(bridge.gathered.scene().volumes[0].center.x, 3.0);
+    world.despawn(a).unwrap();
+    bridge.gather(&world);
+    assert!(bridge.gathered.scene().volumes.is_empty());
+    // bevy
+    let mut world = bevy_ecs::world::World::new();
+    world.insert_resource(brume_ecs::BrumeFog::default());
+    let mut schedule = bevy_ecs::schedule::Schedule::default();
+    brume_ecs::add_systems(&mut schedule);
+    let a = world.spawn(v(1.0)).id();
+    world.spawn(v(2.0));
+    world.spawn(bad);
+    schedule.run(&mut world);
+    let xs = |w: &bevy_ecs::world::World| -> Vec<f32> {
+        let mut x: Vec<f32> =
+            w.resource::<brume_ecs::BrumeFog>().gathered.scene().volumes.iter().map(|v| v.center.x).collect();
+        x.sort_by(f32::total_cmp);
+        x
+    };
+    assert_eq!(xs(&world), [1.0, 2.0]);
+    world.get_mut::<LocalFogVolume>(a).unwrap().0.center.x = 5.0;
+    schedule.run(&mut world);
+    assert_eq!(xs(&world), [2.0, 5.0]);
+    world.despawn(a);
+    schedule.run(&mut world);
+    assert_eq!(xs(&world), [2.0]);
+}
