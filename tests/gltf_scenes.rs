@@ -82,3 +82,38 @@ fn gltf_malformed_files_are_errors_naming_the_file_and_the_element() {
     assert!(e.contains("missing.glb") && e.contains("does not exist"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn gltf_cameras_set_the_view_and_bad_ones_are_named() {
+    let s = brume_scene::Scene::load(&root().join("assets/scenes/colonnade.toml")).expect("scene");
+    let c = &s.fog.camera;
+    // The file's "aisle" camera: at the aisle's mouth, looking down it toward (0, 3.2, -30).
+    assert!((c.position - brume_fog::glam::Vec3::new(0.0, 1.8, 3.0)).length() < 1e-5, "{:?}", c.position);
+    let fwd = (c.look_at - c.position).normalize();
+    let want = brume_fog::glam::Vec3::new(0.0, 1.4, -33.0).normalize();
+    assert!(fwd.dot(want) > 0.99999, "{fwd:?}");
+    assert!((c.fov_y_deg - 60.0).abs() < 1e-3 && c.up.y > 0.99);
+
+    let dir = std::env::temp_dir().join(format!("brume-gltf-cam-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let good = std::fs::read_to_string(root().join("assets/scenes/colonnade.gltf")).expect("asset");
+    let mut doc: serde_json::Value = serde_json::from_str(&good).expect("json");
+    let with_camera = |dir: &Path, name: &str, gltf: &str| {
+        std::fs::write(dir.join(name), gltf).expect("write");
+        let toml = format!(
+            "format = 1\n[camera]\nposition = [0.0, 1.0, 5.0]\nlook_at = [0.0, 1.0, 0.0]\n[[mesh]]\npath = \"{name}\"\ncamera = true\n"
+        );
+        brume_scene::Scene::parse(&toml, &dir.join("scene.toml"))
+    };
+    let mut ortho = doc.clone();
+    ortho["cameras"][0] = serde_json::json!({"type": "orthographic", "orthographic": {"xmag": 1.0, "ymag": 1.0, "znear": 0.1, "zfar": 10.0}});
+    let e = with_camera(&dir, "ortho.gltf", &ortho.to_string()).expect_err("orthographic").to_string();
+    assert!(e.contains("ortho.gltf") && e.contains("cameras[0]") && e.contains("orthographic"), "{e}");
+    doc.as_object_mut().expect("object").remove("cameras");
+    for n in doc["nodes"].as_array_mut().expect("nodes") {
+        n.as_object_mut().expect("node").remove("camera");
+    }
+    let e = with_camera(&dir, "none.gltf", &doc.to_string()).expect_err("no camera").to_string();
+    assert!(e.contains("mesh[0].camera") && e.contains("no perspective camera"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

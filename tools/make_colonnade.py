@@ -6,7 +6,8 @@ a data URI; the pillars are one unit cube placed by node transforms.
 
     python3 tools/make_colonnade.py        (standard library only)
 """
-import base64, json, os, struct
+import base64
+import math, json, os, struct
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 OUT = os.path.join(HERE, "..", "assets", "scenes")
@@ -77,8 +78,15 @@ for i, (z, flag) in enumerate(((-9.0, True), (-21.0, True), (-31.0, False))):
         node["extras"] = {"brume": {"atmosphere": True}}
     nodes.append(node)
 
+# The viewer at the aisle's mouth, looking down it and a little up (a glTF camera looks down
+# its node's -Z): colonnade.toml takes it with `camera = true`.
+pitch = math.atan2(3.2 - 1.8, 33.0)
+cameras = [{"name": "aisle", "type": "perspective", "perspective": {"yfov": math.radians(60.0), "znear": 0.05, "aspectRatio": 16.0 / 9.0}}]
+nodes.append({"name": "viewer", "camera": 0, "translation": [0.0, 1.8, 3.0], "rotation": [math.sin(pitch / 2), 0.0, 0.0, math.cos(pitch / 2)]})
+
 doc = {
     "asset": {"version": "2.0", "generator": "brume tools/make_colonnade.py"},
+    "cameras": cameras,
     "extensionsUsed": ["KHR_lights_punctual"],
     "extensions": {"KHR_lights_punctual": {"lights": lights}},
     "scene": 0,
@@ -99,7 +107,7 @@ toml = """# A colonnade at sunset (geometry and lamps in colonnade.gltf, made by
 # the three lamps in the aisle light the fog.
 format = 1
 
-[camera]
+[camera]   # position, look_at and fov_y_deg are overridden by the glTF camera below
 position = [0.0, 1.8, 3.0]
 look_at = [0.0, 3.2, -30.0]
 fov_y_deg = 60.0
@@ -125,6 +133,7 @@ radiance = [0.03, 0.025, 0.03]
 
 [[mesh]]
 path = "colonnade.gltf"
+camera = true   # the view is the file's camera ("aisle"); [camera] gives the size
 """
 with open(os.path.join(OUT, "colonnade.toml"), "w") as f:
     f.write(toml)

@@ -208,6 +208,7 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         geometry.boxes.push(BoxShape { min, max, albedo: ck.non_negative(&k("albedo"), b.albedo)? });
     }
     let mut gltf_lights = Vec::new();
+    let mut gltf_camera = None;
     for (i, mesh) in f.mesh.iter().enumerate() {
         let albedo = ck.non_negative(&format!("mesh[{i}].albedo"), mesh.albedo)?;
         let file = path.parent().unwrap_or(Path::new(".")).join(&mesh.path);
@@ -216,6 +217,17 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
             let contents = crate::gltf_mesh::load(&file, albedo)?;
             geometry.triangles.extend(contents.triangles);
             gltf_lights.extend(contents.lights);
+            if mesh.camera {
+                let c = contents.camera.ok_or_else(|| {
+                    ck.err(
+                        format!("mesh[{i}].camera"),
+                        format!("{} has no perspective camera", file.display()),
+                    )
+                })?;
+                gltf_camera = Some(c);
+            }
+        } else if mesh.camera {
+            return Err(ck.err(format!("mesh[{i}].camera"), "only a glTF file carries a camera"));
         } else {
             geometry.triangles.extend(load_mesh(&file, albedo, path, i)?);
         }
@@ -229,6 +241,14 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
         for (i, c) in sh.iter().enumerate() {
             sky_sh[i] = ck.vec(&format!("ambient.sh[{i}]"), *c)?;
         }
+    }
+    let mut camera = camera;
+    if let Some(c) = gltf_camera {
+        camera.position = c.position;
+        camera.look_at = c.position + c.forward;
+        camera.up = c.up;
+        camera.fov_y_deg = c.fov_y_deg;
+        camera.near = c.near;
     }
     let fog = FogScene {
         camera,

@@ -185,6 +185,10 @@ fn grey() -> [f32; 3] {
 #[serde(deny_unknown_fields)]
 pub struct MeshFile {
     pub path: String,
+    /// glTF: the file's first perspective camera is the view (overrides the [camera]'s
+    /// position, look_at, up, fov_y_deg and near).
+    #[serde(default)]
+    pub camera: bool,
     #[serde(default = "grey")]
     pub albedo: [f32; 3],
 }

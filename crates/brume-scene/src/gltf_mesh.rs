@@ -1,6 +1,6 @@
 //! glTF 2.0 geometry (`.gltf` or `.glb`): every triangle primitive of the default scene's
 //! node tree in world space (node transforms applied), its material's base colour factor
-//! as albedo, and KHR_lights_punctual point and spot lights. A light lights the fog when
+//! as albedo, KHR_lights_punctual point and spot lights, and the first perspective camera. A light lights the fog when
 //! its node's (or the light's) `extras` say `{"brume": {"atmosphere": true}}`; the others
 //! are kept unflagged. Errors name the file and the element (`nodes[3].mesh.primitives[0]`).
 use crate::{SceneError, Triangle};
@@ -15,6 +15,24 @@ pub struct GltfContents {
     pub triangles: Vec<Triangle>,
     /// Punctual lights, world space.
     pub lights: Vec<LocalLight>,
+    /// The first perspective camera in node order, world space (its aspect ratio is
+    /// the scene's output size, not the file's `aspectRatio`).
+    pub camera: Option<GltfCamera>,
+}
+
+/// A glTF perspective camera placed by its node.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GltfCamera {
+    /// Eye position, m.
+    pub position: Vec3,
+    /// Unit view direction (the node's −Z).
+    pub forward: Vec3,
+    /// Unit up (the node's +Y).
+    pub up: Vec3,
+    /// Vertical field of view, degrees.
+    pub fov_y_deg: f32,
+    /// Near plane, m.
+    pub near: f32,
 }
 
 fn flagged(extras: &gltf::json::Extras) -> bool {
@@ -94,6 +112,32 @@ pub fn load(file: &Path, albedo: Vec3) -> Result<GltfContents, SceneError> {
                         }
                     }
                     out.triangles.push(Triangle { v, albedo: colour });
+                }
+            }
+        }
+        if let (Some(camera), None) = (node.camera(), &out.camera) {
+            let key = format!("{here}.camera(cameras[{}])", camera.index());
+            match camera.projection() {
+                gltf::camera::Projection::Perspective(p) => {
+                    let forward = world.transform_vector3(Vec3::NEG_Z).normalize_or_zero();
+                    let up = world.transform_vector3(Vec3::Y).normalize_or_zero();
+                    if forward == Vec3::ZERO || up == Vec3::ZERO || forward.cross(up).length() < 1e-4 {
+                        return Err(SceneError::new(file, key, "its node's transform is degenerate"));
+                    }
+                    out.camera = Some(GltfCamera {
+                        position: world.transform_point3(Vec3::ZERO),
+                        forward,
+                        up,
+                        fov_y_deg: p.yfov().to_degrees(),
+                        near: p.znear(),
+                    });
+                }
+                gltf::camera::Projection::Orthographic(_) => {
+                    return Err(SceneError::new(
+                        file,
+                        key,
+                        "is orthographic: froxels need a perspective camera",
+                    ))
                 }
             }
         }

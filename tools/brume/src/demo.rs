@@ -1,12 +1,16 @@
 //! `brume demo`: a window (winit) with a Vulkan swapchain, the host renderer and the fog,
 //! and a free-fly camera: WASD to move, Q/E down/up, the right mouse button held to look,
-//! the wheel for speed. Resize and minimise are handled. `--screenshot PATH --frames N`
-//! renders N frames, saves the last one and exits (for automation).
+//! the wheel for speed. The egui overlay ([`crate::demo_ui`]: the GPU profiler per pass
+//! against its budget, the frame plan, live fog controls) toggles with F1. Resize and
+//! minimise are handled. `--screenshot PATH --frames N` renders N frames, saves the last
+//! one and exits (for automation).
+use crate::demo_ui::DemoUi;
 use crate::image_io::{tonemap, write_png};
 use crate::{CliError, Result};
 use brume_fog::glam::Vec3;
 use brume_fog::{Executor, FogPlugin, FogPluginDesc};
 use brume_host::{Host, HostDesc};
+use brume_profiler::GpuProfiler;
 use brume_scene::Scene;
 use brume_vk::{barrier, vk, BinarySemaphore, Device, DeviceDesc, FramesInFlight, InstanceDesc, Swapchain};
 use std::collections::HashSet;
@@ -41,11 +45,15 @@ pub struct DemoResult {
     pub frames: u32,
     /// Validation errors (0 without validation).
     pub validation_errors: u32,
+    /// Vertices the overlay drew in the last frame.
+    pub overlay_vertices: usize,
 }
 
 const IN_FLIGHT: usize = 2;
 
 struct Gpu {
+    // The UI goes first: it holds image views of the swapchain's images.
+    ui: DemoUi,
     device: Arc<Device>,
     swapchain: Swapchain,
     host: Host,
@@ -53,6 +61,10 @@ struct Gpu {
     ring: FramesInFlight,
     acquired: Vec<BinarySemaphore>,
     rendered: Vec<BinarySemaphore>,
+    profiler: GpuProfiler,
+    /// Frames recorded so far, and the first not yet read back from the profiler.
+    recorded: u64,
+    resolved: u64,
 }
 
 struct Demo {
@@ -110,7 +122,21 @@ impl Demo {
             .map(|_| BinarySemaphore::new(&device))
             .collect::<brume_vk::Result<_>>()?;
         let ring = FramesInFlight::new(&device, device.graphics_queue().family, IN_FLIGHT)?;
-        self.gpu = Some(Gpu { device, swapchain, host, fog, ring, acquired, rendered });
+        let ui = DemoUi::new(&device, &window, swapchain.format(), IN_FLIGHT)?;
+        let profiler = GpuProfiler::new(&device, 48, IN_FLIGHT)?;
+        self.gpu = Some(Gpu {
+            ui,
+            device,
+            swapchain,
+            host,
+            fog,
+            ring,
+            acquired,
+            rendered,
+            profiler,
+            recorded: 0,
+            resolved: 0,
+        });
         self.window = Some(window);
         Ok(())
     }
@@ -173,6 +199,7 @@ impl Demo {
             let extent = {
                 let Some(gpu) = self.gpu.as_mut() else { return Ok(true) };
                 gpu.ring.wait_all()?;
+                gpu.ui.swapchain_recreated();
                 gpu.swapchain.recreate([size.width, size.height])?;
                 gpu.swapchain.extent()
             };
@@ -186,7 +213,15 @@ impl Demo {
         self.fly();
         let scene = self.opts.scene.fog.clone();
         let Some(gpu) = self.gpu.as_mut() else { return Ok(true) };
+        let Some(window) = self.window.as_ref() else { return Ok(true) };
         let cmd = gpu.ring.begin()?;
+        // The frame this slot ran before has finished: its timestamps go to the overlay.
+        while gpu.resolved + IN_FLIGHT as u64 <= gpu.recorded {
+            if let Some(timings) = gpu.profiler.try_resolve(gpu.resolved)? {
+                gpu.ui.add_frame(&timings, gpu.fog.last_plan());
+            }
+            gpu.resolved += 1;
+        }
         let slot = (gpu.ring.frame().1) % IN_FLIGHT;
         let Some(index) = gpu.swapchain.acquire(gpu.acquired[slot].raw())? else {
             gpu.ring.submit(gpu.device.graphics_queue())?;
@@ -194,12 +229,27 @@ impl Demo {
             return Ok(true);
         };
         let device = gpu.device.clone();
+        gpu.profiler.begin_frame()?;
         {
-            let mut exec = Executor::new(&device, cmd, None, "graphics");
+            let mut exec = Executor::new(&device, cmd, Some(&mut gpu.profiler), "graphics");
             let shadows = gpu.host.record(&mut exec, &scene)?;
             gpu.fog.record(&mut exec, &scene, &gpu.host.frame_inputs(&shadows))?;
         }
-        blit(&device, cmd, gpu.host.final_color(), gpu.swapchain.image(index), gpu.swapchain.extent());
+        gpu.profiler.end_frame()?;
+        gpu.recorded += 1;
+        let image = gpu.swapchain.image(index);
+        blit(&device, cmd, gpu.host.final_color(), image, gpu.swapchain.extent());
+        let change = gpu.ui.record(
+            window,
+            cmd,
+            image,
+            gpu.swapchain.extent(),
+            gpu.recorded,
+            &mut self.opts.scene.fog,
+        )?;
+        if change.rebuild {
+            self.resized = true; // makes the host and the fog again, with the new settings
+        }
         gpu.ring.submit_with(
             device.graphics_queue(),
             &[(gpu.acquired[slot].raw(), vk::PipelineStageFlags2::BLIT)],
@@ -209,6 +259,7 @@ impl Demo {
             self.resized = true;
         }
         self.result.frames += 1;
+        self.result.overlay_vertices = gpu.ui.last_vertices;
         if self.opts.frames.is_some_and(|n| self.result.frames >= n) {
             gpu.ring.wait_all()?;
             if let Some(path) = &self.opts.screenshot {
@@ -221,8 +272,8 @@ impl Demo {
     }
 }
 
-/// The host's composite (RGBA32F, GENERAL) scaled into the swapchain image, left ready to
-/// present.
+/// The host's composite (RGBA32F, GENERAL) scaled into the swapchain image, left in
+/// TRANSFER_DST_OPTIMAL for the overlay (which leaves it ready to present).
 fn blit(device: &Device, cmd: vk::CommandBuffer, src: &brume_vk::Image, dst: vk::Image, extent: [u32; 2]) {
     let range = vk::ImageSubresourceRange::default()
         .aspect_mask(vk::ImageAspectFlags::COLOR)
@@ -269,20 +320,6 @@ fn blit(device: &Device, cmd: vk::CommandBuffer, src: &brume_vk::Image, dst: vk:
             vk::Filter::LINEAR,
         )
     };
-    let to_present = [vk::ImageMemoryBarrier2::default()
-        .src_stage_mask(vk::PipelineStageFlags2::BLIT)
-        .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
-        .dst_stage_mask(vk::PipelineStageFlags2::BOTTOM_OF_PIPE)
-        .old_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
-        .new_layout(vk::ImageLayout::PRESENT_SRC_KHR)
-        .image(dst)
-        .subresource_range(range)];
-    // SAFETY: recording.
-    unsafe {
-        device
-            .raw()
-            .cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&to_present))
-    };
     // The host's next write of its composite waits for copies (COPY) and compute: chain the
     // blit's read into that stage.
     barrier::memory(
@@ -304,6 +341,22 @@ impl ApplicationHandler for Demo {
     }
 
     fn window_event(&mut self, event_loop: &ActiveEventLoop, _: WindowId, event: WindowEvent) {
+        let input = matches!(
+            event,
+            WindowEvent::KeyboardInput { .. }
+                | WindowEvent::MouseInput { .. }
+                | WindowEvent::MouseWheel { .. }
+        );
+        if let (Some(gpu), Some(window)) = (self.gpu.as_mut(), self.window.as_ref()) {
+            if gpu.ui.on_event(window, &event) && input {
+                return; // egui took it (a slider, a text field)
+            }
+            if let WindowEvent::KeyboardInput { event: k, .. } = &event {
+                if k.physical_key == PhysicalKey::Code(KeyCode::F1) && k.state == ElementState::Pressed {
+                    gpu.ui.visible = !gpu.ui.visible;
+                }
+            }
+        }
         match event {
             WindowEvent::CloseRequested => event_loop.exit(),
             WindowEvent::Resized(_) => self.resized = true,

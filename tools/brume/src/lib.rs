@@ -12,6 +12,7 @@
 pub mod budget;
 pub mod compare;
 pub mod demo;
+pub mod demo_ui;
 pub mod image_io;
 pub mod output;
 pub mod plot;

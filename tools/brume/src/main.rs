@@ -330,6 +330,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
                 validation,
             })?;
             println!("{} frames presented, {} validation errors", r.frames, r.validation_errors);
+            println!("overlay: {} vertices in the last frame (F1 toggles it)", r.overlay_vertices);
             if let Some(p) = screenshot {
                 println!("wrote {}", p.display());
             }

@@ -30,6 +30,14 @@ fn demo_under_xvfb_presents_frames_clean_and_the_screenshot_is_not_blank() {
     let text = String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{text}");
     assert!(text.contains("4 frames presented, 0 validation errors"), "{text}");
+    // The egui overlay (profiler, plan, fog controls) was drawn into the window.
+    let vertices: usize = text
+        .lines()
+        .find_map(|l| l.strip_prefix("overlay: "))
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0);
+    assert!(vertices > 1000, "the overlay drew {vertices} vertices: {text}");
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).expect("screenshot")));
     let mut reader = decoder.read_info().expect("png");
     let mut buf = vec![0; reader.output_buffer_size()];
