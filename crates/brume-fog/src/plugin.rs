@@ -991,6 +991,13 @@ impl FogPlugin {
         Ok(())
     }
 
+    /// Builds the density + lighting and apply pipelines of plan variant `variant` now
+    /// (they are otherwise built on the first frame that needs them): a host that makes a
+    /// plugin again (live shader reload) learns of a failure before it drops the old one.
+    pub fn prepare_variant(&mut self, variant: u32) -> Result<()> {
+        self.pipelines.variant(&self.device, variant)
+    }
+
     /// Switches to the per-pixel ray march (`Some`) or back to the froxel passes.
     pub fn set_ray_march(&mut self, march: Option<RayMarchSettings>) -> Result<()> {
         self.ray_march = match march {

@@ -6,6 +6,7 @@
 //! one and exits (for automation).
 use crate::demo_ui::DemoUi;
 use crate::image_io::{tonemap, write_png};
+use crate::shader_reload::{Reload, ShaderWatcher};
 use crate::{CliError, Result};
 use brume_fog::glam::Vec3;
 use brume_fog::{Executor, FogPlugin, FogPluginDesc};
@@ -36,6 +37,8 @@ pub struct DemoOptions {
     pub frames: Option<u32>,
     /// Validation and synchronization validation on.
     pub validation: bool,
+    /// Watch this shaders_hlsl/ folder and reload the fog's shaders when it changes.
+    pub shader_dir: Option<PathBuf>,
 }
 
 /// What a demo run did.
@@ -65,6 +68,10 @@ struct Gpu {
     /// Frames recorded so far, and the first not yet read back from the profiler.
     recorded: u64,
     resolved: u64,
+    /// Live shader reload: the watcher, when it last looked, and the last good overrides.
+    watcher: Option<ShaderWatcher>,
+    polled: std::time::Instant,
+    good_shaders: std::collections::BTreeMap<String, Vec<u32>>,
 }
 
 struct Demo {
@@ -136,6 +143,9 @@ impl Demo {
             profiler,
             recorded: 0,
             resolved: 0,
+            watcher: self.opts.shader_dir.as_deref().map(ShaderWatcher::new),
+            polled: std::time::Instant::now(),
+            good_shaders: brume_shaders::overrides(),
         });
         self.window = Some(window);
         Ok(())
@@ -152,15 +162,48 @@ impl Demo {
             light_shadow_faces: brume_host::light_shadows::face_count(fog_scene),
             light_shadow_resolution: 256,
         })?;
-        let fog = FogPlugin::new(&FogPluginDesc {
-            device,
-            settings: &fog_scene.settings,
-            output_size: size,
-            frames_in_flight: IN_FLIGHT as u32,
-            sun_atlas: Some(host.sun_atlas_desc()),
-            debug_outputs: false,
-        })?;
+        let fog = fog_plugin(device, fog_scene, &host, size)?;
         Ok((host, fog))
+    }
+
+    /// Live shader reload: twice a second, look for edited shaders; when they all compile,
+    /// make the fog plugin again from them (its last frame's variant built up front), and
+    /// keep the old plugin and modules if that fails. The overlay shows what happened.
+    fn reload_shaders(&mut self) -> Result<()> {
+        let scene = &self.opts.scene.fog;
+        let Some(gpu) = self.gpu.as_mut() else { return Ok(()) };
+        if gpu.polled.elapsed() < std::time::Duration::from_millis(500) {
+            return Ok(());
+        }
+        gpu.polled = std::time::Instant::now();
+        let Some(reload) = gpu.watcher.as_mut().and_then(|w| w.poll()) else { return Ok(()) };
+        match reload {
+            Reload::Failed(e) => gpu.ui.shader_status = Some((false, e)),
+            Reload::Compiled(n) => {
+                gpu.ring.wait_all()?;
+                let variant = gpu.fog.last_plan().map(|p| p.variant);
+                let made =
+                    fog_plugin(&gpu.device, scene, &gpu.host, gpu.swapchain.extent()).and_then(|mut f| {
+                        if let Some(v) = variant {
+                            f.prepare_variant(v)?;
+                        }
+                        Ok(f)
+                    });
+                match made {
+                    Ok(fog) => {
+                        gpu.fog = fog;
+                        gpu.good_shaders = brume_shaders::overrides();
+                        gpu.ui.shader_status = Some((true, format!("reloaded {n} shaders")));
+                    }
+                    Err(e) => {
+                        brume_shaders::set_overrides(gpu.good_shaders.clone());
+                        gpu.ui.shader_status =
+                            Some((false, format!("the new shaders do not make pipelines: {e}")));
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Moves the camera by the keys held, for the time since the last frame.
@@ -211,6 +254,7 @@ impl Demo {
             }
         }
         self.fly();
+        self.reload_shaders()?;
         let scene = self.opts.scene.fog.clone();
         let Some(gpu) = self.gpu.as_mut() else { return Ok(true) };
         let Some(window) = self.window.as_ref() else { return Ok(true) };
@@ -270,6 +314,23 @@ impl Demo {
         }
         Ok(true)
     }
+}
+
+/// The fog plugin for the demo's host at `size`.
+fn fog_plugin(
+    device: &Arc<Device>,
+    scene: &brume_fog::FogScene,
+    host: &Host,
+    size: [u32; 2],
+) -> Result<FogPlugin> {
+    Ok(FogPlugin::new(&FogPluginDesc {
+        device,
+        settings: &scene.settings,
+        output_size: size,
+        frames_in_flight: IN_FLIGHT as u32,
+        sun_atlas: Some(host.sun_atlas_desc()),
+        debug_outputs: false,
+    })?)
 }
 
 /// The host's composite (RGBA32F, GENERAL) scaled into the swapchain image, left in

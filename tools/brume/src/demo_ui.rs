@@ -42,6 +42,8 @@ pub struct DemoUi {
     pub visible: bool,
     /// Vertices egui drew in the last frame.
     pub last_vertices: usize,
+    /// The last live shader reload: (it worked, what happened).
+    pub shader_status: Option<(bool, String)>,
 }
 
 fn err(e: impl std::fmt::Display) -> CliError {
@@ -101,6 +103,7 @@ impl DemoUi {
             plan: PlanView::default(),
             visible: true,
             last_vertices: 0,
+            shader_status: None,
         })
     }
 
@@ -165,7 +168,7 @@ impl DemoUi {
         let raw = self.input.take_egui_input(window);
         let mut change = UiChange::default();
         let visible = self.visible;
-        let (stats, budgets, plan) = (&self.stats, &self.budgets, &self.plan);
+        let (stats, budgets, plan, status) = (&self.stats, &self.budgets, &self.plan, &self.shader_status);
         let device_name = self.device.name().to_string();
         let mut output = self.ctx.run_ui(raw, |ui| {
             if !visible {
@@ -175,6 +178,11 @@ impl DemoUi {
                 egui::CollapsingHeader::new("Fog").default_open(true).show(ui, |ui| {
                     change = controls(ui, scene);
                 });
+                if let Some((ok, text)) = status {
+                    let colour =
+                        if *ok { brume_profiler::overlay::WITHIN } else { brume_profiler::overlay::OVER };
+                    ui.colored_label(colour, format!("shaders: {text}"));
+                }
                 egui::CollapsingHeader::new("GPU profiler").default_open(true).show(ui, |ui| {
                     let overlay = ProfilerOverlay {
                         stats,

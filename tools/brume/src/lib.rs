@@ -19,6 +19,7 @@ pub mod plot;
 pub mod reference;
 pub mod render;
 pub mod report;
+pub mod shader_reload;
 pub mod stability;
 
 /// Errors of the command line, each naming what failed.

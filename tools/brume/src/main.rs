@@ -129,6 +129,11 @@ enum Command {
         /// Validation and synchronization validation on; any error fails the command.
         #[arg(long)]
         validation: bool,
+        /// The shaders_hlsl/ folder to watch for live reload (default: ./shaders_hlsl when
+        /// it exists). Editing a shader recompiles them all; an error shows in the overlay
+        /// and the last good pipelines keep running.
+        #[arg(long)]
+        shaders: Option<PathBuf>,
     },
     /// Render the CPU float64 reference of a scene (S and T, with an error estimate).
     Reference {
@@ -319,7 +324,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             );
             Ok(ExitCode::SUCCESS)
         }
-        Command::Demo { scene, screenshot, frames, size, validation } => {
+        Command::Demo { scene, screenshot, frames, size, validation, shaders } => {
             let path = scene.unwrap_or_else(|| PathBuf::from("assets/scenes/colonnade.toml"));
             let scene = brume_scene::Scene::load(&path)?;
             let r = brume_cli::demo::run(brume_cli::demo::DemoOptions {
@@ -328,6 +333,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
                 screenshot: screenshot.clone(),
                 frames,
                 validation,
+                shader_dir: shaders.or_else(|| Some(PathBuf::from("shaders_hlsl")).filter(|p| p.is_dir())),
             })?;
             println!("{} frames presented, {} validation errors", r.frames, r.validation_errors);
             println!("overlay: {} vertices in the last frame (F1 toggles it)", r.overlay_vertices);

@@ -1,0 +1,108 @@
+//! Live shader reload (`brume demo --shaders DIR`): on a copy of shaders_hlsl/, an edit
+//! that does not compile is reported with its file and changes nothing; an edit that
+//! compiles becomes the SPIR-V of every fog plugin made after it. Its own test binary:
+//! the override table is process-wide.
+use brume_cli::shader_reload::{Reload, ShaderWatcher};
+use brume_tests::root;
+use std::path::Path;
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).expect("dir");
+    for e in std::fs::read_dir(from).expect("read").flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            copy_dir(&p, &to.join(e.file_name()));
+        } else {
+            std::fs::copy(&p, to.join(e.file_name())).expect("copy");
+        }
+    }
+}
+
+/// One frame of `scene` through a new host and fog plugin: S read back.
+fn render_s(scene: &brume_scene::Scene) -> Vec<[f32; 3]> {
+    let (w, h) = (64, 36);
+    let device = brume_vk::Device::new_validated().expect("device");
+    let log = device.validation_log();
+    let host = brume_host::Host::new(&brume_host::HostDesc {
+        device: &device,
+        geometry: &scene.geometry,
+        size: [w, h],
+        shadow_resolution: 512,
+        light_shadow_faces: 0,
+        light_shadow_resolution: 256,
+    })
+    .expect("host");
+    let mut fog = brume_fog::FogPlugin::new(&brume_fog::FogPluginDesc {
+        device: &device,
+        settings: &scene.fog.settings,
+        output_size: [w, h],
+        frames_in_flight: 1,
+        sun_atlas: Some(host.sun_atlas_desc()),
+        debug_outputs: true,
+    })
+    .expect("plugin");
+    let mut ring = brume_vk::FramesInFlight::new(&device, device.graphics_queue().family, 1).expect("ring");
+    let cmd = ring.begin().expect("begin");
+    let mut exec = brume_fog::Executor::new(&device, cmd, None, "graphics");
+    let shadows = host.record(&mut exec, &scene.fog).expect("host");
+    fog.record(&mut exec, &scene.fog, &host.frame_inputs(&shadows)).expect("fog");
+    ring.submit(device.graphics_queue()).expect("submit");
+    ring.wait_all().expect("wait");
+    let s = brume_cli::render::read_rgb(fog.debug_outputs().expect("debug").0, &device).expect("read");
+    drop(ring);
+    drop(fog);
+    drop(host);
+    assert_eq!(log.error_count(), 0, "{:?}", log.messages());
+    s.pixels
+}
+
+#[test]
+fn shader_reload_keeps_the_last_good_shaders_and_takes_new_ones() {
+    let dir = std::env::temp_dir().join(format!("brume-shaders-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    copy_dir(&root().join("shaders_hlsl"), &dir);
+    let mut watcher = ShaderWatcher::new(&dir);
+    assert_eq!(watcher.poll(), None, "nothing changed yet");
+    let scene = brume_scene::Scene::load(&root().join("assets/scenes/box_sun.toml"))
+        .expect("scene")
+        .with_size(64, 36);
+    let before = render_s(&scene);
+
+    // A broken edit: reported with the file, and nothing changes.
+    let apply = dir.join("fog_apply.cs.hlsl");
+    let good = std::fs::read_to_string(&apply).expect("apply");
+    std::thread::sleep(std::time::Duration::from_millis(20));
+    std::fs::write(&apply, format!("{good}\nthis is not HLSL\n")).expect("write");
+    match watcher.poll() {
+        Some(Reload::Failed(e)) => assert!(e.contains("fog_apply.cs.hlsl"), "{e}"),
+        other => panic!("expected a compile error, got {other:?}"),
+    }
+    assert!(brume_shaders::overrides().is_empty(), "a failed compile installs nothing");
+    assert_eq!(render_s(&scene), before, "the last good shaders keep running");
+
+    // A good edit: apply writes twice the in-scatter into the debug S.
+    std::thread::sleep(std::time::Duration::from_millis(20));
+    let doubled = good.replace(
+        "out_inscatter[id.xy] = float4(f.inscatter, 1.0);",
+        "out_inscatter[id.xy] = float4(2.0 * f.inscatter, 1.0);",
+    );
+    assert_ne!(doubled, good, "the edit applies");
+    std::fs::write(&apply, doubled).expect("write");
+    match watcher.poll() {
+        Some(Reload::Compiled(n)) => assert!(n >= 10, "{n} entry points"),
+        other => panic!("expected a reload, got {other:?}"),
+    }
+    let after = render_s(&scene);
+    let (mut worst, mut lit) = (0.0f32, 0);
+    for (a, b) in after.iter().zip(&before) {
+        for c in 0..3 {
+            if b[c] > 1e-6 {
+                lit += 1;
+                worst = worst.max((a[c] - 2.0 * b[c]).abs() / b[c]);
+            }
+        }
+    }
+    assert!(lit > 1000 && worst < 1e-5, "S did not double: {worst} over {lit}");
+    brume_shaders::set_overrides(Default::default());
+    let _ = std::fs::remove_dir_all(&dir);
+}
