@@ -162,42 +162,15 @@ fn media_density_texture_written_through_the_api_is_uploaded_again() {
         ..Default::default()
     });
     let (w, h) = (96, 54);
-    let device = brume_vk::Device::new_validated().expect("device");
-    let log = device.validation_log();
-    let host = brume_host::Host::new(&brume_host::HostDesc {
-        device: &device,
-        geometry: &s.geometry,
-        size: [w, h],
-        shadow_resolution: 1024,
-        light_shadow_faces: 0,
-        light_shadow_resolution: 512,
-    })
-    .expect("host");
-    let mut fog = brume_fog::FogPlugin::new(&brume_fog::FogPluginDesc {
-        device: &device,
-        settings: &s.fog.settings,
-        output_size: [w, h],
-        frames_in_flight: 2,
-        sun_atlas: Some(host.sun_atlas_desc()),
-        debug_outputs: true,
-    })
-    .expect("plugin");
-    let mut ring = brume_vk::FramesInFlight::new(&device, device.graphics_queue().family, 2).expect("ring");
-    let mut frame = |scene: &brume_fog::FogScene| {
-        let cmd = ring.begin().expect("begin");
-        let mut exec = brume_fog::Executor::new(&device, cmd, None, "graphics");
-        let shadows = host.record(&mut exec, scene).expect("host");
-        fog.record(&mut exec, scene, &host.frame_inputs(&shadows)).expect("fog");
-        ring.submit(device.graphics_queue()).expect("submit");
-        ring.wait_all().expect("wait");
-        let (s_img, _) = fog.debug_outputs().expect("debug");
-        brume_cli::render::read_rgb(s_img, &device).expect("read back")
-    };
-    let first = frame(&s.fog);
+    let mut gpu = brume_tests::HeadlessFog::new(&s, [w, h], 2);
+    gpu.submit(&s.fog);
+    let first = gpu.inscatter();
     let mut changed = s.clone();
     changed.fog.volumes[0].density = Some(top.clone());
-    let second = frame(&changed.fog);
-    let again = frame(&changed.fog);
+    gpu.submit(&changed.fog);
+    let second = gpu.inscatter();
+    gpu.submit(&changed.fog);
+    let again = gpu.inscatter();
     let r_left = reference(&s, w, h, &ReferenceOptions::default(), None);
     let r_top = reference(&changed, w, h, &ReferenceOptions::default(), None);
     let e = |img: &brume_cli::image_io::RgbImage, r: &brume_reference::ReferenceImage| {
@@ -207,10 +180,7 @@ fn media_density_texture_written_through_the_api_is_uploaded_again() {
     eprintln!("density texture: first against its reference {a:.4}; after the change {b:.4} (against the old {c:.4}); same Arc again {d:.4}");
     assert!(a < 0.02 && b < 0.02 && d < 0.02, "{a} {b} {d}");
     assert!(c > 5.0 * b, "the new texels did not arrive: {c} vs {b}");
-    drop(ring);
-    drop(fog);
-    drop(host);
-    assert_eq!(log.error_count(), 0, "{:?}", log.messages());
+    gpu.finish();
 }
 
 /// Volumes outside the frustum are culled (the plan says so and the image is the same as

@@ -137,44 +137,17 @@ fn richer_media_temporal_converges_to_the_same_error_and_follows_a_moving_camera
 
     // A camera moving 0.3 m and turning a little each frame, ending on the scene's view:
     // the history is reprojected (history from the wrong place would smear the shafts).
-    let device = brume_vk::Device::new_validated().expect("device");
-    let log = device.validation_log();
-    let host = brume_host::Host::new(&brume_host::HostDesc {
-        device: &device,
-        geometry: &t.geometry,
-        size: [w, h],
-        // As `render`'s defaults, so the two are comparable.
-        shadow_resolution: 1024,
-        light_shadow_faces: brume_host::light_shadows::face_count(&t.fog),
-        light_shadow_resolution: 512,
-    })
-    .expect("host");
-    let mut fog = brume_fog::FogPlugin::new(&brume_fog::FogPluginDesc {
-        device: &device,
-        settings: &t.fog.settings,
-        output_size: [w, h],
-        frames_in_flight: 2,
-        sun_atlas: Some(host.sun_atlas_desc()),
-        debug_outputs: true,
-    })
-    .expect("plugin");
-    let mut ring = brume_vk::FramesInFlight::new(&device, device.graphics_queue().family, 2).expect("ring");
+    let mut gpu = brume_tests::HeadlessFog::new(&t, [w, h], 2);
     let mut moving = t.fog.clone();
     let frames = 16;
     for f in 0..frames {
         let back = (frames - 1 - f) as f32;
         moving.camera.position = t.fog.camera.position + brume_fog::glam::Vec3::new(-0.05, 0.0, 0.3) * back;
         moving.camera.look_at = t.fog.camera.look_at + brume_fog::glam::Vec3::new(-0.1, 0.0, 0.0) * back;
-        let cmd = ring.begin().expect("begin");
-        let mut exec = brume_fog::Executor::new(&device, cmd, None, "graphics");
-        let shadows = host.record(&mut exec, &moving).expect("host");
-        fog.record(&mut exec, &moving, &host.frame_inputs(&shadows)).expect("fog");
-        ring.submit(device.graphics_queue()).expect("submit");
+        gpu.submit(&moving);
     }
-    ring.wait_all().expect("wait");
     assert_eq!(moving.camera, t.fog.camera, "the last frame is the scene's own view");
-    let (s_img, _) = fog.debug_outputs().expect("debug");
-    let moved = brume_cli::render::read_rgb(s_img, &device).expect("read back");
+    let moved = gpu.inscatter();
     let outside = |img: &RgbImage, tt: &RgbImage| {
         brume_cli::compare::comparison(&s.fog, (img, tt), (&s_ref, &t_ref))
             .expect("sizes")
@@ -191,8 +164,5 @@ fn richer_media_temporal_converges_to_the_same_error_and_follows_a_moving_camera
     // resampled history blurs a little (measured 1.9% against 1.3%), bounded here.
     assert!(e_still < 1.1 * e_plain, "{e_still} vs {e_plain}");
     assert!(e_moved < 2.0 * e_plain, "{e_moved} vs {e_plain}");
-    drop(ring);
-    drop(fog);
-    drop(host);
-    assert_eq!(log.error_count(), 0, "{:?}", log.messages());
+    gpu.finish();
 }

@@ -20,39 +20,10 @@ fn copy_dir(from: &Path, to: &Path) {
 
 /// One frame of `scene` through a new host and fog plugin: S read back.
 fn render_s(scene: &brume_scene::Scene) -> Vec<[f32; 3]> {
-    let (w, h) = (64, 36);
-    let device = brume_vk::Device::new_validated().expect("device");
-    let log = device.validation_log();
-    let host = brume_host::Host::new(&brume_host::HostDesc {
-        device: &device,
-        geometry: &scene.geometry,
-        size: [w, h],
-        shadow_resolution: 512,
-        light_shadow_faces: 0,
-        light_shadow_resolution: 256,
-    })
-    .expect("host");
-    let mut fog = brume_fog::FogPlugin::new(&brume_fog::FogPluginDesc {
-        device: &device,
-        settings: &scene.fog.settings,
-        output_size: [w, h],
-        frames_in_flight: 1,
-        sun_atlas: Some(host.sun_atlas_desc()),
-        debug_outputs: true,
-    })
-    .expect("plugin");
-    let mut ring = brume_vk::FramesInFlight::new(&device, device.graphics_queue().family, 1).expect("ring");
-    let cmd = ring.begin().expect("begin");
-    let mut exec = brume_fog::Executor::new(&device, cmd, None, "graphics");
-    let shadows = host.record(&mut exec, &scene.fog).expect("host");
-    fog.record(&mut exec, &scene.fog, &host.frame_inputs(&shadows)).expect("fog");
-    ring.submit(device.graphics_queue()).expect("submit");
-    ring.wait_all().expect("wait");
-    let s = brume_cli::render::read_rgb(fog.debug_outputs().expect("debug").0, &device).expect("read");
-    drop(ring);
-    drop(fog);
-    drop(host);
-    assert_eq!(log.error_count(), 0, "{:?}", log.messages());
+    let mut gpu = brume_tests::HeadlessFog::new(scene, [64, 36], 1);
+    gpu.submit(&scene.fog);
+    let s = gpu.inscatter();
+    gpu.finish();
     s.pixels
 }
 

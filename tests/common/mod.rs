@@ -50,3 +50,69 @@ pub fn errors(a: &[[f32; 3]], b: &[[f64; 3]], floor: f64) -> (f64, f64) {
     let n = (a.len() * 3) as f64;
     ((sq / n).sqrt() / (mean / n), max_rel)
 }
+
+/// A host and a fog plugin without a window, validation on, that render frame after frame
+/// of whatever scene they are handed (moving cameras, changed textures) and read back S.
+pub struct HeadlessFog {
+    /// The device (validation and synchronization validation on).
+    pub device: std::sync::Arc<brume_vk::Device>,
+    host: brume_host::Host,
+    fog: brume_fog::FogPlugin,
+    ring: brume_vk::FramesInFlight,
+}
+
+impl HeadlessFog {
+    /// For `scene`'s geometry and settings at `size`, with `in_flight` frames in flight.
+    pub fn new(scene: &Scene, size: [u32; 2], in_flight: usize) -> HeadlessFog {
+        let device = brume_vk::Device::new_validated().expect("device");
+        let host = brume_host::Host::new(&brume_host::HostDesc {
+            device: &device,
+            geometry: &scene.geometry,
+            size,
+            // As `render`'s defaults, so the two are comparable.
+            shadow_resolution: 1024,
+            light_shadow_faces: brume_host::light_shadows::face_count(&scene.fog),
+            light_shadow_resolution: 512,
+        })
+        .expect("host");
+        let fog = brume_fog::FogPlugin::new(&brume_fog::FogPluginDesc {
+            device: &device,
+            settings: &scene.fog.settings,
+            output_size: size,
+            frames_in_flight: in_flight as u32,
+            sun_atlas: Some(host.sun_atlas_desc()),
+            debug_outputs: true,
+        })
+        .expect("plugin");
+        let ring =
+            brume_vk::FramesInFlight::new(&device, device.graphics_queue().family, in_flight).expect("ring");
+        HeadlessFog { device, host, fog, ring }
+    }
+
+    /// Records and submits one frame of `scene` (no wait).
+    pub fn submit(&mut self, scene: &brume_fog::FogScene) {
+        let cmd = self.ring.begin().expect("begin");
+        let mut exec = brume_fog::Executor::new(&self.device, cmd, None, "graphics");
+        let shadows = self.host.record(&mut exec, scene).expect("host");
+        self.fog.record(&mut exec, scene, &self.host.frame_inputs(&shadows)).expect("fog");
+        self.ring.submit(self.device.graphics_queue()).expect("submit");
+    }
+
+    /// Waits for every frame and reads back the last frame's S.
+    pub fn inscatter(&mut self) -> brume_cli::image_io::RgbImage {
+        self.ring.wait_all().expect("wait");
+        let (s, _) = self.fog.debug_outputs().expect("debug outputs");
+        brume_cli::render::read_rgb(s, &self.device).expect("read back")
+    }
+
+    /// Drops everything and fails on any validation error.
+    pub fn finish(self) {
+        let log = self.device.validation_log();
+        let HeadlessFog { device, host, fog, ring } = self;
+        drop(ring);
+        drop(fog);
+        drop(host);
+        drop(device);
+        assert_eq!(log.error_count(), 0, "{:?}", log.messages());
+    }
+}

@@ -12,9 +12,9 @@
 #![allow(clippy::needless_range_loop)]
 use crate::closed_form::phase_hg;
 use crate::hetero::{panels, HeteroMedium};
-use crate::integrator::{smoothstep, visible_pieces, Context};
+use crate::integrator::{attenuation, visible_pieces, Context};
 use crate::quadrature::gauss_legendre;
-use brume_data::{LightKind, LocalLight};
+use brume_data::LocalLight;
 use glam::DVec3;
 
 /// Largest optical depth of one panel.
@@ -232,22 +232,4 @@ impl Context<'_> {
             }
         }
     }
-}
-
-/// The light's range window and spot cone at offset `to_light` (length r) from the light.
-fn attenuation(light: &LocalLight, to_light: DVec3, r: f64) -> f64 {
-    let mut att = 1.0;
-    if let Some(range) = light.range {
-        let x = (r / range as f64).powi(4);
-        att *= (1.0 - x).clamp(0.0, 1.0).powi(2);
-    }
-    if let LightKind::Spot { direction, inner_angle_deg, outer_angle_deg } = &light.kind {
-        let cos = direction.as_dvec3().normalize().dot(-to_light / r);
-        att *= smoothstep(
-            (*outer_angle_deg as f64).to_radians().cos(),
-            (*inner_angle_deg as f64).to_radians().cos(),
-            cos,
-        );
-    }
-    att
 }

@@ -145,7 +145,7 @@ pub fn pixel_ray(fog: &FogScene, i: u32, j: u32, w: u32, h: u32) -> (DVec3, f64)
 /// Optical depth past which a ray's remaining medium is one quadrature panel.
 const MAX_PANEL_DEPTH: f64 = 40.0;
 
-pub(crate) fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
+fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
     let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
     t * t * (3.0 - 2.0 * t)
 }
@@ -371,19 +371,7 @@ impl Context<'_> {
                     let p = o + d * t;
                     let to_light = lp - p;
                     let r = to_light.length();
-                    let mut att = 1.0;
-                    if let Some(range) = light.range {
-                        let x = (r / range as f64).powi(4);
-                        att *= (1.0 - x).clamp(0.0, 1.0).powi(2);
-                    }
-                    if let LightKind::Spot { direction, inner_angle_deg, outer_angle_deg } = &light.kind {
-                        let cos = direction.as_dvec3().normalize().dot(-to_light / r);
-                        att *= smoothstep(
-                            (*outer_angle_deg as f64).to_radians().cos(),
-                            (*inner_angle_deg as f64).to_radians().cos(),
-                            cos,
-                        );
-                    }
+                    let att = attenuation(light, to_light, r);
                     if att == 0.0
                         || (shadow_test && light.shadows && self.bvh.occluded(p, to_light / r, 0.0, r))
                     {
@@ -406,6 +394,25 @@ impl Context<'_> {
         }
         out
     }
+}
+
+/// The light's range window and spot cone at offset `to_light` (length r) from the point
+/// to the light.
+pub(crate) fn attenuation(light: &LocalLight, to_light: DVec3, r: f64) -> f64 {
+    let mut att = 1.0;
+    if let Some(range) = light.range {
+        let x = (r / range as f64).powi(4);
+        att *= (1.0 - x).clamp(0.0, 1.0).powi(2);
+    }
+    if let LightKind::Spot { direction, inner_angle_deg, outer_angle_deg } = &light.kind {
+        let cos = direction.as_dvec3().normalize().dot(-to_light / r);
+        att *= smoothstep(
+            (*outer_angle_deg as f64).to_radians().cos(),
+            (*inner_angle_deg as f64).to_radians().cos(),
+            cos,
+        );
+    }
+    att
 }
 
 /// The sub-intervals of [a, b] where `visible` holds, from its values at the sorted
