@@ -14,6 +14,7 @@ pub struct Swapchain {
     images: Vec<vk::Image>,
     format: vk::Format,
     extent: [u32; 2],
+    usage: vk::ImageUsageFlags,
 }
 
 impl Swapchain {
@@ -48,6 +49,7 @@ impl Swapchain {
             images: Vec::new(),
             format: vk::Format::B8G8R8A8_UNORM,
             extent: size,
+            usage: vk::ImageUsageFlags::empty(),
         };
         s.recreate(size)?;
         Ok(s)
@@ -88,6 +90,10 @@ impl Swapchain {
         .into_iter()
         .find(|a| caps.supported_composite_alpha.contains(*a))
         .unwrap_or(vk::CompositeAlphaFlagsKHR::OPAQUE);
+        // Read-back of the presented picture (the demo's window screenshot) where offered.
+        let usage = vk::ImageUsageFlags::TRANSFER_DST
+            | vk::ImageUsageFlags::COLOR_ATTACHMENT
+            | (caps.supported_usage_flags & vk::ImageUsageFlags::TRANSFER_SRC);
         let info = vk::SwapchainCreateInfoKHR::default()
             .surface(self.surface)
             .min_image_count(count)
@@ -95,7 +101,7 @@ impl Swapchain {
             .image_color_space(chosen.color_space)
             .image_extent(extent)
             .image_array_layers(1)
-            .image_usage(vk::ImageUsageFlags::TRANSFER_DST | vk::ImageUsageFlags::COLOR_ATTACHMENT)
+            .image_usage(usage)
             .image_sharing_mode(vk::SharingMode::EXCLUSIVE)
             .pre_transform(caps.current_transform)
             .composite_alpha(alpha)
@@ -112,6 +118,7 @@ impl Swapchain {
         // SAFETY: the swapchain just made.
         self.images = unsafe { self.loader.get_swapchain_images(raw) }?;
         self.format = chosen.format;
+        self.usage = usage;
         self.extent = [extent.width, extent.height];
         Ok(())
     }
@@ -154,6 +161,12 @@ impl Swapchain {
     /// Width and height, pixels.
     pub fn extent(&self) -> [u32; 2] {
         self.extent
+    }
+
+    /// The images' format.
+    /// Whether the images can be copied from (TRANSFER_SRC), for a read-back of what is shown.
+    pub fn readable(&self) -> bool {
+        self.usage.contains(vk::ImageUsageFlags::TRANSFER_SRC)
     }
 
     /// The images' format.

@@ -33,6 +33,8 @@ pub struct DemoOptions {
     pub size: [u32; 2],
     /// Save the last frame here and exit after `frames`.
     pub screenshot: Option<PathBuf>,
+    /// Save the last frame as shown in the window (overlay included) here.
+    pub window_screenshot: Option<PathBuf>,
     /// Frames to render before exiting (default: until the window closes).
     pub frames: Option<u32>,
     /// Validation and synchronization validation on.
@@ -294,6 +296,13 @@ impl Demo {
         if change.rebuild {
             self.resized = true; // makes the host and the fog again, with the new settings
         }
+        let last = self.opts.frames.is_some_and(|n| self.result.frames + 1 >= n);
+        let capture = match (&self.opts.window_screenshot, last) {
+            (Some(_), true) => {
+                Some(capture_window(&device, cmd, image, gpu.swapchain.extent(), gpu.swapchain.readable())?)
+            }
+            _ => None,
+        };
         gpu.ring.submit_with(
             device.graphics_queue(),
             &[(gpu.acquired[slot].raw(), vk::PipelineStageFlags2::BLIT)],
@@ -310,10 +319,97 @@ impl Demo {
                 let image = crate::render::read_rgb(gpu.host.final_color(), &device)?;
                 write_png(path, &image, tonemap)?;
             }
+            if let (Some(path), Some(buffer)) = (&self.opts.window_screenshot, capture) {
+                let [w, h] = gpu.swapchain.extent();
+                let bgra = buffer.read()?;
+                let bgr =
+                    matches!(gpu.swapchain.format(), vk::Format::B8G8R8A8_SRGB | vk::Format::B8G8R8A8_UNORM);
+                let rgb: Vec<u8> = bgra
+                    .chunks_exact(4)
+                    .flat_map(|p| if bgr { [p[2], p[1], p[0]] } else { [p[0], p[1], p[2]] })
+                    .collect();
+                crate::image_io::write_png_rgb8(path, w, h, &rgb)?;
+            }
             return Ok(false);
         }
         Ok(true)
     }
+}
+
+/// Records a copy of the presented `image` (PRESENT_SRC, after the overlay) into a host
+/// buffer, leaving it in PRESENT_SRC.
+fn capture_window(
+    device: &Arc<Device>,
+    cmd: vk::CommandBuffer,
+    image: vk::Image,
+    extent: [u32; 2],
+    readable: bool,
+) -> Result<brume_vk::Buffer> {
+    if !readable {
+        return Err(err("this surface's images cannot be read back (no TRANSFER_SRC usage)"));
+    }
+    let buffer = brume_vk::Buffer::new(
+        device,
+        &brume_vk::BufferDesc {
+            name: "demo window screenshot",
+            size: extent[0] as u64 * extent[1] as u64 * 4,
+            usage: vk::BufferUsageFlags::TRANSFER_DST,
+            location: brume_vk::MemoryLocation::GpuToCpu,
+        },
+    )?;
+    let range = vk::ImageSubresourceRange::default()
+        .aspect_mask(vk::ImageAspectFlags::COLOR)
+        .level_count(1)
+        .layer_count(1);
+    let layout = |old,
+                  new,
+                  src: (vk::PipelineStageFlags2, vk::AccessFlags2),
+                  dst: (vk::PipelineStageFlags2, vk::AccessFlags2)| {
+        vk::ImageMemoryBarrier2::default()
+            .src_stage_mask(src.0)
+            .src_access_mask(src.1)
+            .dst_stage_mask(dst.0)
+            .dst_access_mask(dst.1)
+            .old_layout(old)
+            .new_layout(new)
+            .image(image)
+            .subresource_range(range)
+    };
+    let copy = (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_READ);
+    let drawn = (vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT, vk::AccessFlags2::COLOR_ATTACHMENT_WRITE);
+    let to_src =
+        [layout(vk::ImageLayout::PRESENT_SRC_KHR, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, drawn, copy)];
+    let back = [layout(
+        vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+        vk::ImageLayout::PRESENT_SRC_KHR,
+        copy,
+        (vk::PipelineStageFlags2::BOTTOM_OF_PIPE, vk::AccessFlags2::NONE),
+    )];
+    let region = vk::BufferImageCopy::default()
+        .image_subresource(
+            vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1),
+        )
+        .image_extent(vk::Extent3D { width: extent[0], height: extent[1], depth: 1 });
+    // SAFETY: recording; the image is the acquired swapchain image, the buffer is ours.
+    unsafe {
+        let d = device.raw();
+        d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&to_src));
+        d.cmd_copy_image_to_buffer(
+            cmd,
+            image,
+            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            buffer.raw(),
+            &[region],
+        );
+        d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&back));
+    }
+    barrier::memory(
+        device,
+        cmd,
+        (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_WRITE),
+        (vk::PipelineStageFlags2::HOST, vk::AccessFlags2::HOST_READ),
+    );
+    Ok(buffer)
 }
 
 /// The fog plugin for the demo's host at `size`.

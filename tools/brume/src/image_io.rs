@@ -66,6 +66,16 @@ pub fn write_png(path: &Path, image: &RgbImage, map: impl Fn([f32; 3]) -> [f32; 
     writer.write_image_data(&data).map_err(|e| io(path, e))
 }
 
+/// Writes 8-bit RGB that is already display-encoded (a swapchain image read back).
+pub fn write_png_rgb8(path: &Path, width: u32, height: u32, data: &[u8]) -> Result<()> {
+    let file = std::fs::File::create(path).map_err(|e| io(path, e))?;
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().map_err(|e| io(path, e))?;
+    writer.write_image_data(data).map_err(|e| io(path, e))
+}
+
 /// Reinhard on each channel: what final.png shows.
 pub fn tonemap(p: [f32; 3]) -> [f32; 3] {
     p.map(|v| if v.is_finite() { v.max(0.0) / (1.0 + v.max(0.0)) } else { 1.0 })

@@ -120,6 +120,9 @@ enum Command {
         /// Save the last frame as PNG here (with --frames).
         #[arg(long)]
         screenshot: Option<PathBuf>,
+        /// Save the last frame as the window shows it, overlay included, as PNG here (with --frames).
+        #[arg(long)]
+        window_screenshot: Option<PathBuf>,
         /// Frames to render, then exit.
         #[arg(long)]
         frames: Option<u32>,
@@ -324,20 +327,21 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             );
             Ok(ExitCode::SUCCESS)
         }
-        Command::Demo { scene, screenshot, frames, size, validation, shaders } => {
+        Command::Demo { scene, screenshot, window_screenshot, frames, size, validation, shaders } => {
             let path = scene.unwrap_or_else(|| PathBuf::from("assets/scenes/colonnade.toml"));
             let scene = brume_scene::Scene::load(&path)?;
             let r = brume_cli::demo::run(brume_cli::demo::DemoOptions {
                 scene,
                 size: [size[0].max(1), size[1].max(1)],
                 screenshot: screenshot.clone(),
+                window_screenshot: window_screenshot.clone(),
                 frames,
                 validation,
                 shader_dir: shaders.or_else(|| Some(PathBuf::from("shaders_hlsl")).filter(|p| p.is_dir())),
             })?;
             println!("{} frames presented, {} validation errors", r.frames, r.validation_errors);
             println!("overlay: {} vertices in the last frame (F1 toggles it)", r.overlay_vertices);
-            if let Some(p) = screenshot {
+            for p in screenshot.iter().chain(&window_screenshot) {
                 println!("wrote {}", p.display());
             }
             Ok(ok(r.validation_errors == 0))

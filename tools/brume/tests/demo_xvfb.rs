@@ -10,6 +10,7 @@ fn demo_under_xvfb_presents_frames_clean_and_the_screenshot_is_not_blank() {
     }
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
     let shot = std::env::temp_dir().join(format!("brume-demo-{}.png", std::process::id()));
+    let window = std::env::temp_dir().join(format!("brume-demo-window-{}.png", std::process::id()));
     let runtime = std::env::temp_dir().join("brume-xdg");
     std::fs::create_dir_all(&runtime).expect("runtime dir");
     let out = Command::new("xvfb-run")
@@ -23,6 +24,8 @@ fn demo_under_xvfb_presents_frames_clean_and_the_screenshot_is_not_blank() {
         ])
         .args(["--frames", "4", "--size", "320", "180", "--validation", "--screenshot"])
         .arg(&shot)
+        .arg("--window-screenshot")
+        .arg(&window)
         .env("XDG_RUNTIME_DIR", &runtime)
         .current_dir(root)
         .output()
@@ -46,5 +49,22 @@ fn demo_under_xvfb_presents_frames_clean_and_the_screenshot_is_not_blank() {
     let lit = pixels.chunks(3).filter(|p| p.iter().any(|&c| c > 20)).count();
     assert!((info.width, info.height) == (320, 180), "{}x{}", info.width, info.height);
     assert!(lit > pixels.len() / 3 / 4, "the screenshot is nearly blank: {lit} lit pixels");
+    // The window as shown: the overlay's dark panel on the left, the scene on the right.
+    let decoder =
+        png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&window).expect("window shot")));
+    let mut reader = decoder.read_info().expect("png");
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).expect("frame");
+    assert_eq!((info.width, info.height), (320, 180));
+    let differs = buf[..info.buffer_size()]
+        .chunks(3)
+        .zip(pixels.chunks(3))
+        .filter(|(a, b)| a.iter().zip(b.iter()).any(|(x, y)| x.abs_diff(*y) > 40))
+        .count();
+    assert!(
+        differs > 320 * 180 / 10,
+        "the window shows no overlay: {differs} pixels differ from the composite"
+    );
     let _ = std::fs::remove_file(&shot);
+    let _ = std::fs::remove_file(&window);
 }
