@@ -32,7 +32,7 @@ static const float LIGHT_W[3] = { 0.2777777778, 0.4444444444, 0.2777777778 };
 // Returns the sum over lights of I * factor * w * e^(-tau_camera(z)) averaged over the cell
 // (1/dz), where w is the relative density times the phase (homogeneous: sigma_s applied by
 // the caller, tau in closed form from a) or, with `het`, the phase-weighted scattering of
-// every medium component, tau from the cell's four strata of sigma_t (from z0).
+// every medium component, tau from the cell's four strata of sigma_t over [a, b].
 float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a, float b, float z0, float dz,
                            float3 ext_a, float k_rho, bool het, float3 strata_sigma[4], float strata_rho[4], uint mask)
 {
@@ -90,8 +90,8 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
             float x = clamp(t / sec, a, b) - a;
             if (het)
             {
-                // Camera optical depth from z0 through the strata (sigma_t constant in each).
-                // The strata cover [a, b].
+                // Camera optical depth from a through the strata over [a, b] (sigma_t
+                // constant in each).
                 float q = x * 4.0 / max(b - a, 1e-30);
                 float3 tau = 0.0;
                 for (int j = 0; j < 4; ++j) tau += strata_sigma[j] * clamp(q - float(j), 0.0, 1.0);
@@ -114,7 +114,8 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
 // A cell of a heterogeneous medium (noise, fog volumes): the medium at four stratified
 // nodes of the segment (midpoints, or a per-frame offset under temporal reprojection),
 // sigma_t taken constant over each quarter; the source at each node weighted by the camera
-// transmittance from z0 and divided by the homogeneous cell's mean weight, as below.
+// transmittance from the segment's start and divided by the homogeneous cell's mean
+// weight, as below.
 void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, float z1, uint mask)
 {
     float dz = z1 - z0;

@@ -4,13 +4,9 @@
 //! measure of a few pixels) and transmittance outside the reference's silhouettes (where
 //! no froxel grid coarser than the pixels can follow an edge); both are printed whole too.
 use brume_cli::compare::comparison;
-use brume_cli::image_io::RgbImage;
+use brume_cli::reference::to_rgb;
 use brume_reference::{render as reference, ReferenceOptions};
 use brume_tests::{render_validated, root};
-
-fn rgb(w: u32, h: u32, v: &[[f64; 3]]) -> RgbImage {
-    RgbImage { width: w, height: h, pixels: v.iter().map(|p| p.map(|x| x as f32)).collect() }
-}
 
 /// (scene, bound on S relative RMSE outside the light cores, S mean-ratio range).
 /// The acceptance bounds are box 1%, god rays 12%, shadowed point lights 10%,
@@ -46,7 +42,7 @@ fn gpu_agrees_with_the_reference_on_every_asset_scene() {
         let c = comparison(
             &scene.fog,
             (&gpu.inscatter, &gpu.transmittance),
-            (&rgb(w, h, &r.inscatter), &rgb(w, h, &r.transmittance)),
+            (&to_rgb(w, h, &r.inscatter), &to_rgb(w, h, &r.transmittance)),
         )
         .expect("same size");
         let s = &c.inscatter_outside_cores;

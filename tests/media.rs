@@ -4,14 +4,10 @@
 //! origin, a density texture written through the API, and frustum culling. `cargo test
 //! --test media` runs them; `-- --nocapture` prints the numbers docs/richer-media.md quotes.
 use brume_cli::compare::comparison;
-use brume_cli::image_io::RgbImage;
+use brume_cli::reference::to_rgb;
 use brume_reference::{render as reference, ReferenceOptions};
 use brume_scene::Scene;
 use brume_tests::{render_validated, root};
-
-fn rgb(w: u32, h: u32, v: &[[f64; 3]]) -> RgbImage {
-    RgbImage { width: w, height: h, pixels: v.iter().map(|p| p.map(|x| x as f32)).collect() }
-}
 
 fn asset(name: &str, w: u32, h: u32) -> Scene {
     Scene::load(&root().join("assets/scenes").join(name)).expect("scene").with_size(w, h)
@@ -25,7 +21,7 @@ fn against_reference(scene: &Scene, w: u32, h: u32) -> (f64, f64, f64) {
     let c = comparison(
         &scene.fog,
         (&gpu.inscatter, &gpu.transmittance),
-        (&rgb(w, h, &r.inscatter), &rgb(w, h, &r.transmittance)),
+        (&to_rgb(w, h, &r.inscatter), &to_rgb(w, h, &r.transmittance)),
     )
     .expect("same size");
     let s = &c.inscatter_outside_cores;
@@ -73,7 +69,7 @@ fn media_the_extinction_volume_carries_the_volumes_shadows() {
         comparison(
             &s.fog,
             (&gpu.inscatter, &gpu.transmittance),
-            (&rgb(w, h, &r.inscatter), &rgb(w, h, &r.transmittance)),
+            (&to_rgb(w, h, &r.inscatter), &to_rgb(w, h, &r.transmittance)),
         )
         .expect("sizes")
         .inscatter_outside_cores
@@ -174,7 +170,7 @@ fn media_density_texture_written_through_the_api_is_uploaded_again() {
     let r_left = reference(&s, w, h, &ReferenceOptions::default(), None);
     let r_top = reference(&changed, w, h, &ReferenceOptions::default(), None);
     let e = |img: &brume_cli::image_io::RgbImage, r: &brume_reference::ReferenceImage| {
-        brume_cli::compare::stats(img, &rgb(w, h, &r.inscatter)).expect("sizes").relative_rmse
+        brume_cli::compare::stats(img, &to_rgb(w, h, &r.inscatter)).expect("sizes").relative_rmse
     };
     let (a, b, c, d) = (e(&first, &r_left), e(&second, &r_top), e(&second, &r_left), e(&again, &r_top));
     eprintln!("density texture: first against its reference {a:.4}; after the change {b:.4} (against the old {c:.4}); same Arc again {d:.4}");
@@ -247,7 +243,7 @@ fn media_the_ray_march_samples_volumes_too() {
     let c = comparison(
         &s.fog,
         (&march.inscatter, &march.transmittance),
-        (&rgb(w, h, &r.inscatter), &rgb(w, h, &r.transmittance)),
+        (&to_rgb(w, h, &r.inscatter), &to_rgb(w, h, &r.transmittance)),
     )
     .expect("sizes");
     let e = c.inscatter_outside_cores.relative_rmse;

@@ -117,8 +117,10 @@ impl FramePlan {
         let mut omitted = Vec::new();
         let mut omit = |what: &'static str, why: &str| omitted.push(Omission { what, why: why.to_string() });
         let m = &scene.medium;
-        let visible = crate::media::select(scene, false).0;
-        let volumes_on = visible.visible > 0;
+        // The volumes in view first, then those between the view and the sun.
+        let selection = crate::media::select(scene, true).0;
+        let in_view = &selection.indices[..selection.visible];
+        let volumes_on = !in_view.is_empty();
         let fog = m.extinction().max_element() > 0.0 || volumes_on;
         if !fog {
             omit("density_lighting", "no medium: sigma_t is 0 everywhere");
@@ -128,7 +130,7 @@ impl FramePlan {
         }
         v |= V_APPLY_FOG;
         let scatters = m.scattering.max_element() > 0.0
-            || visible.indices.iter().any(|&i| scene.volumes[i].scattering.max_element() > 0.0);
+            || in_view.iter().any(|&i| scene.volumes[i].scattering.max_element() > 0.0);
         let noise_on = m.noise.is_on() && m.extinction().max_element() > 0.0;
         if noise_on {
             v |= V_NOISE;
@@ -187,7 +189,7 @@ impl FramePlan {
             }
         }
         // Noise or volumes anywhere that can shade the view (those toward the sun too).
-        let shading = noise_on || !crate::media::select(scene, true).0.indices.is_empty();
+        let shading = noise_on || !selection.indices.is_empty();
         let dimmed = v & (V_SUN_DIMMED | V_LIGHT_DIMMING) != 0;
         if shading && dimmed {
             v |= V_MEDIA_GRID;

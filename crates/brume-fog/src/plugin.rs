@@ -1189,10 +1189,11 @@ impl FogPlugin {
                 match textures.iter().position(|k| Arc::ptr_eq(k, t)) {
                     Some(pos) => key_first[pos],
                     None => {
+                        let first = total as u32;
                         textures.push(t);
-                        key_first.push(total as u32);
+                        key_first.push(first);
                         total += t.texels.len();
-                        *key_first.last().unwrap_or(&0)
+                        first
                     }
                 }
             });

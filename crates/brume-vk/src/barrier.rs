@@ -28,6 +28,35 @@ pub fn image(
     src: (vk::PipelineStageFlags2, vk::AccessFlags2),
     dst: (vk::PipelineStageFlags2, vk::AccessFlags2),
 ) {
+    image_range(device, cmd, image.raw(), image.subresource_range(), layouts, src, dst);
+}
+
+/// The same for an image brume-vk does not own (a swapchain image): its one mip level and
+/// layer of colour.
+pub fn color_image(
+    device: &Device,
+    cmd: vk::CommandBuffer,
+    image: vk::Image,
+    layouts: (vk::ImageLayout, vk::ImageLayout),
+    src: (vk::PipelineStageFlags2, vk::AccessFlags2),
+    dst: (vk::PipelineStageFlags2, vk::AccessFlags2),
+) {
+    let range = vk::ImageSubresourceRange::default()
+        .aspect_mask(vk::ImageAspectFlags::COLOR)
+        .level_count(1)
+        .layer_count(1);
+    image_range(device, cmd, image, range, layouts, src, dst);
+}
+
+fn image_range(
+    device: &Device,
+    cmd: vk::CommandBuffer,
+    image: vk::Image,
+    range: vk::ImageSubresourceRange,
+    layouts: (vk::ImageLayout, vk::ImageLayout),
+    src: (vk::PipelineStageFlags2, vk::AccessFlags2),
+    dst: (vk::PipelineStageFlags2, vk::AccessFlags2),
+) {
     let barrier = [vk::ImageMemoryBarrier2::default()
         .src_stage_mask(src.0)
         .src_access_mask(src.1)
@@ -37,8 +66,8 @@ pub fn image(
         .new_layout(layouts.1)
         .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
         .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-        .image(image.raw())
-        .subresource_range(image.subresource_range())];
+        .image(image)
+        .subresource_range(range)];
     let info = vk::DependencyInfo::default().image_memory_barriers(&barrier);
     // SAFETY: cmd is recording.
     unsafe { device.raw.cmd_pipeline_barrier2(cmd, &info) };

@@ -357,52 +357,27 @@ fn capture_window(
             location: brume_vk::MemoryLocation::GpuToCpu,
         },
     )?;
-    let range = vk::ImageSubresourceRange::default()
-        .aspect_mask(vk::ImageAspectFlags::COLOR)
-        .level_count(1)
-        .layer_count(1);
-    let layout = |old,
-                  new,
-                  src: (vk::PipelineStageFlags2, vk::AccessFlags2),
-                  dst: (vk::PipelineStageFlags2, vk::AccessFlags2)| {
-        vk::ImageMemoryBarrier2::default()
-            .src_stage_mask(src.0)
-            .src_access_mask(src.1)
-            .dst_stage_mask(dst.0)
-            .dst_access_mask(dst.1)
-            .old_layout(old)
-            .new_layout(new)
-            .image(image)
-            .subresource_range(range)
-    };
     let copy = (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_READ);
     let drawn = (vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT, vk::AccessFlags2::COLOR_ATTACHMENT_WRITE);
-    let to_src =
-        [layout(vk::ImageLayout::PRESENT_SRC_KHR, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, drawn, copy)];
-    let back = [layout(
-        vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-        vk::ImageLayout::PRESENT_SRC_KHR,
-        copy,
-        (vk::PipelineStageFlags2::BOTTOM_OF_PIPE, vk::AccessFlags2::NONE),
-    )];
+    let presented = (vk::PipelineStageFlags2::BOTTOM_OF_PIPE, vk::AccessFlags2::NONE);
     let region = vk::BufferImageCopy::default()
         .image_subresource(
             vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1),
         )
         .image_extent(vk::Extent3D { width: extent[0], height: extent[1], depth: 1 });
+    let (present, src) = (vk::ImageLayout::PRESENT_SRC_KHR, vk::ImageLayout::TRANSFER_SRC_OPTIMAL);
+    barrier::color_image(device, cmd, image, (present, src), drawn, copy);
     // SAFETY: recording; the image is the acquired swapchain image, the buffer is ours.
     unsafe {
-        let d = device.raw();
-        d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&to_src));
-        d.cmd_copy_image_to_buffer(
+        device.raw().cmd_copy_image_to_buffer(
             cmd,
             image,
             vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
             buffer.raw(),
             &[region],
-        );
-        d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&back));
-    }
+        )
+    };
+    barrier::color_image(device, cmd, image, (src, present), copy, presented);
     barrier::memory(
         device,
         cmd,
@@ -432,22 +407,15 @@ fn fog_plugin(
 /// The host's composite (RGBA32F, GENERAL) scaled into the swapchain image, left in
 /// TRANSFER_DST_OPTIMAL for the overlay (which leaves it ready to present).
 fn blit(device: &Device, cmd: vk::CommandBuffer, src: &brume_vk::Image, dst: vk::Image, extent: [u32; 2]) {
-    let range = vk::ImageSubresourceRange::default()
-        .aspect_mask(vk::ImageAspectFlags::COLOR)
-        .level_count(1)
-        .layer_count(1);
-    let to_dst = [vk::ImageMemoryBarrier2::default()
-        .src_stage_mask(vk::PipelineStageFlags2::BLIT)
-        .dst_stage_mask(vk::PipelineStageFlags2::BLIT)
-        .dst_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
-        .old_layout(vk::ImageLayout::UNDEFINED)
-        .new_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
-        .image(dst)
-        .subresource_range(range)];
-    // SAFETY: recording; the image was acquired (the submit waits at BLIT).
-    unsafe {
-        device.raw().cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&to_dst))
-    };
+    // The image was acquired: the submit waits for that at BLIT.
+    barrier::color_image(
+        device,
+        cmd,
+        dst,
+        (vk::ImageLayout::UNDEFINED, vk::ImageLayout::TRANSFER_DST_OPTIMAL),
+        (vk::PipelineStageFlags2::BLIT, vk::AccessFlags2::NONE),
+        (vk::PipelineStageFlags2::BLIT, vk::AccessFlags2::TRANSFER_WRITE),
+    );
     barrier::memory(
         device,
         cmd,

@@ -217,18 +217,6 @@ impl DemoUi {
             .sum();
         let view = self.view(image)?;
         let d = self.device.raw();
-        let range = color_range();
-        let to_attachment = [vk::ImageMemoryBarrier2::default()
-            .src_stage_mask(vk::PipelineStageFlags2::BLIT)
-            .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
-            .dst_stage_mask(vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT)
-            .dst_access_mask(
-                vk::AccessFlags2::COLOR_ATTACHMENT_READ | vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
-            )
-            .old_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
-            .new_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .image(image)
-            .subresource_range(range)];
         let attachment = [vk::RenderingAttachmentInfo::default()
             .image_view(view)
             .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
@@ -239,28 +227,32 @@ impl DemoUi {
             .render_area(vk::Rect2D { offset: vk::Offset2D::default(), extent: vk_extent })
             .layer_count(1)
             .color_attachments(&attachment);
-        let to_present = [vk::ImageMemoryBarrier2::default()
-            .src_stage_mask(vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT)
-            .src_access_mask(vk::AccessFlags2::COLOR_ATTACHMENT_WRITE)
-            .dst_stage_mask(vk::PipelineStageFlags2::BOTTOM_OF_PIPE)
-            .old_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .new_layout(vk::ImageLayout::PRESENT_SRC_KHR)
-            .image(image)
-            .subresource_range(range)];
+        let attached = (
+            vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+            vk::AccessFlags2::COLOR_ATTACHMENT_READ | vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
+        );
+        let attachment_layout = vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL;
+        brume_vk::barrier::color_image(
+            &self.device,
+            cmd,
+            image,
+            (vk::ImageLayout::TRANSFER_DST_OPTIMAL, attachment_layout),
+            (vk::PipelineStageFlags2::BLIT, vk::AccessFlags2::TRANSFER_WRITE),
+            attached,
+        );
         // SAFETY: recording into `cmd`; the image is the acquired swapchain image.
-        unsafe {
-            d.cmd_pipeline_barrier2(
-                cmd,
-                &vk::DependencyInfo::default().image_memory_barriers(&to_attachment),
-            );
-            d.cmd_begin_rendering(cmd, &rendering);
-        }
+        unsafe { d.cmd_begin_rendering(cmd, &rendering) };
         let drawn = self.renderer.cmd_draw(cmd, vk_extent, output.pixels_per_point, &primitives).map_err(err);
         // SAFETY: as above.
-        unsafe {
-            d.cmd_end_rendering(cmd);
-            d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&to_present));
-        }
+        unsafe { d.cmd_end_rendering(cmd) };
+        brume_vk::barrier::color_image(
+            &self.device,
+            cmd,
+            image,
+            (attachment_layout, vk::ImageLayout::PRESENT_SRC_KHR),
+            (vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT, vk::AccessFlags2::COLOR_ATTACHMENT_WRITE),
+            (vk::PipelineStageFlags2::BOTTOM_OF_PIPE, vk::AccessFlags2::NONE),
+        );
         drawn?;
         Ok(change)
     }
