@@ -2,6 +2,7 @@
 // The composite goes into the host's target (any float colour format it can store:
 // the pipeline's storage images are declared without a format). With FLAG_DEBUG_OUTPUTS
 // it also writes S and T themselves (for tools and tests).
+#define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_apply.hlsli"
 
 [[vk::binding(1, 0)]] Texture3D<float4> q_volume;

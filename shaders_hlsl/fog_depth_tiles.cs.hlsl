@@ -3,6 +3,7 @@
 // its 3x3 neighbourhood of columns (mode 1): the apply pass blends each pixel's column with
 // its neighbours, so a column may skip only what none of them can see. Density + lighting
 // then leaves out every cell whose segment starts beyond it.
+#define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_common.hlsli"
 
 struct TileParams { uint mode; uint3 pad; };

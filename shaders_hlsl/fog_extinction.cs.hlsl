@@ -4,6 +4,7 @@
 // texel centre) and that extra sigma_t's optical depth from the centre to the grid's sun
 // face (midpoint rule). Density + lighting reads the second for the sun, the first for
 // each dimmed light; the noise-free global medium keeps its closed forms.
+#define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_media.hlsli"
 
 [[vk::binding(21, 0)]] RWTexture3D<float4> out_sigma;

@@ -8,6 +8,7 @@
 //                        light integrated over the segment in its equiangular angle (the
 //                        1/r^2 peak in closed form), dimmed by the medium between the
 //                        light and each node.
+#define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_common.hlsli"
 #include "fog_light_shadow.hlsli"
 #include "fog_sun_shadow.hlsli"

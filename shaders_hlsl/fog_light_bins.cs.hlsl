@@ -3,6 +3,7 @@
 // + lighting pass loops only over those (lights without a range touch every cluster).
 // Empty slots of the light table (range < 0) are never listed.
 // A cluster with more than BIN_CAPACITY lights stores BIN_CAPACITY + 1: "use them all".
+#define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_common.hlsli"
 
 [[vk::binding(1, 0)]] StructuredBuffer<LocalLight> lights;

@@ -6,6 +6,7 @@
 // medium; each step's sample sits at its midpoint (stratified) or at one per-pixel random
 // offset shared by all steps (jittered, interleaved gradient noise, as Bevy's volumetric
 // fog does). Each step is integrated as a homogeneous segment (energy conserving).
+#define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_common.hlsli"
 #include "fog_light_shadow.hlsli"
 #include "fog_sun_shadow.hlsli"

@@ -6,6 +6,7 @@
 //                 linear in view depth for a homogeneous medium;
 //   out_q.rgb   = S / (1 - T) along the column's ray, constant in a homogeneous medium.
 // The pixel then takes T = e^(-tau * sec) and S = q * (1 - T) with its own secant.
+#define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_common.hlsli"
 
 [[vk::binding(1, 0)]] Texture3D<float4> in_source;

@@ -1,5 +1,6 @@
 // Separable 3-tap binomial blur of the exponential shadow map, in log space, kept inside
 // each cascade's tile. Run twice: direction (1,0) then (0,1).
+#define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_common.hlsli"
 
 struct BlurParams { int2 direction; uint tile_width; uint pad; };

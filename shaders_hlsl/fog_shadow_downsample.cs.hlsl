@@ -2,6 +2,7 @@
 // side by side) -> half-resolution exponential shadow map. Filtering happens in log space
 // (log of the mean of e^(c d)), so nothing overflows whatever the exponent c; c is the
 // sharpness (1/m) times the cascade's depth range.
+#define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_common.hlsli"
 
 [[vk::binding(1, 0)]] Texture2D<float> cascades;     // D32 atlas

@@ -4,6 +4,7 @@
 // this cell's centre was in last frame's volume (the previous camera), so over frames a
 // cell averages many more shadow samples along its segment. History that falls outside last frame's volume, or is not
 // finite, is dropped; nothing non-finite is ever written into the history.
+#define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_common.hlsli"
 
 [[vk::binding(1, 0)]] RWTexture3D<float4> io_source;      // this frame's J, blended in place

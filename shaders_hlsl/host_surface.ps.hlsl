@@ -1,5 +1,7 @@
 // Host: plain surface shading, radiance = albedo/pi * E_sun * T_sun * cos * shadow + albedo * L_ambient
 // (Lambertian under a sun and a uniform sky). Shadows from the cascade depth atlas.
+// The constants as a storage buffer, as the fog's passes (fog_common.hlsli says why).
+#define FOG_CONSTANTS_STORAGE
 #include "fog_common.hlsli"
 
 [[vk::binding(1, 0)]] Texture2D<float> cascades;  // D32 atlas, light depth

@@ -117,3 +117,30 @@ fn gltf_cameras_set_the_view_and_bad_ones_are_named() {
     assert!(e.contains("mesh[0].camera") && e.contains("no perspective camera"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A node that holds a directional light (the sun comes from the scene file) still has its
+/// children: the colonnade put under such a node loads every triangle and lamp.
+#[test]
+fn gltf_geometry_under_a_directional_light_node_is_kept() {
+    let good = std::fs::read_to_string(root().join("assets/scenes/colonnade.gltf")).expect("asset");
+    let mut doc: serde_json::Value = serde_json::from_str(&good).expect("json");
+    let lights = doc["extensions"]["KHR_lights_punctual"]["lights"].as_array_mut().expect("lights");
+    lights.push(serde_json::json!({"type": "directional", "color": [1.0, 1.0, 1.0], "intensity": 3.0}));
+    let sun = lights.len() - 1;
+    let scene = doc["scene"].as_u64().unwrap_or(0) as usize;
+    let roots = doc["scenes"][scene]["nodes"].clone();
+    let nodes = doc["nodes"].as_array_mut().expect("nodes");
+    nodes.push(serde_json::json!({
+        "name": "sun",
+        "children": roots,
+        "extensions": {"KHR_lights_punctual": {"light": sun}},
+    }));
+    let holder = nodes.len() - 1;
+    doc["scenes"][scene]["nodes"] = serde_json::json!([holder]);
+    let dir = std::env::temp_dir().join(format!("brume-gltf-sun-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let s = scene_with(&dir, "sun.gltf", &doc.to_string()).expect("loads");
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(s.geometry.triangles.len(), 2 + 18 * 12, "every triangle under the sun's node");
+    assert_eq!(s.fog.lights.len(), 3, "the lamps, not the directional light");
+}

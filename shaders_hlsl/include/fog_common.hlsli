@@ -84,8 +84,19 @@ struct LocalLight
 #define BIN_SIZE uint3(8u, 8u, 4u)
 #define BIN_CAPACITY 128u
 
-// Binding 0 of set 0 in every pass that includes this file.
+// Binding 0 of set 0 in every pass that includes this file: the frame constants. The
+// fog's own compute passes define FOG_CONSTANTS_STORAGE and read them from a storage
+// buffer. Mesa 22.3's lavapipe (Debian 12) folds uniform-buffer values that branches and
+// loop counts depend on into a new shader compiled at dispatch time, and never frees the
+// old one: a leak of one shader a frame (docs/memory.md). Storage-buffer loads are never
+// folded. The host's shaders (surfaces, transparents through fog_apply.hlsli) keep the
+// uniform buffer; every member is 16 bytes, so both layouts are the same.
+#ifdef FOG_CONSTANTS_STORAGE
+[[vk::binding(0, 0)]] StructuredBuffer<FogConstants> fog_constants;
+#define fog (fog_constants[0])
+#else
 [[vk::binding(0, 0)]] ConstantBuffer<FogConstants> fog;
+#endif
 
 static const float PI = 3.14159265358979;
 

@@ -168,7 +168,10 @@ impl FogConstants {
             &brume_vk::BufferDesc {
                 name,
                 size: std::mem::size_of::<FogConstants>() as u64,
-                usage: vk::BufferUsageFlags::UNIFORM_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                // Storage for the fog's passes, uniform for the host's shaders (fog_common.hlsli).
+                usage: vk::BufferUsageFlags::UNIFORM_BUFFER
+                    | vk::BufferUsageFlags::STORAGE_BUFFER
+                    | vk::BufferUsageFlags::TRANSFER_DST,
                 location: brume_vk::MemoryLocation::GpuOnly,
             },
         )

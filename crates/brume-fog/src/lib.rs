@@ -31,6 +31,8 @@
 //! descriptor sets live in a ring of `frames_in_flight` slots, and so do the constants and
 //! the scatter volume. The scatter volume ([`FogPlugin::scatter_volume`]) is what forward-shaded
 //! transparents read through `shaders_hlsl/include/fog_apply.hlsli`.
+//! [`FogPlugin::device_memory`] says what the plugin holds in device memory ([`FogMemory`]);
+//! nothing is allocated per frame (docs/memory.md).
 //!
 //! ```no_run
 //! # fn demo(device: std::sync::Arc<brume_vk::Device>, scene: brume_fog::FogScene,
@@ -59,6 +61,7 @@ mod error;
 mod executor;
 mod inputs;
 pub mod media;
+mod memory;
 mod plan;
 mod plugin;
 
@@ -67,6 +70,7 @@ pub use constants::{FogConstants, GpuLight};
 pub use error::{FogError, Result};
 pub use executor::{Executor, OpenScope, PassScopes};
 pub use inputs::{FrameInputs, HostImage, HostTarget, LightChanges};
+pub use memory::FogMemory;
 pub use plan::{FramePlan, Omission, PlanInputs, ViewVolume};
 /// The variant bits of a [`FramePlan`].
 pub mod variant {

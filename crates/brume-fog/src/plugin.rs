@@ -9,7 +9,7 @@ use crate::constants::FLAG_DEBUG_OUTPUTS;
 use crate::media::GpuVolume;
 use crate::plan::{FramePlan, PlanInputs, V_APPLY_FOG};
 use crate::{
-    Executor, FogConstants, FogError, FogScene, FogSettings, FrameInputs, FrameShadows, GpuLight,
+    Executor, FogConstants, FogError, FogMemory, FogScene, FogSettings, FrameInputs, FrameShadows, GpuLight,
     LightChanges, LightShadows, Result, ShadowCascades, MAX_LIGHT_SHADOW_FACES,
 };
 use brume_vk::{
@@ -52,11 +52,14 @@ pub struct FogPluginDesc<'a> {
     pub debug_outputs: bool,
 }
 
+/// Binding 0 of every fog pass: the frame constants, read as a storage buffer
+/// (FOG_CONSTANTS_STORAGE in fog_common.hlsli says why: lavapipe's uniform folding leaks).
+const CONSTANTS: Binding = Binding::new(0, K::StorageBuffer);
 const DOWNSAMPLE: &[Binding] =
-    &[Binding::new(0, K::UniformBuffer), Binding::new(1, K::SampledImage), Binding::new(2, K::StorageImage)];
+    &[CONSTANTS, Binding::new(1, K::SampledImage), Binding::new(2, K::StorageImage)];
 const BLUR: &[Binding] = DOWNSAMPLE;
 const INJECT: &[Binding] = &[
-    Binding::new(0, K::UniformBuffer),
+    CONSTANTS,
     Binding::new(1, K::StorageBuffer),
     Binding::new(2, K::SampledImage),
     Binding::new(3, K::Sampler),
@@ -74,20 +77,20 @@ const INJECT: &[Binding] = &[
     Binding::new(20, K::SampledImage),
 ];
 const EXTINCTION: &[Binding] = &[
-    Binding::new(0, K::UniformBuffer),
+    CONSTANTS,
     Binding::new(17, K::StorageBuffer),
     Binding::new(18, K::StorageBuffer),
     Binding::new(21, K::StorageImage),
     Binding::new(22, K::StorageImage),
 ];
 const TILES: &[Binding] = &[
-    Binding::new(0, K::UniformBuffer),
+    CONSTANTS,
     Binding::new(1, K::SampledImage),
     Binding::new(2, K::StorageImage),
     Binding::new(3, K::StorageImage),
 ];
 const BINS: &[Binding] = &[
-    Binding::new(0, K::UniformBuffer),
+    CONSTANTS,
     Binding::new(1, K::StorageBuffer),
     Binding::new(2, K::StorageBuffer),
     Binding::new(3, K::StorageBuffer),
@@ -97,14 +100,14 @@ const BINS: &[Binding] = &[
 const BIN_SIZE: [u32; 3] = [8, 8, 4];
 const BIN_CAPACITY: u64 = 128;
 const SCATTER: &[Binding] = &[
-    Binding::new(0, K::UniformBuffer),
+    CONSTANTS,
     Binding::new(1, K::SampledImage),
     Binding::new(2, K::SampledImage),
     Binding::new(3, K::StorageImage),
     Binding::new(4, K::StorageImage),
 ];
 const TEMPORAL: &[Binding] = &[
-    Binding::new(0, K::UniformBuffer),
+    CONSTANTS,
     Binding::new(1, K::StorageImage),
     Binding::new(2, K::StorageImage),
     Binding::new(3, K::SampledImage),
@@ -114,7 +117,7 @@ const TEMPORAL: &[Binding] = &[
     Binding::new(7, K::StorageImage),
 ];
 const APPLY: &[Binding] = &[
-    Binding::new(0, K::UniformBuffer),
+    CONSTANTS,
     Binding::new(1, K::SampledImage),
     Binding::new(2, K::SampledImage),
     Binding::new(3, K::Sampler),
@@ -330,7 +333,7 @@ pub struct RayMarchSettings {
 }
 
 const MARCH: &[Binding] = &[
-    Binding::new(0, K::UniformBuffer),
+    CONSTANTS,
     Binding::new(1, K::StorageBuffer),
     Binding::new(2, K::SampledImage),
     Binding::new(3, K::Sampler),
@@ -1273,6 +1276,48 @@ impl FogPlugin {
     pub fn reset_history(&mut self) {
         if let Some(h) = &mut self.history {
             h.frames = 0;
+        }
+    }
+
+    /// What the plugin holds in device memory now, by what it is for (docs/memory.md).
+    pub fn device_memory(&self) -> FogMemory {
+        let images = |list: &[&Image]| list.iter().map(|i| i.memory_bytes()).sum::<u64>();
+        let buffers = |list: &[&Buffer]| list.iter().map(|b| b.memory_bytes()).sum::<u64>();
+        let esm = self.esm.as_ref().map_or(0, |e| images(&[&e.a, &e.b]));
+        FogMemory {
+            volumes: images(&[
+                &self.volumes.source,
+                &self.volumes.extinction,
+                &self.tile_depth.0,
+                &self.tile_depth.1,
+                &self.media.grid.0,
+                &self.media.grid.1,
+                &self.stand_in,
+            ]) + esm,
+            history: self
+                .history
+                .as_ref()
+                .map_or(0, |h| h.volumes.iter().map(|(j, sigma)| images(&[j, sigma])).sum()),
+            per_frame: self.slots.iter().map(|s| buffers(&[&s.constants]) + images(&[&s.q, &s.tau])).sum(),
+            buffers: buffers(&[
+                &self.lights,
+                &self.light_faces,
+                &self.bins.0,
+                &self.bins.1,
+                &self.media.volumes,
+                &self.media.texels,
+            ]),
+            debug: self.debug.as_ref().map_or(0, |(s, t)| images(&[s, t])),
+            retired: self
+                .retired
+                .iter()
+                .map(|r| {
+                    r._images.iter().map(Image::memory_bytes).sum::<u64>()
+                        + r._buffers.iter().map(Buffer::memory_bytes).sum::<u64>()
+                })
+                .sum(),
+            descriptor_sets: self.ring.iter().map(|r| r.len() as u64).sum::<u64>()
+                + self.slots.iter().map(|s| 2 + 2 * s.blur.is_some() as u64).sum::<u64>(),
         }
     }
 

@@ -35,8 +35,9 @@ const DEPTH: vk::Format = vk::Format::D32_SFLOAT;
 const COLOR: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 const DEPTH_READ: vk::ImageLayout = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
 const DEPTH_WRITE: vk::ImageLayout = vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
+// The constants as a storage buffer: lavapipe's uniform folding leaks (fog_common.hlsli).
 const SURFACE_BINDINGS: &[Binding] =
-    &[Binding::new(0, BindingKind::UniformBuffer), Binding::new(1, BindingKind::SampledImage)];
+    &[Binding::new(0, BindingKind::StorageBuffer), Binding::new(1, BindingKind::SampledImage)];
 
 /// Depth prepass, sun cascades and surface shading into an offscreen target.
 pub struct Host {
@@ -293,7 +294,8 @@ impl Host {
                     vk::PipelineStageFlags2::COPY | vk::PipelineStageFlags2::CLEAR,
                     vk::AccessFlags2::TRANSFER_WRITE,
                 ),
-                (vk::PipelineStageFlags2::FRAGMENT_SHADER, vk::AccessFlags2::UNIFORM_READ),
+                // The surface shader reads the constants as a storage buffer (SURFACE_BINDINGS).
+                (vk::PipelineStageFlags2::FRAGMENT_SHADER, vk::AccessFlags2::SHADER_STORAGE_READ),
             );
             Ok(())
         })?;

@@ -147,27 +147,29 @@ pub fn load(file: &Path, albedo: Vec3) -> Result<GltfContents, SceneError> {
             // glTF lights shine down their node's −Z.
             let direction = world.transform_vector3(Vec3::NEG_Z).normalize_or_zero();
             let kind = match light.kind() {
-                gltf::khr_lights_punctual::Kind::Point => LightKind::Point,
+                gltf::khr_lights_punctual::Kind::Point => Some(LightKind::Point),
                 gltf::khr_lights_punctual::Kind::Spot { inner_cone_angle, outer_cone_angle } => {
-                    LightKind::Spot {
+                    Some(LightKind::Spot {
                         direction,
                         inner_angle_deg: inner_cone_angle.to_degrees(),
                         outer_angle_deg: outer_cone_angle.to_degrees(),
-                    }
+                    })
                 }
-                // The sun comes from the scene file's [sun].
-                gltf::khr_lights_punctual::Kind::Directional => continue,
+                // The sun comes from the scene file's [sun]; the node's children still count.
+                gltf::khr_lights_punctual::Kind::Directional => None,
             };
-            let l = LocalLight {
-                kind,
-                position,
-                intensity: Vec3::from(light.color()) * light.intensity(),
-                range: light.range(),
-                atmosphere: flagged(node.extras()) || flagged(light.extras()),
-                ..Default::default()
-            };
-            l.validate(&key).map_err(|e| SceneError::new(file, e.field, e.problem))?;
-            out.lights.push(l);
+            if let Some(kind) = kind {
+                let l = LocalLight {
+                    kind,
+                    position,
+                    intensity: Vec3::from(light.color()) * light.intensity(),
+                    range: light.range(),
+                    atmosphere: flagged(node.extras()) || flagged(light.extras()),
+                    ..Default::default()
+                };
+                l.validate(&key).map_err(|e| SceneError::new(file, e.field, e.problem))?;
+                out.lights.push(l);
+            }
         }
         let first = stack.len();
         stack.extend(node.children().map(|c| (c, world)));

@@ -79,6 +79,11 @@ impl Buffer {
         self.size
     }
 
+    /// Device memory the buffer's allocation takes, in bytes (≥ [`Buffer::size`]).
+    pub fn memory_bytes(&self) -> u64 {
+        self.allocation.as_ref().map_or(0, |a| a.size())
+    }
+
     /// Copies `data` into a mapped buffer at `offset`.
     pub fn write(&mut self, offset: u64, data: &[u8]) -> Result<()> {
         let end = offset.checked_add(data.len() as u64).filter(|&e| e <= self.size);

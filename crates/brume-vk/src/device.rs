@@ -24,6 +24,19 @@ pub struct ForeignDeviceDesc {
     pub compute: Option<(u32, u32)>,
 }
 
+/// The device memory a [`Device`]'s allocator holds ([`Device::memory_usage`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct MemoryUsage {
+    /// Live allocations (buffers and images).
+    pub allocations: u64,
+    /// Bytes allocated to them.
+    pub allocated_bytes: u64,
+    /// `VkDeviceMemory` blocks the allocator holds.
+    pub blocks: u64,
+    /// Bytes in those blocks, used or not.
+    pub block_bytes: u64,
+}
+
 /// How to create a [`Device`].
 #[derive(Clone, Debug, Default)]
 pub struct DeviceDesc {
@@ -373,6 +386,19 @@ impl Device {
 
     pub(crate) fn count_pipeline(&self) {
         self.pipelines_created.fetch_add(1, Ordering::Relaxed);
+    }
+
+    /// The device memory this device's allocator holds now: what is allocated to live
+    /// buffers and images, and the blocks it took from the driver to hold them. An engine
+    /// watches `allocated_bytes` for growth; a frame loop that holds steady keeps it flat.
+    pub fn memory_usage(&self) -> Result<MemoryUsage> {
+        let report = self.allocator()?.generate_report();
+        Ok(MemoryUsage {
+            allocations: report.allocations.len() as u64,
+            allocated_bytes: report.total_allocated_bytes,
+            block_bytes: report.total_capacity_bytes,
+            blocks: report.blocks.len() as u64,
+        })
     }
 
     /// How many times [`Device::submit_and_wait`] has run: the per-frame API of brume-fog

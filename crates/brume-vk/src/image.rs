@@ -123,6 +123,11 @@ impl Image {
         Ok(image)
     }
 
+    /// Device memory the image's allocation takes, in bytes.
+    pub fn memory_bytes(&self) -> u64 {
+        self.allocation.as_ref().map_or(0, |a| a.size())
+    }
+
     /// The raw image.
     pub fn raw(&self) -> vk::Image {
         self.raw

@@ -38,7 +38,7 @@ pub use buffer::{Buffer, BufferDesc};
 pub use command::CommandBuffer;
 pub use debug::ValidationLog;
 pub use descriptor::{Binding, BindingKind, DescriptorSet, Resource};
-pub use device::{Device, DeviceDesc, ForeignDeviceDesc, Queue};
+pub use device::{Device, DeviceDesc, ForeignDeviceDesc, MemoryUsage, Queue};
 pub use error::{Error, Result};
 pub use gpu_allocator::MemoryLocation;
 pub use image::{Image, ImageDesc};

@@ -265,6 +265,7 @@ impl Demo {
         while gpu.resolved + IN_FLIGHT as u64 <= gpu.recorded {
             if let Some(timings) = gpu.profiler.try_resolve(gpu.resolved)? {
                 gpu.ui.add_frame(&timings, gpu.fog.last_plan());
+                gpu.ui.memory = Some((gpu.fog.device_memory(), gpu.device.memory_usage()?));
             }
             gpu.resolved += 1;
         }

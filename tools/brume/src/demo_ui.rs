@@ -44,6 +44,8 @@ pub struct DemoUi {
     pub last_vertices: usize,
     /// The last live shader reload: (it worked, what happened).
     pub shader_status: Option<(bool, String)>,
+    /// The fog's device memory and the device allocator's, as of the last resolved frame.
+    pub memory: Option<(brume_fog::FogMemory, brume_vk::MemoryUsage)>,
 }
 
 fn err(e: impl std::fmt::Display) -> CliError {
@@ -104,6 +106,7 @@ impl DemoUi {
             visible: true,
             last_vertices: 0,
             shader_status: None,
+            memory: None,
         })
     }
 
@@ -169,6 +172,7 @@ impl DemoUi {
         let mut change = UiChange::default();
         let visible = self.visible;
         let (stats, budgets, plan, status) = (&self.stats, &self.budgets, &self.plan, &self.shader_status);
+        let memory = self.memory;
         let device_name = self.device.name().to_string();
         let mut output = self.ctx.run_ui(raw, |ui| {
             if !visible {
@@ -192,6 +196,11 @@ impl DemoUi {
                     };
                     overlay.show(ui);
                 });
+                if let Some((fog, device)) = memory {
+                    egui::CollapsingHeader::new("Device memory").default_open(false).show(ui, |ui| {
+                        memory_view(ui, &fog, &device);
+                    });
+                }
             });
         });
         self.input.handle_platform_output(window, output.platform_output);
@@ -264,6 +273,32 @@ impl Drop for DemoUi {
         // SAFETY: the demo waited for every frame before dropping the UI.
         unsafe { self.device.raw().destroy_command_pool(self.pool, None) };
     }
+}
+
+/// The fog's device memory by what it is for, against the whole device's (docs/memory.md).
+fn memory_view(ui: &mut egui::Ui, fog: &brume_fog::FogMemory, device: &brume_vk::MemoryUsage) {
+    let mb = |b: u64| format!("{:.2} MB", b as f64 / (1024.0 * 1024.0));
+    egui::Grid::new("fog memory").striped(true).show(ui, |ui| {
+        for (what, bytes) in [
+            ("volumes", fog.volumes),
+            ("history", fog.history),
+            ("per frame", fog.per_frame),
+            ("buffers", fog.buffers),
+            ("debug S, T", fog.debug),
+            ("retired", fog.retired),
+            ("fog total", fog.total()),
+        ] {
+            ui.label(what);
+            ui.label(mb(bytes));
+            ui.end_row();
+        }
+        ui.label("descriptor sets");
+        ui.label(fog.descriptor_sets.to_string());
+        ui.end_row();
+        ui.label("device (all)");
+        ui.label(format!("{} in {} allocations", mb(device.allocated_bytes), device.allocations));
+        ui.end_row();
+    });
 }
 
 fn color_range() -> vk::ImageSubresourceRange {

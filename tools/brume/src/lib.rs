@@ -20,6 +20,7 @@ pub mod reference;
 pub mod render;
 pub mod report;
 pub mod shader_reload;
+pub mod soak;
 pub mod stability;
 
 /// Errors of the command line, each naming what failed.

@@ -76,6 +76,10 @@ enum Command {
         /// The calibration table `brume report` wrote, for timings.json's error_estimate.
         #[arg(long, default_value = "assets/error_calibration.json")]
         calibration: PathBuf,
+        /// Temporal reprojection on with this history weight in (0, 1) (0.9 is usual),
+        /// whatever the scene says.
+        #[arg(long)]
+        temporal: Option<f32>,
     },
     /// Render a scene and check each pass's median GPU time against the device's budget
     /// table: exits 0 within budget, 1 when any pass or the total is over, 2 on error.
@@ -167,6 +171,19 @@ enum Command {
         #[arg(long)]
         full: bool,
     },
+    /// Render every asset scene (and the march, temporal, async) for many frames without
+    /// validation and check that a frame costs no memory (docs/memory.md); exit 1 on growth.
+    Soak {
+        /// Frames per case (> 50: the first 50 are the warm-up).
+        #[arg(long, default_value_t = 300)]
+        frames: u32,
+        /// Keep each scene's own froxel resolution (default: 40x24x32, which leaks the same).
+        #[arg(long)]
+        full_volume: bool,
+        /// Only the cases whose name contains this.
+        #[arg(long)]
+        only: Option<String>,
+    },
     /// Convert an EXR (R, G, B) to a tone-mapped PNG for viewing.
     Png {
         /// Input EXR.
@@ -197,8 +214,12 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             jitter,
             async_compute,
             calibration,
+            temporal,
         } => {
             let mut scene = brume_scene::Scene::load(&scene)?;
+            if temporal.is_some() {
+                scene.fog.settings.temporal = temporal;
+            }
             if let Some(f) = sun_shadow_filter {
                 scene.fog.settings.sun_shadow_filter = match f.as_str() {
                     "pcf" => brume_fog::SunShadowFilter::Pcf,
@@ -365,6 +386,24 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             );
             println!("wrote {}", out.display());
             Ok(ExitCode::SUCCESS)
+        }
+        Command::Soak { frames, full_volume, only } => {
+            let assets = brume_cli::soak::assets_dir();
+            let mut failed = Vec::new();
+            for case in brume_cli::soak::standard_cases(&assets, frames, !full_volume)? {
+                if only.as_ref().is_some_and(|o| !case.name.contains(o.as_str())) {
+                    continue;
+                }
+                let r = brume_cli::soak::run(&case)?;
+                println!("{}", r.line());
+                if let Err(e) = brume_cli::soak::check(&r) {
+                    failed.push(e);
+                }
+            }
+            if !failed.is_empty() {
+                eprintln!("memory grows:\n  {}", failed.join("\n  "));
+            }
+            Ok(ok(failed.is_empty()))
         }
         Command::Stability { out, full } => {
             let rows = brume_cli::stability::run(full, true);

@@ -22,6 +22,12 @@ pub fn timings_json(r: &RenderResult, resolution: [u32; 3], size: [u32; 2]) -> s
         "record_cpu_us": r.record_cpu_us,
         "calibration_ms": r.calibration_ms,
         "budget": r.budget,
+        "memory": r.memory.map(|(warm, end)| serde_json::json!({
+            "warm": warm.to_json(),
+            "end": end.to_json(),
+            "resident_growth_bytes_per_frame": crate::soak::growth_per_frame(&warm, &end, |m| m.process.resident),
+            "peak_growth_bytes_per_frame": crate::soak::growth_per_frame(&warm, &end, |m| m.process.peak),
+        })),
     })
 }
 

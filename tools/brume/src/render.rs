@@ -1,5 +1,6 @@
 //! `brume render`: the host, the fog plugin and N timed frames on a real device.
 use crate::image_io::RgbImage;
+use crate::soak::{MemoryReading, ProcessMemory};
 use crate::Result;
 use brume_fog::{Executor, FogPlugin, FogPluginDesc};
 use brume_host::{AsyncFrame, AsyncFrames, Host, HostDesc};
@@ -127,7 +128,14 @@ pub struct RenderResult {
     /// Every timed frame's scopes (nested: the submission, the fog, its passes), for
     /// `--trace`.
     pub trace: TraceRecorder,
+    /// Memory after frame [`MEMORY_WARM_FRAME`] (or the first frame of a shorter render)
+    /// and at the end: the process, the device allocator, the plugin.
+    pub memory: Option<(MemoryReading, MemoryReading)>,
 }
+
+/// The frame after which `render` takes its first memory reading (the issue's "between
+/// 60 and 300 frames").
+pub const MEMORY_WARM_FRAME: u32 = 60;
 
 /// A frame plan as timings.json shows it.
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -261,9 +269,15 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         }
         Ok(())
     };
+    let warm_frame = MEMORY_WARM_FRAME.min(frames - 1) as u64;
+    let mut warm_memory = None;
     for f in 0..frames as u64 {
         if f == 1 {
             warm_pipelines = device.pipelines_created();
+        }
+        if f == warm_frame {
+            ProcessMemory::reset_peak();
+            warm_memory = MemoryReading::take(f as u32, device, &fog);
         }
         let cmds = ring.begin()?;
         // The profiler slot this frame reuses belonged to frame f - IN_FLIGHT: read it first.
@@ -350,6 +364,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         eprintln!();
     }
     ring.wait_all()?;
+    let end_memory = MemoryReading::take(frames, device, &fog);
     let final_image = host.final_color();
     let empty = || RgbImage { width: 0, height: 0, pixels: Vec::new() };
     let (inscatter, transmittance) = match fog.debug_outputs() {
@@ -406,18 +421,20 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         calibration_ms,
         budget,
         trace,
+        memory: warm_memory.zip(end_memory),
     })
 }
 
 /// The frame ring of either path.
-enum Ring {
+/// The frames-in-flight ring `render` and the soak submit through.
+pub(crate) enum Ring {
     Inline(FramesInFlight),
     Async(AsyncFrames),
 }
 
 impl Ring {
     /// The inline command buffer, or the async frame's four.
-    fn begin(&mut self) -> Result<(vk::CommandBuffer, Option<AsyncFrame>)> {
+    pub(crate) fn begin(&mut self) -> Result<(vk::CommandBuffer, Option<AsyncFrame>)> {
         Ok(match self {
             Ring::Inline(r) => (r.begin()?, None),
             Ring::Async(r) => {
@@ -427,7 +444,7 @@ impl Ring {
         })
     }
 
-    fn submit(&mut self, device: &Device) -> Result<()> {
+    pub(crate) fn submit(&mut self, device: &Device) -> Result<()> {
         match self {
             Ring::Inline(r) => {
                 r.submit(device.graphics_queue())?;
@@ -439,7 +456,7 @@ impl Ring {
         Ok(())
     }
 
-    fn wait_frame(&self, index: u64) -> Result<()> {
+    pub(crate) fn wait_frame(&self, index: u64) -> Result<()> {
         match self {
             Ring::Inline(r) => r.wait_frame(index)?,
             Ring::Async(r) => r.wait_frame(index)?,
@@ -447,7 +464,7 @@ impl Ring {
         Ok(())
     }
 
-    fn wait_all(&self) -> Result<()> {
+    pub(crate) fn wait_all(&self) -> Result<()> {
         match self {
             Ring::Inline(r) => r.wait_all()?,
             Ring::Async(r) => r.wait_all()?,
