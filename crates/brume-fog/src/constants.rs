@@ -234,3 +234,33 @@ impl GpuLight {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The `#define NAME value` of fog_common.hlsli.
+    fn hlsl_define(name: &str) -> u32 {
+        let hlsl = include_str!("../../../shaders_hlsl/include/fog_common.hlsli");
+        hlsl.lines()
+            .find(|l| l.starts_with("#define") && l.split_whitespace().nth(1) == Some(name))
+            .and_then(|l| l.split_whitespace().nth(2))
+            .and_then(|v| v.trim_end_matches('u').parse().ok())
+            .unwrap_or_else(|| panic!("{name} is not defined as a number in fog_common.hlsli"))
+    }
+
+    #[test]
+    fn the_flag_bits_match_fog_common_hlsli() {
+        for (name, value) in [
+            ("FLAG_SUN", FLAG_SUN),
+            ("FLAG_SUN_SHADOWS", FLAG_SUN_SHADOWS),
+            ("FLAG_SUN_DIMMED", FLAG_SUN_DIMMED),
+            ("FLAG_BOUNDED", FLAG_BOUNDED),
+            ("FLAG_SUN_PCF", FLAG_SUN_PCF),
+            ("FLAG_DEBUG_OUTPUTS", FLAG_DEBUG_OUTPUTS),
+            ("FLAG_RIEMANN", FLAG_RIEMANN),
+        ] {
+            assert_eq!(hlsl_define(name), value, "{name}");
+        }
+    }
+}

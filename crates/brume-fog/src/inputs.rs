@@ -1,6 +1,8 @@
 //! What the host hands the plugin each frame, and the checks run on it before anything is
 //! recorded: every image with its view, extent, format, layout and last use.
-use crate::{FogError, FrameShadows, Result};
+use crate::{
+    FogError, FogScene, FogSettings, FrameShadows, Result, SunAtlasDesc, MAX_LIGHTS, MAX_LIGHT_SHADOW_FACES,
+};
 use brume_vk::vk;
 
 /// One of the host's images, as the fog will read or write it this frame.
@@ -176,4 +178,117 @@ impl FrameInputs<'_> {
         }
         (stage, access)
     }
+
+    /// Rejects cascades and light shadow faces that do not fit what was handed in; `esm`
+    /// is the sun atlas the plugin was made for.
+    pub(crate) fn check_shadows(&self, scene: &FogScene, esm: Option<SunAtlasDesc>) -> Result<()> {
+        let shadows: &FrameShadows = self.shadows;
+        if let (Some(a), false) = (&self.sun_atlas, shadows.cascades.cascades.is_empty()) {
+            let Some(desc) = esm else {
+                return Err(FogError::invalid(
+                    "inputs.sun_atlas",
+                    "the plugin was created without sun_atlas",
+                ));
+            };
+            if a.extent != desc.size {
+                return Err(FogError::invalid(
+                    "inputs.sun_atlas",
+                    format!("is {:?}, the plugin was created for {:?}", a.extent, desc.size),
+                ));
+            }
+            if shadows.cascades.cascades.len() as u32 != desc.tiles {
+                return Err(FogError::invalid(
+                    "cascades",
+                    format!(
+                        "{} cascades for an atlas of {} tiles",
+                        shadows.cascades.cascades.len(),
+                        desc.tiles
+                    ),
+                ));
+            }
+        }
+        let ls = &shadows.lights;
+        if ls.faces.len() > MAX_LIGHT_SHADOW_FACES {
+            return Err(FogError::invalid(
+                "light shadows",
+                format!("{} faces, at most {MAX_LIGHT_SHADOW_FACES}", ls.faces.len()),
+            ));
+        }
+        if !ls.faces.is_empty() && self.light_atlas.is_none() {
+            return Err(FogError::invalid(
+                "inputs.light_atlas",
+                "light shadow faces were given without an atlas",
+            ));
+        }
+        let [aw, ah] = self.light_atlas.map(|a| a.extent).unwrap_or([0, 0]);
+        for (i, f) in ls.faces.iter().enumerate() {
+            let [x, y] = f.tile_origin;
+            if f.tile_size == 0
+                || x + f.tile_size > aw
+                || y + f.tile_size > ah
+                || !f.near.is_finite()
+                || f.near <= 0.0
+            {
+                return Err(FogError::invalid(
+                    format!("light shadows.faces[{i}]"),
+                    format!("tile {x},{y} of {} texels is outside the {aw}x{ah} atlas", f.tile_size),
+                ));
+            }
+        }
+        for (i, first) in ls.first_face.iter().enumerate() {
+            let (Some(first), Some(light)) = (first, scene.lights.get(i)) else { continue };
+            let n = if matches!(light.kind, crate::LightKind::Point) { 6 } else { 1 };
+            if *first as usize + n > ls.faces.len() {
+                return Err(FogError::invalid(
+                    format!("light shadows.first_face[{i}]"),
+                    format!("faces {first}..{} of {}", *first as usize + n, ls.faces.len()),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Rejects a scene the plugin was not made for: another froxel grid or extinction volume
+/// (fixed for the plugin's life), or more light slots than the light buffer holds.
+pub(crate) fn check_scene(scene: &FogScene, made_for: &FogSettings) -> Result<()> {
+    scene.validate()?;
+    if scene.settings.extinction_volume != made_for.extinction_volume {
+        return Err(FogError::invalid(
+            "settings.extinction_volume",
+            "differs from the plugin's; create a new plugin",
+        ));
+    }
+    if scene.settings.resolution != made_for.resolution {
+        return Err(FogError::invalid(
+            "settings.resolution",
+            "differs from the plugin's; create a new plugin",
+        ));
+    }
+    if scene.lights.len() > MAX_LIGHTS {
+        return Err(FogError::invalid(
+            "lights",
+            format!("{} light slots, at most {MAX_LIGHTS}", scene.lights.len()),
+        ));
+    }
+    Ok(())
+}
+
+/// Rejects a sun atlas whose cascades a 2×2 downsample cannot keep apart.
+pub(crate) fn check_sun_atlas(a: &SunAtlasDesc) -> Result<()> {
+    let ([aw, ah], tiles) = (a.size, a.tiles);
+    // Even tile sizes: a 2x2 downsample block must never straddle two cascades.
+    if !(1..=4).contains(&tiles)
+        || aw < 2 * tiles
+        || ah < 2
+        || !aw.is_multiple_of(tiles)
+        || !(aw / tiles).is_multiple_of(2)
+        || !ah.is_multiple_of(2)
+    {
+        return Err(FogError::invalid(
+            "sun_atlas",
+            format!("{aw}x{ah} does not hold {tiles} tiles of even size (1 to 4 tiles)"),
+        ));
+    }
+    Ok(())
 }

@@ -34,6 +34,12 @@
 //! [`FogPlugin::device_memory`] says what the plugin holds in device memory ([`FogMemory`]);
 //! nothing is allocated per frame (docs/memory.md).
 //!
+//! Adding a pass: give it a [`Pass`] id (pass.rs), declare its shader, push constants,
+//! variant and work groups once in `plugin/pipelines.rs`, place it in
+//! [`FramePlan::for_scene`] (with the reason whenever it is left out), and record it in
+//! the recorder's walk (`plugin/record.rs`), naming what it binds by the shader's variable
+//! names. A pass touches only what its descriptor set names; the executor adds the barrier.
+//!
 //! ```no_run
 //! # fn demo(device: std::sync::Arc<brume_vk::Device>, scene: brume_fog::FogScene,
 //! #         inputs: brume_fog::FrameInputs, cmd: brume_vk::vk::CommandBuffer,
@@ -56,21 +62,27 @@
 
 #![warn(missing_docs)]
 
+#[cfg(feature = "profiler")]
+mod budget;
 mod constants;
 mod error;
 mod executor;
 mod inputs;
 pub mod media;
 mod memory;
+mod pass;
 mod plan;
 mod plugin;
 
 pub use brume_data::glam;
+#[cfg(feature = "profiler")]
+pub use budget::check_budgets;
 pub use constants::{FogConstants, GpuLight};
 pub use error::{FogError, Result};
 pub use executor::{Executor, OpenScope, PassScopes};
 pub use inputs::{FrameInputs, HostImage, HostTarget, LightChanges};
 pub use memory::FogMemory;
+pub use pass::Pass;
 pub use plan::{FramePlan, Omission, PlanInputs, ViewVolume};
 /// The variant bits of a [`FramePlan`].
 pub mod variant {

@@ -3,7 +3,7 @@
 //! plan's [`FramePlan::variant`] as a specialization constant (`VARIANT` in
 //! fog_common.hlsli), so a path the scene does not need is not in the pipeline at all;
 //! the plugin builds each variant once and caches it by that key.
-use crate::{FogScene, FogSettings, SunShadowFilter};
+use crate::{FogScene, FogSettings, Pass, SunShadowFilter};
 
 /// Sun term (direct sunlight in the fog).
 pub const V_SUN: u32 = 1 << 0;
@@ -73,20 +73,32 @@ pub struct Omission {
     pub why: String,
 }
 
-/// What the host has this frame that a plan depends on.
+/// What a plan depends on besides the scene: what the host hands this frame and how the
+/// plugin records it. Every variation of the plan is an input here; nothing edits a plan
+/// after [`FramePlan::for_scene`] built it.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PlanInputs {
-    /// The host handed sun cascades (a non-empty `ShadowCascades` and an atlas).
+    /// The host handed sun cascades (a non-empty `ShadowCascades` and an atlas) and the
+    /// sun casts shadows.
     pub sun_cascades: bool,
-    /// Indices of the scene lights that have shadow faces this frame, as a predicate.
+    /// Some scene light has shadow faces this frame (and the host handed their atlas).
     pub light_shadow_faces: bool,
+    /// The compute phase is recorded apart from the apply (async compute): this frame's
+    /// depth does not exist yet when it starts, so there is no early out.
+    pub async_compute: bool,
+    /// The per-pixel ray march replaces the froxel passes (`FogPlugin::set_ray_march`).
+    pub ray_march: bool,
+    /// Every pass and path whatever the scene needs (`FogPlugin::force_full_plan`).
+    pub full: bool,
+    /// Frames accumulated in the temporal history (0: none yet, or just reset).
+    pub history_frames: u32,
 }
 
 /// Which passes run and which variant each uses.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FramePlan {
-    /// Passes in recording order.
-    pub passes: Vec<&'static str>,
+    /// Passes in recording order: what the recorder records, each once.
+    pub passes: Vec<Pass>,
     /// The specialization key of density + lighting and apply (`V_*` bits).
     pub variant: u32,
     /// What was left out, with the reason.
@@ -95,24 +107,60 @@ pub struct FramePlan {
     pub full: bool,
 }
 
+const ESM_PASSES: [Pass; 3] = [Pass::ShadowDownsample, Pass::ShadowBlurX, Pass::ShadowBlurY];
+
 impl FramePlan {
     /// Every pass and path, and no early out: every cell computed. The reference for
-    /// tests, and what `FogPlugin::force_full_plan` records.
-    pub fn full(settings: &FogSettings) -> FramePlan {
-        let mut passes = vec!["fog_constants"];
-        if settings.sun_shadow_filter == SunShadowFilter::Esm {
-            passes.extend(["shadow_downsample", "shadow_blur_x", "shadow_blur_y"]);
+    /// tests, and what `FogPlugin::force_full_plan` records. The ESM passes run with an
+    /// ESM sun filter and cascades to filter (`sun_cascades`).
+    pub fn full(settings: &FogSettings, sun_cascades: bool) -> FramePlan {
+        let mut passes = vec![Pass::FogConstants];
+        if sun_cascades && settings.sun_shadow_filter == SunShadowFilter::Esm {
+            passes.extend(ESM_PASSES);
         }
-        passes.extend(["extinction_volume", "light_bins", "density_lighting"]);
+        passes.extend([Pass::ExtinctionVolume, Pass::LightBins, Pass::DensityLighting]);
         if settings.temporal.is_some() {
-            passes.push("temporal");
+            passes.push(Pass::Temporal);
         }
-        passes.extend(["scatter", "apply"]);
+        passes.extend([Pass::Scatter, Pass::Apply]);
         FramePlan { passes, variant: V_ALL & !V_EARLY_OUT, omitted: Vec::new(), full: true }
     }
 
-    /// The plan for `scene` this frame.
+    /// The per-pixel ray march's plan: the constants, the ESM filter and the extinction
+    /// volume it reads like the froxels do, then the march in place of everything else.
+    pub fn ray_march(settings: &FogSettings, sun_cascades: bool) -> FramePlan {
+        let mut p = FramePlan::full(settings, sun_cascades);
+        p.passes
+            .retain(|q| [Pass::FogConstants, Pass::ExtinctionVolume].contains(q) || ESM_PASSES.contains(q));
+        p.passes.push(Pass::RayMarch);
+        p
+    }
+
+    /// The plan for `scene` this frame, given `inputs`.
     pub fn for_scene(scene: &FogScene, settings: &FogSettings, inputs: &PlanInputs) -> FramePlan {
+        let mut plan = if inputs.ray_march {
+            FramePlan::ray_march(settings, inputs.sun_cascades)
+        } else if inputs.full {
+            FramePlan::full(settings, inputs.sun_cascades)
+        } else {
+            FramePlan::reduced(scene, settings, inputs)
+        };
+        if plan.runs(Pass::Temporal) && inputs.history_frames == 0 {
+            plan.omitted.push(Omission {
+                what: "reprojection",
+                why: "no valid history yet: this frame starts it".into(),
+            });
+        }
+        plan
+    }
+
+    /// Whether the plan records `pass`.
+    pub fn runs(&self, pass: Pass) -> bool {
+        self.passes.contains(&pass)
+    }
+
+    /// Only what `scene` needs, each omission with its reason.
+    fn reduced(scene: &FogScene, settings: &FogSettings, inputs: &PlanInputs) -> FramePlan {
         let mut v = 0u32;
         let mut omitted = Vec::new();
         let mut omit = |what: &'static str, why: &str| omitted.push(Omission { what, why: why.to_string() });
@@ -126,7 +174,12 @@ impl FramePlan {
             omit("density_lighting", "no medium: sigma_t is 0 everywhere");
             omit("scatter", "no medium");
             omit("apply_fog", "no medium: apply copies the surface through");
-            return FramePlan { passes: vec!["fog_constants", "apply"], variant: 0, omitted, full: false };
+            return FramePlan {
+                passes: vec![Pass::FogConstants, Pass::Apply],
+                variant: 0,
+                omitted,
+                full: false,
+            };
         }
         v |= V_APPLY_FOG;
         let scatters = m.scattering.max_element() > 0.0
@@ -226,14 +279,21 @@ impl FramePlan {
             // come back dark when what hid them moves.
             omit("early_out", "temporal reprojection keeps every cell's history");
         } else if v & (V_LIGHTS | V_SUN_SHADOWS | V_LIGHT_SHADOWS) != 0 {
-            v |= V_EARLY_OUT;
+            if inputs.async_compute {
+                omit(
+                    "early_out",
+                    "async compute: this frame's depth is not ready when the compute phase starts",
+                );
+            } else {
+                v |= V_EARLY_OUT;
+            }
         } else {
             omit("early_out", "cells are cheap here: skipping one costs as much as computing it");
         }
-        let mut passes = vec!["fog_constants"];
+        let mut passes = vec![Pass::FogConstants];
         let esm = v & V_SUN_SHADOWS != 0 && settings.sun_shadow_filter == SunShadowFilter::Esm;
         if esm {
-            passes.extend(["shadow_downsample", "shadow_blur_x", "shadow_blur_y"]);
+            passes.extend(ESM_PASSES);
         } else {
             omit(
                 "shadow_downsample",
@@ -241,21 +301,21 @@ impl FramePlan {
             );
         }
         if v & V_MEDIA_GRID != 0 {
-            passes.push("extinction_volume");
+            passes.push(Pass::ExtinctionVolume);
         }
         if v & V_EARLY_OUT != 0 {
-            passes.push("depth_tiles");
+            passes.push(Pass::DepthTiles);
         }
         if v & V_LIGHT_BINS != 0 {
-            passes.push("light_bins");
+            passes.push(Pass::LightBins);
         }
-        passes.push("density_lighting");
+        passes.push(Pass::DensityLighting);
         if settings.temporal.is_some() {
-            passes.push("temporal");
+            passes.push(Pass::Temporal);
         } else {
             omit("temporal", "temporal reprojection is off");
         }
-        passes.extend(["scatter", "apply"]);
+        passes.extend([Pass::Scatter, Pass::Apply]);
         FramePlan { passes, variant: v, omitted, full: false }
     }
 
@@ -331,7 +391,16 @@ mod tests {
     }
 
     fn plan(s: &FogScene, cascades: bool) -> FramePlan {
-        FramePlan::for_scene(s, &s.settings, &PlanInputs { sun_cascades: cascades, light_shadow_faces: true })
+        FramePlan::for_scene(
+            s,
+            &s.settings,
+            &PlanInputs {
+                sun_cascades: cascades,
+                light_shadow_faces: true,
+                history_frames: 1,
+                ..Default::default()
+            },
+        )
     }
 
     #[test]
@@ -372,7 +441,7 @@ mod tests {
     #[test]
     fn an_empty_scene_runs_no_fog_pass_and_apply_copies() {
         let p = plan(&FogScene::default(), false);
-        assert_eq!(p.passes, ["fog_constants", "apply"]);
+        assert_eq!(p.passes, [Pass::FogConstants, Pass::Apply]);
         assert_eq!(p.variant, 0);
         assert!(p.omitted.iter().any(|o| o.what == "density_lighting"));
     }
@@ -383,7 +452,7 @@ mod tests {
         s.sun = Some(Sun { shadows: false, dimmed_by_medium: false, ..Default::default() });
         s.settings.sun_shadow_filter = SunShadowFilter::Esm;
         let p = plan(&s, true);
-        assert_eq!(p.passes, ["fog_constants", "density_lighting", "scatter", "apply"]);
+        assert_eq!(p.passes, [Pass::FogConstants, Pass::DensityLighting, Pass::Scatter, Pass::Apply]);
         assert_eq!(p.variant_names(), ["sun", "apply_fog"]);
         for what in ["sun_shadows", "lights", "ambient", "shadow_downsample", "bounded", "height_falloff"] {
             assert!(p.omitted.iter().any(|o| o.what == what), "{what} not omitted: {:?}", p.omitted);
@@ -396,12 +465,12 @@ mod tests {
         s.sun = Some(Sun::default());
         s.settings.sun_shadow_filter = SunShadowFilter::Esm;
         let p = plan(&s, true);
-        assert_eq!(p.passes[1..4], ["shadow_downsample", "shadow_blur_x", "shadow_blur_y"]);
+        assert_eq!(p.passes[1..4], ESM_PASSES);
         assert_eq!(p.variant_names(), ["sun", "sun_shadows", "sun_dimmed", "early_out", "apply_fog"]);
         s.settings.sun_shadow_filter = SunShadowFilter::Pcf;
         assert_eq!(
             plan(&s, true).passes,
-            ["fog_constants", "depth_tiles", "density_lighting", "scatter", "apply"]
+            [Pass::FogConstants, Pass::DepthTiles, Pass::DensityLighting, Pass::Scatter, Pass::Apply]
         );
         // No cascades (nothing casts shadows): no shadow path at all.
         assert_eq!(plan(&s, false).variant & V_SUN_SHADOWS, 0);
@@ -433,7 +502,7 @@ mod tests {
         let p = plan(&s, true);
         assert_eq!(p.variant, VARIANT_NAMES.iter().fold(0, |a, (b, _)| a | b) & !V_LIGHT_BINS);
         assert_eq!(
-            FramePlan::full(&s.settings).variant & V_EARLY_OUT,
+            FramePlan::full(&s.settings, true).variant & V_EARLY_OUT,
             0,
             "the full plan computes every cell"
         );
@@ -446,11 +515,47 @@ mod tests {
             });
         }
         let p = plan(&s, true);
-        assert!(p.variant & V_LIGHT_BINS != 0 && p.passes.contains(&"light_bins"));
+        assert!(p.variant & V_LIGHT_BINS != 0 && p.runs(Pass::LightBins));
         assert!(
             p.omitted.iter().all(|o| ["shadow_downsample", "light_bins", "temporal"].contains(&o.what)),
             "{:?}",
             p.omitted
         );
+    }
+
+    #[test]
+    fn async_march_full_and_history_are_inputs_not_edits() {
+        let mut s = fog();
+        s.sun = Some(Sun::default());
+        s.settings.sun_shadow_filter = SunShadowFilter::Esm;
+        let at = |inputs: PlanInputs| FramePlan::for_scene(&s, &s.settings, &inputs);
+        let base = PlanInputs { sun_cascades: true, history_frames: 1, ..Default::default() };
+        assert!(at(base).runs(Pass::DepthTiles));
+        let a = at(PlanInputs { async_compute: true, ..base });
+        assert!(!a.runs(Pass::DepthTiles) && a.variant & V_EARLY_OUT == 0);
+        assert!(a.omitted.iter().any(|o| o.what == "early_out" && o.why.contains("async")));
+        let m = at(PlanInputs { ray_march: true, ..base });
+        assert_eq!(
+            m.passes,
+            [
+                Pass::FogConstants,
+                Pass::ShadowDownsample,
+                Pass::ShadowBlurX,
+                Pass::ShadowBlurY,
+                Pass::ExtinctionVolume,
+                Pass::RayMarch
+            ]
+        );
+        // Without cascades there is nothing for the ESM passes to filter, full or march.
+        let f = at(PlanInputs { full: true, sun_cascades: false, ..base });
+        assert!(f.full && !f.runs(Pass::ShadowDownsample) && f.runs(Pass::Apply));
+        s.settings.temporal = Some(0.9);
+        let young = |frames| {
+            FramePlan::for_scene(&s, &s.settings, &PlanInputs { history_frames: frames, ..base })
+                .omitted
+                .iter()
+                .any(|o| o.what == "reprojection")
+        };
+        assert!(young(0) && !young(3));
     }
 }

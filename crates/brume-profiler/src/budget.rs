@@ -212,7 +212,7 @@ mod tests {
         let t = b.for_device("llvmpipe (LLVM 15.0.6, 256 bits)").expect("matches any");
         assert_eq!(t.total_ms, 1.1);
         let ms: Vec<f64> = t.passes.iter().map(|p| p.ms).collect();
-        assert_eq!(ms, [0.2, 0.43, 0.2, 0.2]);
+        assert_eq!(ms, [0.2, 0.43, 0.2, 0.2, 0.07, 1.1]);
         assert_eq!(t.scale(Some(0.86)), Some(2.0));
         assert_eq!(t.scale(None), None);
     }

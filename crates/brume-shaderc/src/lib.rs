@@ -3,9 +3,12 @@
 //!
 //! Data flow: an `.hlsl` file on disk → [`compile_hlsl`] (shaderc with glslang's HLSL front
 //! end, SPIR-V 1.3 for Vulkan 1.3, includes resolved against the file's folder and the
-//! include folders) → SPIR-V words. Errors name the file and line.
+//! include folders) → SPIR-V words, each descriptor variable named after its HLSL
+//! declaration (names.rs) so pipelines bind by name. Errors name the file and line.
 
 #![warn(missing_docs)]
+
+mod names;
 
 use std::path::{Path, PathBuf};
 
@@ -116,9 +119,14 @@ pub fn compile_hlsl(path: &Path, stage: Stage, include_dirs: &[PathBuf]) -> Resu
     let artifact = compiler
         .compile_into_spirv(&source, kind, &name, "main", Some(&options))
         .map_err(|e| ShaderError::Compile { path: path.to_owned(), message: e.to_string() })?;
+    // The descriptor variables' names, from the source as the compiler saw it.
+    let preprocessed = compiler
+        .preprocess(&source, &name, "main", Some(&options))
+        .map_err(|e| ShaderError::Compile { path: path.to_owned(), message: e.to_string() })?;
+    let declared = names::declared_bindings(&preprocessed.as_text());
     let dependencies = deps.lock().map(|d| d.clone()).unwrap_or_default();
     Ok(Compiled {
-        words: artifact.as_binary().to_vec(),
+        words: names::name_descriptor_variables(artifact.as_binary(), &declared),
         dependencies,
         warnings: artifact.get_warning_messages(),
     })

@@ -28,10 +28,13 @@ pub fn check(scene: &Scene, opts: &RenderOptions) -> Result<(RenderResult, Budge
     Ok((r, report))
 }
 
-/// The budget tables from `path`, or the built-in AC4 table.
+/// The budget tables from `path`, or the built-in AC4 table; either must count every
+/// scope the fog records and only those (`brume_fog::check_budgets`).
 pub fn budgets(path: Option<&std::path::Path>) -> Result<Budgets> {
-    Ok(match path {
-        Some(p) => Budgets::load(p)?,
-        None => Budgets::default(),
-    })
+    let (budgets, origin) = match path {
+        Some(p) => (Budgets::load(p)?, p.display().to_string()),
+        None => (Budgets::default(), "built-in ac4.toml".to_string()),
+    };
+    brume_fog::check_budgets(&budgets, &origin)?;
+    Ok(budgets)
 }

@@ -28,6 +28,15 @@ struct SceneArgs {
     height: Option<u32>,
 }
 
+/// The sun shadow filter, as `--sun-shadow-filter` takes it.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum FilterArg {
+    /// Percentage-closer filtering of the raw cascades.
+    Pcf,
+    /// Exponential shadow maps (downsampled, blurred).
+    Esm,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene headless on the Vulkan device and write its outputs.
@@ -46,9 +55,9 @@ enum Command {
         /// Texels per side of each shadowed light's shadow-map face.
         #[arg(long, default_value_t = 512)]
         light_shadow_resolution: u32,
-        /// Override the scene's fog.sun_shadow_filter ("pcf" or "esm").
-        #[arg(long)]
-        sun_shadow_filter: Option<String>,
+        /// Override the scene's fog.sun_shadow_filter.
+        #[arg(long, value_enum)]
+        sun_shadow_filter: Option<FilterArg>,
         /// Record every pass and shader path (the frame plan off), for comparison.
         #[arg(long)]
         full_plan: bool,
@@ -221,16 +230,9 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
                 scene.fog.settings.temporal = temporal;
             }
             if let Some(f) = sun_shadow_filter {
-                scene.fog.settings.sun_shadow_filter = match f.as_str() {
-                    "pcf" => brume_fog::SunShadowFilter::Pcf,
-                    "esm" => brume_fog::SunShadowFilter::Esm,
-                    other => {
-                        return Err(brume_fog::FogError::invalid(
-                            "--sun-shadow-filter",
-                            format!("{other:?} is not pcf or esm"),
-                        )
-                        .into())
-                    }
+                scene.fog.settings.sun_shadow_filter = match f {
+                    FilterArg::Pcf => brume_fog::SunShadowFilter::Pcf,
+                    FilterArg::Esm => brume_fog::SunShadowFilter::Esm,
                 };
             }
             let opts = RenderOptions {

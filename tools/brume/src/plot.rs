@@ -1,7 +1,6 @@
 //! error_vs_time.{svg,png}: one log-log panel per scene, S relative RMSE against GPU time,
 //! one series per method, the Pareto front drawn (plotters; text in the Ubuntu font egui
 //! ships, so no system font is needed).
-use crate::report::Row;
 use crate::{CliError, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -13,31 +12,42 @@ const SERIES: &[(&str, RGBColor)] = &[
     ("march-jittered", RGBColor(230, 150, 20)),
 ];
 
+/// One measured configuration on one scene: where it sits on the plot.
+#[derive(Clone, Copy, Debug)]
+pub struct Point<'a> {
+    /// The scene's panel.
+    pub scene: &'a str,
+    /// The series: "froxel", "march" or "march-jittered".
+    pub method: &'a str,
+    /// GPU time, ms (x).
+    pub gpu_ms: f64,
+    /// S relative RMSE against the reference (y).
+    pub error: f64,
+    /// On the scene's Pareto front.
+    pub pareto: bool,
+}
+
 fn plot_err<E: std::fmt::Display>(e: E) -> CliError {
     CliError::Other(format!("plotting error_vs_time: {e}"))
 }
 
-fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, rows: &[Row]) -> Result<()>
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, rows: &[Point]) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(plot_err)?;
-    let mut scenes: Vec<&str> = rows.iter().map(|r| r.scene.as_str()).collect();
+    let mut scenes: Vec<&str> = rows.iter().map(|r| r.scene).collect();
     scenes.dedup();
     let cols = scenes.len().clamp(1, 3);
     let panels = root.split_evenly((scenes.len().div_ceil(cols), cols));
     for (scene, area) in scenes.iter().zip(panels) {
-        let rs: Vec<&Row> = rows
-            .iter()
-            .filter(|r| r.scene == *scene && r.gpu_ms > 0.0 && r.inscatter.relative_rmse > 0.0)
-            .collect();
+        let rs: Vec<&Point> =
+            rows.iter().filter(|r| r.scene == *scene && r.gpu_ms > 0.0 && r.error > 0.0).collect();
         if rs.is_empty() {
             continue;
         }
         let (t0, t1) = rs.iter().fold((f64::MAX, f64::MIN), |(a, b), r| (a.min(r.gpu_ms), b.max(r.gpu_ms)));
-        let (e0, e1) = rs.iter().fold((f64::MAX, f64::MIN), |(a, b), r| {
-            (a.min(r.inscatter.relative_rmse), b.max(r.inscatter.relative_rmse))
-        });
+        let (e0, e1) = rs.iter().fold((f64::MAX, f64::MIN), |(a, b), r| (a.min(r.error), b.max(r.error)));
         let mut chart = ChartBuilder::on(&area)
             .caption(*scene, ("sans-serif", 20))
             .margin(12)
@@ -58,11 +68,8 @@ where
             .draw()
             .map_err(plot_err)?;
         for (method, colour) in SERIES {
-            let pts: Vec<(f64, f64)> = rs
-                .iter()
-                .filter(|r| r.config.method == *method)
-                .map(|r| (r.gpu_ms, r.inscatter.relative_rmse))
-                .collect();
+            let pts: Vec<(f64, f64)> =
+                rs.iter().filter(|r| r.method == *method).map(|r| (r.gpu_ms, r.error)).collect();
             if pts.is_empty() {
                 continue;
             }
@@ -74,7 +81,7 @@ where
                 .legend(move |(x, y)| Circle::new((x, y), 4, c.filled()));
         }
         let mut front: Vec<(f64, f64)> =
-            rs.iter().filter(|r| r.pareto).map(|r| (r.gpu_ms, r.inscatter.relative_rmse)).collect();
+            rs.iter().filter(|r| r.pareto).map(|r| (r.gpu_ms, r.error)).collect();
         front.sort_by(|a, b| a.0.total_cmp(&b.0));
         chart
             .draw_series(LineSeries::new(front, BLACK.stroke_width(1)))
@@ -94,11 +101,11 @@ where
 }
 
 /// Writes `dir/error_vs_time.svg` and `.png`.
-pub fn error_vs_time(dir: &Path, rows: &[Row]) -> Result<()> {
+pub fn error_vs_time(dir: &Path, rows: &[Point]) -> Result<()> {
     // ab_glyph needs a font for layout in both backends; registering twice is harmless.
     let _ =
         plotters::style::register_font("sans-serif", FontStyle::Normal, epaint_default_fonts::UBUNTU_LIGHT);
-    let mut scenes: Vec<&str> = rows.iter().map(|r| r.scene.as_str()).collect();
+    let mut scenes: Vec<&str> = rows.iter().map(|r| r.scene).collect();
     scenes.dedup();
     let cols = scenes.len().clamp(1, 3) as u32;
     let size = (520 * cols, 420 * (scenes.len() as u32).div_ceil(cols).max(1));

@@ -184,6 +184,7 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderResult> {
     brume_fog::check_output_size([width, height])?;
     let scene = scene.clone().with_size(width, height);
     scene.fog.validate()?;
+    brume_fog::check_budgets(&opts.budgets, "the render's budget tables")?;
     let mut instance = InstanceDesc::default();
     if opts.validation {
         instance.validation = true;

@@ -510,7 +510,17 @@ pub fn write(dir: &Path, rows: &[Row], opts: &ReportOptions) -> Result<()> {
         serde_json::to_string_pretty(&calibration).unwrap_or_default(),
     )
     .map_err(|e| io(dir, e))?;
-    crate::plot::error_vs_time(dir, rows)
+    let points: Vec<crate::plot::Point> = rows
+        .iter()
+        .map(|r| crate::plot::Point {
+            scene: &r.scene,
+            method: &r.config.method,
+            gpu_ms: r.gpu_ms,
+            error: r.inscatter.relative_rmse,
+            pareto: r.pareto,
+        })
+        .collect();
+    crate::plot::error_vs_time(dir, &points)
 }
 
 /// The error each configuration had on each scene of a report: what `brume render` looks

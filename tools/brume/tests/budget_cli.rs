@@ -15,15 +15,21 @@ fn brume(args: &[&str]) -> (i32, String) {
 fn budget_exit_codes_within_over_and_error() {
     let dir = std::env::temp_dir().join(format!("brume-budget-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("dir");
-    let table = |ms: f64| {
-        format!("[[device]]\nname = 'test'\nmatch = '*'\ntotal_ms = {ms}\n[[device.pass]]\nname = 'all'\nms = {ms}\nscopes = ['density_lighting', 'scatter', 'apply']\n")
+    // Every scope the fog records: a table must count them all (brume_fog::check_budgets).
+    let every = "'fog_constants', 'shadow_downsample', 'shadow_blur_x', 'shadow_blur_y', \
+                 'extinction_volume', 'depth_tiles', 'depth_tiles_dilate', 'light_bins', \
+                 'density_lighting', 'temporal', 'scatter', 'apply', 'ray_march'";
+    let table = |ms: f64, scopes: &str| {
+        format!("[[device]]\nname = 'test'\nmatch = '*'\ntotal_ms = {ms}\n[[device.pass]]\nname = 'all'\nms = {ms}\nscopes = [{scopes}]\n")
     };
     let generous = dir.join("generous.toml");
     let tight = dir.join("tight.toml");
     let broken = dir.join("broken.toml");
-    std::fs::write(&generous, table(1e6)).unwrap();
-    std::fs::write(&tight, table(1e-6)).unwrap();
+    let typo = dir.join("typo.toml");
+    std::fs::write(&generous, table(1e6, every)).unwrap();
+    std::fs::write(&tight, table(1e-6, every)).unwrap();
     std::fs::write(&broken, "[[device]]\nname = \n").unwrap();
+    std::fs::write(&typo, table(1e6, &every.replace("'scatter'", "'scater'"))).unwrap();
     let scene = "assets/scenes/box_sun.toml";
     let common = ["--frames", "2", "--width", "64", "--height", "36"];
     let run = |budget: &std::path::Path| {
@@ -40,6 +46,9 @@ fn budget_exit_codes_within_over_and_error() {
     let (code, out) = run(&broken);
     assert_eq!(code, 2, "{out}");
     assert!(out.contains("broken.toml"), "the error names the file: {out}");
+    let (code, out) = run(&typo);
+    assert_eq!(code, 2, "a scope no pass records is an error: {out}");
+    assert!(out.contains("typo.toml") && out.contains("scater"), "{out}");
     let (code, out) = brume(&["budget", "no/such/scene.toml"]);
     assert_eq!(code, 2, "{out}");
 }

@@ -446,16 +446,9 @@ impl Slot {
     }
 }
 
-/// IEEE half → f32.
+/// IEEE half → f32 (NaN stays NaN, infinities stay infinite).
 fn half(h: u16) -> f32 {
-    let sign = if h & 0x8000 != 0 { -1.0 } else { 1.0 };
-    let exp = ((h >> 10) & 0x1f) as i32;
-    let frac = (h & 0x3ff) as f32;
-    match exp {
-        0 => sign * frac * 2f32.powi(-24),
-        31 => sign * f32::INFINITY,
-        e => sign * (1.0 + frac / 1024.0) * 2f32.powi(e - 15),
-    }
+    half::f16::from_bits(h).to_f32()
 }
 
 /// The engine's camera, as matrices: right-handed view, a perspective (reversed-Z infinite,

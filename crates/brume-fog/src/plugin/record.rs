@@ -1,0 +1,342 @@
+//! The recorder: the frame's checks, its plan, its constants and temporal state, then one
+//! walk over the plan's passes. Each arm says what its pass binds and pushes; the
+//! executor wraps it in a debug label, a profiler scope and the barrier after it.
+use super::pipelines::{declaration, Extents};
+use super::resources::{cluster_count, History, GENERAL};
+use super::{FogPlugin, Pending};
+use crate::constants::FLAG_DEBUG_OUTPUTS;
+use crate::inputs::check_scene;
+use crate::plan::{FramePlan, PlanInputs};
+use crate::{Executor, FogConstants, FogError, FogScene, FrameInputs, Pass, Result, ShadowCascades};
+use brume_vk::{barrier, vk, DescriptorSet, Resource};
+
+/// Little-endian bytes of 32-bit push constants.
+fn push_words(words: [u32; 4]) -> Vec<u8> {
+    words.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+impl FogPlugin {
+    /// Records the fog for `scene` into the executor's command buffer: the compute phase
+    /// and the apply, one after the other (the inline path). Checks `inputs` first
+    /// (extents, formats, layouts, shadow faces) and records nothing when they are wrong.
+    /// Then: a leading barrier from the host's declared last uses (and this plugin's
+    /// previous frame) to its compute work; the frame constants; the ESM passes (sun
+    /// filter ESM only); early out, light bins, density + lighting; scatter; apply into
+    /// the host's target; a trailing barrier to the target's declared next use.
+    pub fn record(&mut self, exec: &mut Executor, scene: &FogScene, inputs: &FrameInputs) -> Result<()> {
+        self.compute_phase(exec, scene, inputs, false)?;
+        self.record_apply(exec, inputs)
+    }
+
+    /// The compute phase alone, for a command buffer of the async compute queue (or any
+    /// queue: on one queue it is the same path, submitted in order). It reads only the
+    /// shadow maps and this plugin's own resources, so it can run while the host renders
+    /// depth and surfaces; the early out, which needs this frame's depth, is left out
+    /// (the plan says so). Follow it with [`FogPlugin::record_apply`] for the same frame,
+    /// on the graphics queue, after a semaphore wait on this submission
+    /// (docs/async-compute.md).
+    pub fn record_compute(
+        &mut self,
+        exec: &mut Executor,
+        scene: &FogScene,
+        inputs: &FrameInputs,
+    ) -> Result<()> {
+        self.compute_phase(exec, scene, inputs, true)
+    }
+
+    /// The apply of the frame whose compute phase was recorded last: per pixel,
+    /// `target = colour·T + S` (or the ray march, in that mode), then the trailing
+    /// barrier. `inputs` are that frame's.
+    pub fn record_apply(&mut self, exec: &mut Executor, inputs: &FrameInputs) -> Result<()> {
+        // Every check before anything changes: a failed apply leaves the pending frame as
+        // it was (its descriptor sets alive: the compute command buffer may be in flight).
+        let Some(p) = self.pending.as_ref() else {
+            return Err(FogError::invalid("record_apply", "no compute phase was recorded for this frame"));
+        };
+        inputs.check(self.output_size, |f| self.storable(f))?;
+        let last = if p.march.is_some() { Pass::RayMarch } else { Pass::Apply };
+        self.pipelines.get(last, p.plan.variant)?;
+        let march_set = match p.march {
+            Some(_) => Some(self.march_set(inputs, p.plan.runs(Pass::ShadowDownsample), p.slot)?),
+            None => None,
+        };
+        let Some(p) = self.pending.take() else {
+            return Err(FogError::invalid("record_apply", "no compute phase was recorded for this frame"));
+        };
+        let recorded = self.record_last_pass(exec, inputs, &p, march_set.as_ref());
+        let Pending { slot, plan, sets, advance_history, .. } = p;
+        self.ring[slot].extend([sets.inject, sets.apply, sets.tiles]);
+        self.ring[slot].extend(sets.downsample);
+        self.ring[slot].extend(march_set);
+        recorded?;
+        // The frame is recorded: what it uploads and initialises is now the GPU's.
+        self.uninitialised = false;
+        self.debug_uninitialised = false;
+        self.lights.current = true;
+        self.res.media.textures_current = true;
+        if let (Some(camera), Some(h)) = (advance_history, self.res.history.as_mut()) {
+            h.read = 1 - h.read;
+            h.frames = h.frames.saturating_add(1);
+            h.camera = camera;
+            h.uninitialised = false;
+        }
+        self.frame += 1;
+        self.last_plan = Some(plan);
+        Ok(())
+    }
+
+    /// The plan's inputs this frame, from what the host handed in and the plugin's state.
+    fn plan_inputs(&self, scene: &FogScene, inputs: &FrameInputs, async_phase: bool) -> PlanInputs {
+        let shadows = inputs.shadows;
+        // A shadow-casting sun over a scene with nothing to cast shadows has no cascades:
+        // it is simply unshadowed.
+        let sun_cascades = inputs.sun_atlas.is_some()
+            && !shadows.cascades.cascades.is_empty()
+            && scene.sun.as_ref().map(|s| s.shadows).unwrap_or(false);
+        PlanInputs {
+            sun_cascades,
+            light_shadow_faces: !shadows.lights.faces.is_empty() && inputs.light_atlas.is_some(),
+            async_compute: async_phase,
+            ray_march: self.ray_march.is_some(),
+            full: self.full_plan,
+            history_frames: self.res.history.as_ref().map_or(0, |h| h.frames),
+        }
+    }
+
+    fn compute_phase(
+        &mut self,
+        exec: &mut Executor,
+        scene: &FogScene,
+        inputs: &FrameInputs,
+        async_phase: bool,
+    ) -> Result<()> {
+        if self.pending.is_some() {
+            return Err(FogError::invalid(
+                "record_compute",
+                "the previous frame's record_apply was not called",
+            ));
+        }
+        check_scene(scene, &self.settings)?;
+        inputs.check(self.output_size, |f| self.storable(f))?;
+        inputs.check_shadows(scene, self.res.esm.as_ref().map(|e| e.desc))?;
+        let shadows = inputs.shadows;
+        self.pack_light_changes(scene, &shadows.lights, inputs.light_changes);
+        let plan_inputs = self.plan_inputs(scene, inputs, async_phase);
+        let plan = FramePlan::for_scene(scene, &scene.settings, &plan_inputs);
+        let no_cascades = ShadowCascades::default();
+        let esm_size = self.res.esm.as_ref().map(|e| [e.a.extent()[0], e.a.extent()[1]]).unwrap_or([1, 1]);
+        let mut constants = FogConstants::new(
+            scene,
+            self.output_size,
+            if plan_inputs.sun_cascades { &shadows.cascades } else { &no_cascades },
+            esm_size,
+            scene.lights.len() as u32,
+        );
+        if self.res.debug.is_some() {
+            constants.set_flag(FLAG_DEBUG_OUTPUTS);
+        }
+        let (visible_volumes, all_volumes, grid) = self.prepare_media(scene, &plan)?;
+        constants.set_media(visible_volumes, all_volumes, grid.as_ref());
+        let temporal = plan.runs(Pass::Temporal);
+        if temporal {
+            if self.res.history.is_none() {
+                self.res.history =
+                    Some(History::new(&self.device, self.settings.resolution, constants.camera_rows())?);
+            }
+            if let Some(h) = &self.res.history {
+                // A running mean while the history is young, then the set weight.
+                let n = h.frames as f32;
+                let weight = scene.settings.temporal.unwrap_or(0.0).min(n / (n + 1.0));
+                // Stratified, moving nodes only while the view holds still: in motion the
+                // history is trusted less (the shader scales its weight down by the cells it
+                // moved), and one frame of Gauss nodes is the better estimate to blend in.
+                let still = h.camera == constants.camera_rows();
+                constants.set_temporal(weight, still.then(|| halton(self.frame)), &h.camera);
+            }
+        } else if let Some(h) = &mut self.res.history {
+            h.frames = 0; // off: the next frame that turns it on starts afresh
+        }
+
+        // This frame's slot: its sets from frames_in_flight frames ago are done with.
+        let slot = (self.frame % self.frames_in_flight as u64) as usize;
+        self.ring[slot].clear();
+        let done = self.frame.saturating_sub(self.frames_in_flight as u64);
+        self.res.retired.retain(|r| r.frame > done);
+        self.pipelines.prepare_variant(plan.variant)?;
+        let sets = self.frame_sets(inputs, plan.runs(Pass::ShadowDownsample), plan.variant, slot)?;
+
+        let mut made = Vec::new();
+        let walked = self.walk_compute_passes(exec, inputs, &plan, &sets, &constants, slot, &mut made);
+        // Sets a failed walk made may already be in the command buffer: kept a ring round.
+        self.ring[slot].extend(made);
+        walked?;
+        let advance_history = temporal.then(|| constants.camera_rows());
+        self.pending = Some(Pending { slot, plan, sets, advance_history, march: self.ray_march });
+        Ok(())
+    }
+
+    /// Where this frame's dispatch sizes come from.
+    fn extents(&self) -> Extents {
+        let esm = self.res.esm.as_ref().map(|e| [e.a.extent()[0], e.a.extent()[1]]).unwrap_or([1, 1]);
+        let [gx, gy, _] = self.res.media.grid.0.extent();
+        Extents {
+            froxels: self.settings.resolution,
+            clusters: cluster_count(self.settings.resolution),
+            esm,
+            extinction_grid: [gx, gy],
+            pixels: self.output_size,
+        }
+    }
+
+    /// One dispatch of `pass` (its pipeline for `variant`, its declared work groups) in
+    /// the profiler scope `scope`.
+    fn dispatch(
+        &self,
+        exec: &mut Executor,
+        pass: Pass,
+        scope: &str,
+        variant: u32,
+        set: &DescriptorSet,
+        push: &[u8],
+    ) -> Result<()> {
+        let groups = declaration(pass)?.groups.count(&self.extents());
+        let pipeline = &self.pipelines.get(pass, variant)?.pipeline;
+        exec.pass(scope).compute(pipeline, set).push(push).dispatch(groups)
+    }
+
+    /// The compute phase's passes in the plan's order. Sets made here go into `made`.
+    #[allow(clippy::too_many_arguments)]
+    fn walk_compute_passes(
+        &self,
+        exec: &mut Executor,
+        inputs: &FrameInputs,
+        plan: &FramePlan,
+        sets: &super::sets::FrameSets,
+        constants: &FogConstants,
+        slot: usize,
+        made: &mut Vec<DescriptorSet>,
+    ) -> Result<()> {
+        let s = &self.res.slots[slot];
+        let no_esm = || FogError::invalid("plan", "an ESM pass without the plugin's ESM atlas");
+        for &pass in &plan.passes {
+            let name = pass.name();
+            match pass {
+                Pass::FogConstants => self.record_uploads(exec, inputs, constants, slot)?,
+                Pass::ShadowDownsample => {
+                    let set = sets.downsample.as_ref().ok_or_else(no_esm)?;
+                    self.dispatch(exec, pass, name, 0, set, &[])?;
+                }
+                Pass::ShadowBlurX | Pass::ShadowBlurY => {
+                    let (e, (x, y)) = self.res.esm.as_ref().zip(s.blur.as_ref()).ok_or_else(no_esm)?;
+                    let tile_width = e.a.extent()[0] / e.desc.tiles;
+                    let (dx, dy, set) = if pass == Pass::ShadowBlurX { (1, 0, x) } else { (0, 1, y) };
+                    self.dispatch(exec, pass, name, 0, set, &push_words([dx, dy, tile_width, 0]))?;
+                }
+                Pass::ExtinctionVolume => {
+                    let (m, c) = (&self.res.media, &s.constants);
+                    let set = self.pipelines.get(pass, 0)?.set(&[
+                        ("fog_constants", Resource::Buffer(c)),
+                        ("fog_volumes", Resource::Buffer(&m.volumes)),
+                        ("density_texels", Resource::Buffer(&m.texels)),
+                        ("out_sigma", Resource::Image(&m.grid.0, GENERAL)),
+                        ("out_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
+                    ])?;
+                    self.dispatch(exec, pass, name, 0, &set, &[])?;
+                    made.push(set);
+                }
+                Pass::DepthTiles => {
+                    // Mode 0 reduces each column's depth, mode 1 takes its 3×3 maximum.
+                    for (mode, scope) in pass.scopes().iter().enumerate() {
+                        self.dispatch(
+                            exec,
+                            pass,
+                            scope,
+                            0,
+                            &sets.tiles,
+                            &push_words([mode as u32, 0, 0, 0]),
+                        )?;
+                    }
+                }
+                Pass::LightBins => self.dispatch(exec, pass, name, 0, &s.bins_set, &[])?,
+                Pass::DensityLighting => self.dispatch(exec, pass, name, plan.variant, &sets.inject, &[])?,
+                Pass::Temporal => {
+                    let Some(h) = &self.res.history else {
+                        return Err(FogError::invalid("plan", "temporal without a history"));
+                    };
+                    let (read, write) = (&h.volumes[h.read], &h.volumes[1 - h.read]);
+                    let v = &self.res.volumes;
+                    let set = self.pipelines.get(pass, 0)?.set(&[
+                        ("fog_constants", Resource::Buffer(&s.constants)),
+                        ("io_source", Resource::Image(&v.source, GENERAL)),
+                        ("io_extinction", Resource::Image(&v.extinction, GENERAL)),
+                        ("history_source", Resource::Image(&read.0, GENERAL)),
+                        ("history_extinction", Resource::Image(&read.1, GENERAL)),
+                        ("linear_clamp", Resource::Sampler(&self.res.sampler)),
+                        ("next_source", Resource::Image(&write.0, GENERAL)),
+                        ("next_extinction", Resource::Image(&write.1, GENERAL)),
+                    ])?;
+                    self.dispatch(exec, pass, name, 0, &set, &[])?;
+                    made.push(set);
+                }
+                Pass::Scatter => self.dispatch(exec, pass, name, 0, &s.scatter_set, &[])?,
+                // The apply phase: record_apply.
+                Pass::Apply | Pass::RayMarch => {}
+            }
+        }
+        Ok(())
+    }
+
+    /// The apply's barriers and its dispatch, or the ray march's.
+    fn record_last_pass(
+        &self,
+        exec: &mut Executor,
+        inputs: &FrameInputs,
+        p: &Pending,
+        march_set: Option<&DescriptorSet>,
+    ) -> Result<()> {
+        let device = self.device.clone();
+        let (host_stage, host_access) = inputs.last_uses();
+        // The host's depth, colour and target were last used by its own work, possibly in
+        // another submission of this queue: order them before the apply (the compute
+        // phase's writes arrive through the semaphore, or the executor's barrier inline).
+        barrier::memory(
+            &device,
+            exec.cmd(),
+            (
+                host_stage | vk::PipelineStageFlags2::COMPUTE_SHADER,
+                host_access | vk::AccessFlags2::SHADER_WRITE,
+            ),
+            (
+                vk::PipelineStageFlags2::COMPUTE_SHADER,
+                vk::AccessFlags2::SHADER_READ | vk::AccessFlags2::SHADER_WRITE,
+            ),
+        );
+        match (p.march, march_set) {
+            (Some(m), Some(set)) => {
+                let push = push_words([m.steps, m.jitter as u32, 0, 0]);
+                self.dispatch(exec, Pass::RayMarch, Pass::RayMarch.name(), 0, set, &push)?;
+            }
+            _ => self.dispatch(exec, Pass::Apply, Pass::Apply.name(), p.plan.variant, &p.sets.apply, &[])?,
+        }
+        let next = inputs.target.next_use;
+        barrier::memory(
+            &device,
+            exec.cmd(),
+            (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE),
+            (next.0 | vk::PipelineStageFlags2::COPY, next.1 | vk::AccessFlags2::TRANSFER_READ),
+        );
+        Ok(())
+    }
+}
+
+/// The node offset of frame `frame` in [0, 1): the base-2 Halton (van der Corput) point,
+/// cycling over 16 frames.
+fn halton(frame: u64) -> f32 {
+    let (mut i, mut f, mut r) = (frame % 16 + 1, 1.0f32, 0.0f32);
+    while i > 0 {
+        f *= 0.5;
+        r += f * (i % 2) as f32;
+        i /= 2;
+    }
+    r
+}

@@ -1,0 +1,371 @@
+//! What the plugin allocates: the froxel volumes, the media buffers and the extinction
+//! volume, the ESM atlas pair, the light clusters, the early-out tiles, the per-frame
+//! slots (constants and scatter volume), the temporal history, and what `resize` retires.
+//! All of it is made at creation (the history on the first temporal frame, the density
+//! texels when a larger set of textures arrives); nothing is allocated per frame.
+use super::pipelines::Pipelines;
+use super::SunAtlasDesc;
+use crate::media::GpuVolume;
+use crate::{FogConstants, FogMemory, FogSettings, GpuLight, Pass, Result, MAX_LIGHT_SHADOW_FACES};
+use brume_vk::{
+    vk, Buffer, BufferDesc, DescriptorSet, Device, Image, ImageDesc, MemoryLocation, Resource, Sampler,
+    SamplerDesc,
+};
+use std::sync::Arc;
+
+/// Most slots in `FogScene::lights` (the light buffer, 64 bytes a slot, is 1 MiB).
+pub const MAX_LIGHTS: usize = 16384;
+
+/// Froxels per cluster along x, y, z and lights per cluster (fog_common.hlsli BIN_SIZE,
+/// BIN_CAPACITY).
+pub(crate) const BIN_SIZE: [u32; 3] = [8, 8, 4];
+const BIN_CAPACITY: u64 = 128;
+
+pub(crate) const F32X4: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+pub(crate) const GENERAL: vk::ImageLayout = vk::ImageLayout::GENERAL;
+
+/// The froxel volumes only the compute phase touches.
+pub(crate) struct Volumes {
+    pub source: Image,
+    pub extinction: Image,
+}
+
+/// The heterogeneous medium's GPU state (noise needs none: it is constants).
+pub(crate) struct Media {
+    /// This frame's fog volumes (`GpuVolume`), visible ones first.
+    pub volumes: Buffer,
+    /// Every uploaded volume's density texels, one after another.
+    pub texels: Buffer,
+    /// f32s `texels` holds.
+    pub texel_capacity: usize,
+    /// The textures in `texels`, in upload order: held, so that an `Arc` the host drops
+    /// cannot come back at the same address with other texels.
+    pub textures: Vec<Arc<brume_data::DensityTexture>>,
+    /// Whether a recorded frame holds `textures`' upload (false until a record succeeds).
+    pub textures_current: bool,
+    /// The extinction volume: (extra σt, its optical depth toward the sun).
+    pub grid: (Image, Image),
+    /// Scratch: this frame's packed volumes and texels to upload.
+    pub volume_bytes: Vec<u8>,
+    pub texel_bytes: Vec<u8>,
+}
+
+/// What one frame in flight owns: its constants, its scatter volume (q, tau: what apply
+/// and the host's transparents read) and the fixed descriptor sets that bind them.
+pub(crate) struct FrameSlot {
+    pub constants: Buffer,
+    pub q: Image,
+    pub tau: Image,
+    pub scatter_set: DescriptorSet,
+    pub bins_set: DescriptorSet,
+    /// The ESM blur's (x, y) sets.
+    pub blur: Option<(DescriptorSet, DescriptorSet)>,
+}
+
+/// Temporal reprojection's state: two (J, σt) volume pairs read and written in turn.
+pub(crate) struct History {
+    pub volumes: [(Image, Image); 2],
+    /// The pair the next frame reads.
+    pub read: usize,
+    /// Frames accumulated in it (0: none yet, or reset).
+    pub frames: u32,
+    /// The camera rows of the frame that wrote it.
+    pub camera: [[f32; 4]; 4],
+    /// Still in UNDEFINED.
+    pub uninitialised: bool,
+}
+
+impl History {
+    /// Two pairs of froxel volumes of `resolution`, in UNDEFINED, for a view at `camera`.
+    pub(crate) fn new(device: &Arc<Device>, resolution: [u32; 3], camera: [[f32; 4]; 4]) -> Result<History> {
+        let pair = |i: usize| -> Result<(Image, Image)> {
+            Ok((
+                volume(device, &format!("fog history J {i}"), resolution)?,
+                volume(device, &format!("fog history sigma_t {i}"), resolution)?,
+            ))
+        };
+        Ok(History { volumes: [pair(0)?, pair(1)?], read: 0, frames: 0, camera, uninitialised: true })
+    }
+}
+
+/// The ESM atlas pair.
+pub(crate) struct Esm {
+    pub a: Image,
+    pub b: Image,
+    pub desc: SunAtlasDesc,
+}
+
+/// Something replaced by `resize` or a larger upload, kept until no frame in flight can
+/// use it.
+pub(crate) struct Retired {
+    pub frame: u64,
+    pub images: Vec<Image>,
+    pub buffers: Vec<Buffer>,
+}
+
+/// Everything the passes read and write that the plugin owns.
+pub(crate) struct Resources {
+    /// Per frame in flight: the constants and the scatter volume, so a frame's compute
+    /// phase (async compute) can run while the previous frame's apply reads its own.
+    pub slots: Vec<FrameSlot>,
+    /// Temporal reprojection's history, made on the first frame that asks for it.
+    pub history: Option<History>,
+    /// The light table, slot for slot as `FogScene::lights` (see [`crate::LightChanges`]).
+    pub lights: Buffer,
+    pub light_faces: Buffer,
+    pub sampler: Sampler,
+    pub volumes: Volumes,
+    pub media: Media,
+    pub esm: Option<Esm>,
+    /// Per-cluster light lists: (counts, indices).
+    pub bins: (Buffer, Buffer),
+    /// Early out: each column's farthest opaque depth, then its 3x3 maximum.
+    pub tile_depth: (Image, Image),
+    /// (S, T) when asked for.
+    pub debug: Option<(Image, Image)>,
+    /// 1×1 stand-in bound where an optional image is absent.
+    pub stand_in: Image,
+    /// Replaced resources waiting for the frames in flight that may use them.
+    pub retired: Vec<Retired>,
+}
+
+pub(crate) fn storage_image(
+    device: &Arc<Device>,
+    name: &str,
+    extent: [u32; 3],
+    format: vk::Format,
+) -> Result<Image> {
+    let usage =
+        vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_SRC;
+    Ok(Image::new(device, &ImageDesc { name, extent, is_3d: false, format, usage })?)
+}
+
+/// A froxel volume: always a 3D image, even with one slice.
+pub(crate) fn volume(device: &Arc<Device>, name: &str, extent: [u32; 3]) -> Result<Image> {
+    let usage =
+        vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_SRC;
+    Ok(Image::new(device, &ImageDesc::d3(name, extent, F32X4, usage))?)
+}
+
+/// A device-local storage buffer the fog uploads into.
+pub(crate) fn storage_buffer(device: &Arc<Device>, name: &str, size: usize) -> Result<Buffer> {
+    Ok(Buffer::new(
+        device,
+        &BufferDesc {
+            name,
+            size: size as u64,
+            usage: vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+            location: MemoryLocation::GpuOnly,
+        },
+    )?)
+}
+
+/// Light clusters of a volume of `resolution` froxels.
+pub(crate) fn cluster_count(resolution: [u32; 3]) -> u32 {
+    resolution.iter().zip(BIN_SIZE).map(|(&n, b)| n.div_ceil(b)).product()
+}
+
+/// The debug S and T images of an output of `[w, h]` pixels.
+pub(crate) fn debug_images(device: &Arc<Device>, [w, h]: [u32; 2]) -> Result<(Image, Image)> {
+    Ok((
+        storage_image(device, "fog inscatter S", [w, h, 1], F32X4)?,
+        storage_image(device, "fog transmittance T", [w, h, 1], F32X4)?,
+    ))
+}
+
+/// What [`Resources::new`] needs.
+pub(crate) struct ResourcesDesc<'a> {
+    pub settings: &'a FogSettings,
+    pub output_size: [u32; 2],
+    pub frames_in_flight: u32,
+    pub sun_atlas: Option<SunAtlasDesc>,
+    pub debug_outputs: bool,
+}
+
+impl Resources {
+    /// Allocates everything (in UNDEFINED; the first recorded frame moves the images to
+    /// GENERAL) and writes the per-slot sets that never change.
+    pub(crate) fn new(
+        device: &Arc<Device>,
+        pipelines: &Pipelines,
+        desc: &ResourcesDesc,
+    ) -> Result<Resources> {
+        let lights = storage_buffer(device, "fog lights", MAX_LIGHTS * std::mem::size_of::<GpuLight>())?;
+        let light_faces = storage_buffer(device, "fog light shadow faces", MAX_LIGHT_SHADOW_FACES * 80)?;
+        let sampler = Sampler::new(
+            device,
+            &SamplerDesc {
+                name: "fog linear clamp",
+                linear: true,
+                address: vk::SamplerAddressMode::CLAMP_TO_EDGE,
+            },
+        )?;
+        let r = desc.settings.resolution;
+        let volumes = Volumes {
+            source: volume(device, "fog source J", r)?,
+            extinction: volume(device, "fog extinction", r)?,
+        };
+        let media = Media {
+            volumes: storage_buffer(
+                device,
+                "fog volumes",
+                brume_data::MAX_FOG_VOLUMES * std::mem::size_of::<GpuVolume>(),
+            )?,
+            texels: storage_buffer(device, "fog density texels", 16)?,
+            texel_capacity: 4,
+            textures: Vec::new(),
+            textures_current: false,
+            grid: (
+                volume(device, "fog extinction volume sigma_t", desc.settings.extinction_volume)?,
+                volume(device, "fog extinction volume sun depth", desc.settings.extinction_volume)?,
+            ),
+            volume_bytes: Vec::new(),
+            texel_bytes: Vec::new(),
+        };
+        let esm = match desc.sun_atlas {
+            Some(a) => {
+                let extent = [a.size[0] / 2, a.size[1] / 2, 1];
+                let ea = storage_image(device, "fog ESM atlas", extent, vk::Format::R32_SFLOAT)?;
+                let eb = storage_image(device, "fog ESM blur temp", extent, vk::Format::R32_SFLOAT)?;
+                Some(Esm { a: ea, b: eb, desc: a })
+            }
+            None => None,
+        };
+        let clusters = cluster_count(r) as u64;
+        let bin_counts = storage_buffer(device, "fog light bin counts", (clusters * 4) as usize)?;
+        let bin_lights = storage_buffer(device, "fog light bins", (clusters * BIN_CAPACITY * 4) as usize)?;
+        let (bins, scatter, blur) = (
+            pipelines.get(Pass::LightBins, 0)?,
+            pipelines.get(Pass::Scatter, 0)?,
+            pipelines.get(Pass::ShadowBlurX, 0)?,
+        );
+        let mut slots = Vec::new();
+        for i in 0..desc.frames_in_flight {
+            let constants = FogConstants::create_buffer(device, &format!("fog constants {i}"))?;
+            let q = volume(device, &format!("fog scatter q {i}"), r)?;
+            let tau = volume(device, &format!("fog scatter tau {i}"), r)?;
+            let bins_set = bins.set(&[
+                ("fog_constants", Resource::Buffer(&constants)),
+                ("lights", Resource::Buffer(&lights)),
+                ("bin_counts", Resource::Buffer(&bin_counts)),
+                ("bin_lights", Resource::Buffer(&bin_lights)),
+            ])?;
+            let scatter_set = scatter.set(&[
+                ("fog_constants", Resource::Buffer(&constants)),
+                ("in_source", Resource::Image(&volumes.source, GENERAL)),
+                ("in_extinction", Resource::Image(&volumes.extinction, GENERAL)),
+                ("out_q", Resource::Image(&q, GENERAL)),
+                ("out_tau", Resource::Image(&tau, GENERAL)),
+            ])?;
+            let blur = match &esm {
+                Some(e) => Some((
+                    blur.set(&[
+                        ("fog_constants", Resource::Buffer(&constants)),
+                        ("src_esm", Resource::Image(&e.a, GENERAL)),
+                        ("dst_esm", Resource::Image(&e.b, GENERAL)),
+                    ])?,
+                    blur.set(&[
+                        ("fog_constants", Resource::Buffer(&constants)),
+                        ("src_esm", Resource::Image(&e.b, GENERAL)),
+                        ("dst_esm", Resource::Image(&e.a, GENERAL)),
+                    ])?,
+                )),
+                None => None,
+            };
+            slots.push(FrameSlot { constants, q, tau, scatter_set, bins_set, blur });
+        }
+        let tile_depth = (
+            storage_image(device, "fog column depth", [r[0], r[1], 1], vk::Format::R32_SFLOAT)?,
+            storage_image(device, "fog tile depth", [r[0], r[1], 1], vk::Format::R32_SFLOAT)?,
+        );
+        let debug = if desc.debug_outputs { Some(debug_images(device, desc.output_size)?) } else { None };
+        let stand_in = storage_image(device, "fog stand-in", [1, 1, 1], vk::Format::R32_SFLOAT)?;
+        Ok(Resources {
+            slots,
+            history: None,
+            lights,
+            light_faces,
+            sampler,
+            volumes,
+            media,
+            esm,
+            bins: (bin_counts, bin_lights),
+            tile_depth,
+            debug,
+            stand_in,
+            retired: Vec::new(),
+        })
+    }
+
+    /// The images a first frame moves out of UNDEFINED (the debug S/T and the history
+    /// come and go on their own, see `FogPlugin::new_images`).
+    pub(crate) fn fixed_images(&self) -> Vec<&Image> {
+        let mut v = vec![
+            &self.tile_depth.0,
+            &self.tile_depth.1,
+            &self.volumes.source,
+            &self.volumes.extinction,
+            &self.stand_in,
+            &self.media.grid.0,
+            &self.media.grid.1,
+        ];
+        v.extend(self.slots.iter().flat_map(|s| [&s.q, &s.tau]));
+        v.extend(self.esm.iter().flat_map(|e| [&e.a, &e.b]));
+        v
+    }
+
+    /// What the resources hold in device memory, by what they are for (docs/memory.md),
+    /// with `sets` descriptor sets in the per-frame ring.
+    pub(crate) fn memory(&self, sets: u64) -> FogMemory {
+        let images = |list: &[&Image]| list.iter().map(|i| i.memory_bytes()).sum::<u64>();
+        let buffers = |list: &[&Buffer]| list.iter().map(|b| b.memory_bytes()).sum::<u64>();
+        let esm = self.esm.as_ref().map_or(0, |e| images(&[&e.a, &e.b]));
+        FogMemory {
+            volumes: images(&[
+                &self.volumes.source,
+                &self.volumes.extinction,
+                &self.tile_depth.0,
+                &self.tile_depth.1,
+                &self.media.grid.0,
+                &self.media.grid.1,
+                &self.stand_in,
+            ]) + esm,
+            history: self
+                .history
+                .as_ref()
+                .map_or(0, |h| h.volumes.iter().map(|(j, sigma)| images(&[j, sigma])).sum()),
+            per_frame: self.slots.iter().map(|s| buffers(&[&s.constants]) + images(&[&s.q, &s.tau])).sum(),
+            buffers: buffers(&[
+                &self.lights,
+                &self.light_faces,
+                &self.bins.0,
+                &self.bins.1,
+                &self.media.volumes,
+                &self.media.texels,
+            ]),
+            debug: self.debug.as_ref().map_or(0, |(s, t)| images(&[s, t])),
+            retired: self
+                .retired
+                .iter()
+                .map(|r| {
+                    r.images.iter().map(Image::memory_bytes).sum::<u64>()
+                        + r.buffers.iter().map(Buffer::memory_bytes).sum::<u64>()
+                })
+                .sum(),
+            descriptor_sets: sets + self.slots.iter().map(|s| 2 + 2 * s.blur.is_some() as u64).sum::<u64>(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cluster_shape_matches_fog_common_hlsli() {
+        let hlsl = include_str!("../../../../shaders_hlsl/include/fog_common.hlsli");
+        let [x, y, z] = BIN_SIZE;
+        assert!(hlsl.contains(&format!("#define BIN_SIZE uint3({x}u, {y}u, {z}u)")));
+        assert!(hlsl.contains(&format!("#define BIN_CAPACITY {BIN_CAPACITY}u")));
+    }
+}

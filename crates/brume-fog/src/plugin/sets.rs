@@ -1,0 +1,131 @@
+//! The descriptor sets that bind this frame's host images (depth, colour, target, shadow
+//! atlases) beside the plugin's own resources. They live in the frame slot's ring until
+//! that slot comes round again (`FogPlugin::ring`). A name here is the shader's variable
+//! name; a name the shader does not declare is an error, not a silent gap.
+use super::resources::GENERAL;
+use super::FogPlugin;
+use crate::{FrameInputs, HostImage, Pass, Result};
+use brume_vk::{DescriptorSet, Resource};
+
+/// The per-frame sets of the froxel passes.
+pub(crate) struct FrameSets {
+    pub tiles: DescriptorSet,
+    pub downsample: Option<DescriptorSet>,
+    pub inject: DescriptorSet,
+    pub apply: DescriptorSet,
+}
+
+fn view(i: &HostImage) -> Resource<'_> {
+    Resource::View(i.view, i.layout)
+}
+
+impl FogPlugin {
+    /// The sets for slot `slot`'s frame with plan variant `variant`; the ESM downsample's
+    /// only when `use_esm`.
+    pub(super) fn frame_sets(
+        &self,
+        inputs: &FrameInputs,
+        use_esm: bool,
+        variant: u32,
+        slot: usize,
+    ) -> Result<FrameSets> {
+        let r = &self.res;
+        let constants = Resource::Buffer(&r.slots[slot].constants);
+        let stand_in = Resource::Image(&r.stand_in, GENERAL);
+        let sun_raw = inputs.sun_atlas.as_ref().map(view).unwrap_or(stand_in);
+        let light_atlas = inputs.light_atlas.as_ref().map(view).unwrap_or(stand_in);
+        let esm = r.esm.as_ref().map(|e| Resource::Image(&e.a, GENERAL)).unwrap_or(stand_in);
+        let downsample = match (use_esm, r.esm.as_ref()) {
+            (true, Some(e)) => Some(self.pipelines.get(Pass::ShadowDownsample, 0)?.set(&[
+                ("fog_constants", constants),
+                ("cascades", sun_raw),
+                ("out_esm", Resource::Image(&e.a, GENERAL)),
+            ])?),
+            _ => None,
+        };
+        let (v, m) = (&r.volumes, &r.media);
+        let inject = self.pipelines.get(Pass::DensityLighting, variant)?.set(&[
+            ("fog_constants", constants),
+            ("lights", Resource::Buffer(&r.lights)),
+            ("esm_atlas", esm),
+            ("linear_clamp", Resource::Sampler(&r.sampler)),
+            ("out_source", Resource::Image(&v.source, GENERAL)),
+            ("out_extinction", Resource::Image(&v.extinction, GENERAL)),
+            ("light_faces", Resource::Buffer(&r.light_faces)),
+            ("light_shadow_atlas", light_atlas),
+            ("sun_cascades", sun_raw),
+            ("bin_counts", Resource::Buffer(&r.bins.0)),
+            ("bin_lights", Resource::Buffer(&r.bins.1)),
+            ("tile_depth", Resource::Image(&r.tile_depth.1, GENERAL)),
+            ("fog_volumes", Resource::Buffer(&m.volumes)),
+            ("density_texels", Resource::Buffer(&m.texels)),
+            ("grid_sigma", Resource::Image(&m.grid.0, GENERAL)),
+            ("grid_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
+        ])?;
+        let tiles = self.pipelines.get(Pass::DepthTiles, 0)?.set(&[
+            ("fog_constants", constants),
+            ("scene_depth", view(&inputs.depth)),
+            ("column_depth", Resource::Image(&r.tile_depth.0, GENERAL)),
+            ("tile_depth", Resource::Image(&r.tile_depth.1, GENERAL)),
+        ])?;
+        let (s, t) = self.debug_or_stand_ins();
+        let apply = self.pipelines.get(Pass::Apply, variant)?.set(&[
+            ("fog_constants", constants),
+            ("q_volume", Resource::Image(&r.slots[slot].q, GENERAL)),
+            ("tau_volume", Resource::Image(&r.slots[slot].tau, GENERAL)),
+            ("linear_clamp", Resource::Sampler(&r.sampler)),
+            ("scene_depth", view(&inputs.depth)),
+            ("scene_color", view(&inputs.color)),
+            ("out_final", view(&inputs.target.image)),
+            ("out_inscatter", s),
+            ("out_transmittance", t),
+        ])?;
+        Ok(FrameSets { downsample, inject, apply, tiles })
+    }
+
+    /// The debug S and T images, or the stand-in where there are none.
+    fn debug_or_stand_ins(&self) -> (Resource<'_>, Resource<'_>) {
+        match &self.res.debug {
+            Some((s, t)) => (Resource::Image(s, GENERAL), Resource::Image(t, GENERAL)),
+            None => {
+                let stand_in = Resource::Image(&self.res.stand_in, GENERAL);
+                (stand_in, stand_in)
+            }
+        }
+    }
+
+    /// The ray march's set for this frame's host images.
+    pub(super) fn march_set(
+        &self,
+        inputs: &FrameInputs,
+        use_esm: bool,
+        slot: usize,
+    ) -> Result<DescriptorSet> {
+        let r = &self.res;
+        let stand_in = Resource::Image(&r.stand_in, GENERAL);
+        let esm = match (use_esm, &r.esm) {
+            (true, Some(e)) => Resource::Image(&e.a, GENERAL),
+            _ => stand_in,
+        };
+        let (s, t) = self.debug_or_stand_ins();
+        let m = &r.media;
+        self.pipelines.get(Pass::RayMarch, 0)?.set(&[
+            ("fog_constants", Resource::Buffer(&r.slots[slot].constants)),
+            ("lights", Resource::Buffer(&r.lights)),
+            ("esm_atlas", esm),
+            ("linear_clamp", Resource::Sampler(&r.sampler)),
+            ("light_faces", Resource::Buffer(&r.light_faces)),
+            ("light_shadow_atlas", inputs.light_atlas.as_ref().map(view).unwrap_or(stand_in)),
+            ("sun_cascades", inputs.sun_atlas.as_ref().map(view).unwrap_or(stand_in)),
+            ("scene_depth", view(&inputs.depth)),
+            ("scene_color", view(&inputs.color)),
+            ("out_final", view(&inputs.target.image)),
+            ("out_inscatter", s),
+            ("out_transmittance", t),
+            ("fog_volumes", Resource::Buffer(&m.volumes)),
+            ("density_texels", Resource::Buffer(&m.texels)),
+            ("grid_sigma", Resource::Image(&m.grid.0, GENERAL)),
+            ("grid_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
+        ])
+    }
+}
