@@ -4,8 +4,8 @@
 //! F1 shows and hides it. Data flow: window events → [`DemoUi::on_event`]; each frame the
 //! profiler's resolved timings → [`DemoUi::add_frame`]; [`DemoUi::record`] runs the UI on
 //! the scene (the controls edit it in place) and records its draw.
-use crate::{CliError, Result};
 use brume_fog::{FogScene, FramePlan, Integration};
+use brume_lab::{LabError, Result};
 use brume_profiler::overlay::{PlanView, ProfilerOverlay};
 use brume_profiler::{Budgets, LiveStats, ScopeTiming};
 use brume_vk::{vk, Device};
@@ -48,8 +48,8 @@ pub struct DemoUi {
     pub memory: Option<(brume_fog::FogMemory, brume_vk::MemoryUsage)>,
 }
 
-fn err(e: impl std::fmt::Display) -> CliError {
-    CliError::Other(format!("demo overlay: {e}"))
+fn err(e: impl std::fmt::Display) -> LabError {
+    LabError::Other(format!("demo overlay: {e}"))
 }
 
 impl DemoUi {

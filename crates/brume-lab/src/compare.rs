@@ -1,6 +1,6 @@
 //! `brume compare`: error statistics between two renders' S and T.
 use crate::image_io::{read_exr, write_png, RgbImage};
-use crate::{CliError, Result};
+use crate::{LabError, Result};
 use std::path::Path;
 
 /// Statistics of image A against image B (the reference).
@@ -24,7 +24,7 @@ pub fn stats(a: &RgbImage, b: &RgbImage) -> Result<Stats> {
 /// Compares A against B over the pixels where `keep` is true (all when `None`).
 pub fn stats_where(a: &RgbImage, b: &RgbImage, keep: Option<&[bool]>) -> Result<Stats> {
     if (a.width, a.height) != (b.width, b.height) {
-        return Err(CliError::Usage(format!(
+        return Err(LabError::Usage(format!(
             "sizes differ: {}x{} vs {}x{}",
             a.width, a.height, b.width, b.height
         )));

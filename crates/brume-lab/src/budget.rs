@@ -2,7 +2,7 @@
 //! per-device budget table, scaled by the calibration dispatch timed in the same run. Also
 //! the Rust API a host's own automated perf-budget test calls.
 use crate::render::{render, RenderOptions, RenderResult};
-use crate::{CliError, Result};
+use crate::{LabError, Result};
 use brume_profiler::{BudgetReport, Budgets};
 use brume_scene::Scene;
 
@@ -10,17 +10,17 @@ use brume_scene::Scene;
 /// and its budget report.
 ///
 /// ```no_run
-/// # fn main() -> brume_cli::Result<()> {
+/// # fn main() -> brume_lab::Result<()> {
 /// let scene = brume_scene::Scene::load("assets/scenes/default.toml".as_ref())?;
-/// let opts = brume_cli::render::RenderOptions { frames: 8, ..Default::default() };
-/// let (_, report) = brume_cli::budget::check(&scene, &opts)?;
+/// let opts = brume_lab::render::RenderOptions { frames: 8, ..Default::default() };
+/// let (_, report) = brume_lab::budget::check(&scene, &opts)?;
 /// assert!(report.within(), "{report}");
 /// # Ok(()) }
 /// ```
 pub fn check(scene: &Scene, opts: &RenderOptions) -> Result<(RenderResult, BudgetReport)> {
     let r = render(scene, opts)?;
     let report = r.budget.clone().ok_or_else(|| {
-        CliError::Other(format!(
+        LabError::Other(format!(
             "no budget table matches device {:?}, or its calibration was not measured",
             r.device
         ))

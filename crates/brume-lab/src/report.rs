@@ -7,7 +7,7 @@
 use crate::compare::{comparison, Stats};
 use crate::image_io::{read_exr, write_exr, RgbImage};
 use crate::render::{render, RenderOptions};
-use crate::{CliError, Result};
+use crate::{LabError, Result};
 use brume_fog::{Integration, RayMarchSettings, SunShadowFilter};
 use brume_scene::Scene;
 use std::path::{Path, PathBuf};
@@ -247,7 +247,7 @@ pub fn cached_reference(
     cache: &Path,
 ) -> Result<(RgbImage, RgbImage)> {
     let io =
-        |p: &Path, e: std::io::Error| CliError::Io { path: p.display().to_string(), problem: e.to_string() };
+        |p: &Path, e: std::io::Error| LabError::Io { path: p.display().to_string(), problem: e.to_string() };
     let text = std::fs::read(path).map_err(|e| io(path, e))?;
     let mut key = fnv(&text, 0xcbf2_9ce4_8422_2325);
     // Geometry files the scene names, next to it.
@@ -281,16 +281,7 @@ pub fn run(scenes: &[PathBuf], opts: &ReportOptions) -> Result<Vec<Row>> {
     let loaded: Vec<(PathBuf, Scene)> =
         scenes.iter().map(|p| Ok((p.clone(), Scene::load(p)?))).collect::<Result<_>>()?;
     let total: usize = loaded.iter().map(|(_, s)| sweep(s, opts.quick).len() + 1).sum();
-    let bar = if opts.progress {
-        indicatif::ProgressBar::new(total as u64).with_style(
-            indicatif::ProgressStyle::with_template(
-                "{bar:40} {pos}/{len} [{elapsed} elapsed, {eta} left] {msg}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        )
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = crate::progress_bar(total as u64, opts.progress, "rows");
     let mut rows = Vec::new();
     for (path, scene) in &loaded {
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scene").to_string();
@@ -445,7 +436,7 @@ pub const CSV_HEADER: &str = "scene,method,resolution,depth_concentration,integr
 /// Writes report.csv, report.json, report.md and the plots into `dir`.
 pub fn write(dir: &Path, rows: &[Row], opts: &ReportOptions) -> Result<()> {
     let io =
-        |p: &Path, e: std::io::Error| CliError::Io { path: p.display().to_string(), problem: e.to_string() };
+        |p: &Path, e: std::io::Error| LabError::Io { path: p.display().to_string(), problem: e.to_string() };
     std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
     let mut csv = String::from(CSV_HEADER) + "\n";
     for r in rows {

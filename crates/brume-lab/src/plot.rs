@@ -1,7 +1,7 @@
 //! error_vs_time.{svg,png}: one log-log panel per scene, S relative RMSE against GPU time,
 //! one series per method, the Pareto front drawn (plotters; text in the Ubuntu font egui
 //! ships, so no system font is needed).
-use crate::{CliError, Result};
+use crate::{LabError, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -27,8 +27,8 @@ pub struct Point<'a> {
     pub pareto: bool,
 }
 
-fn plot_err<E: std::fmt::Display>(e: E) -> CliError {
-    CliError::Other(format!("plotting error_vs_time: {e}"))
+fn plot_err<E: std::fmt::Display>(e: E) -> LabError {
+    LabError::Other(format!("plotting error_vs_time: {e}"))
 }
 
 fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, rows: &[Point]) -> Result<()>

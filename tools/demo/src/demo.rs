@@ -5,12 +5,12 @@
 //! minimise are handled. `--screenshot PATH --frames N` renders N frames, saves the last
 //! one and exits (for automation).
 use crate::demo_ui::DemoUi;
-use crate::image_io::{tonemap, write_png};
 use crate::shader_reload::{Reload, ShaderWatcher};
-use crate::{CliError, Result};
 use brume_fog::glam::Vec3;
 use brume_fog::{Executor, FogPlugin, FogPluginDesc};
 use brume_host::{Host, HostDesc};
+use brume_lab::image_io::{tonemap, write_png};
+use brume_lab::{LabError, Result};
 use brume_profiler::GpuProfiler;
 use brume_scene::Scene;
 use brume_vk::{barrier, vk, BinarySemaphore, Device, DeviceDesc, FramesInFlight, InstanceDesc, Swapchain};
@@ -80,7 +80,7 @@ struct Demo {
     opts: DemoOptions,
     window: Option<Window>,
     gpu: Option<Gpu>,
-    error: Option<CliError>,
+    error: Option<LabError>,
     result: DemoResult,
     keys: HashSet<KeyCode>,
     looking: bool,
@@ -90,8 +90,8 @@ struct Demo {
     resized: bool,
 }
 
-fn err(e: impl std::fmt::Display) -> CliError {
-    CliError::Other(format!("demo: {e}"))
+fn err(e: impl std::fmt::Display) -> LabError {
+    LabError::Other(format!("demo: {e}"))
 }
 
 impl Demo {
@@ -317,7 +317,7 @@ impl Demo {
         if self.opts.frames.is_some_and(|n| self.result.frames >= n) {
             gpu.ring.wait_all()?;
             if let Some(path) = &self.opts.screenshot {
-                let image = crate::render::read_rgb(gpu.host.final_color(), &device)?;
+                let image = brume_lab::render::read_rgb(gpu.host.final_color(), &device)?;
                 write_png(path, &image, tonemap)?;
             }
             if let (Some(path), Some(buffer)) = (&self.opts.window_screenshot, capture) {
@@ -329,7 +329,7 @@ impl Demo {
                     .chunks_exact(4)
                     .flat_map(|p| if bgr { [p[2], p[1], p[0]] } else { [p[0], p[1], p[2]] })
                     .collect();
-                crate::image_io::write_png_rgb8(path, w, h, &rgb)?;
+                brume_lab::image_io::write_png_rgb8(path, w, h, &rgb)?;
             }
             return Ok(false);
         }

@@ -2,7 +2,7 @@
 //! timings.json.
 use crate::image_io::{tonemap, write_exr, write_png};
 use crate::render::RenderResult;
-use crate::{CliError, Result};
+use crate::{LabError, Result};
 use std::path::Path;
 
 /// The timings.json document.
@@ -34,7 +34,7 @@ pub fn timings_json(r: &RenderResult, resolution: [u32; 3], size: [u32; 2]) -> s
 /// Writes the Chrome trace JSON to `path` and the CSV beside it (`.csv`).
 pub fn write_trace(path: &Path, r: &RenderResult) -> Result<()> {
     let io =
-        |p: &Path, e: std::io::Error| CliError::Io { path: p.display().to_string(), problem: e.to_string() };
+        |p: &Path, e: std::io::Error| LabError::Io { path: p.display().to_string(), problem: e.to_string() };
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
     }
@@ -46,7 +46,7 @@ pub fn write_trace(path: &Path, r: &RenderResult) -> Result<()> {
 /// Writes every output of a render into `dir` (created if missing).
 pub fn write_render(dir: &Path, r: &RenderResult, resolution: [u32; 3]) -> Result<()> {
     std::fs::create_dir_all(dir)
-        .map_err(|e| CliError::Io { path: dir.display().to_string(), problem: e.to_string() })?;
+        .map_err(|e| LabError::Io { path: dir.display().to_string(), problem: e.to_string() })?;
     // S and T are absent when the plugin was made without debug outputs.
     if r.inscatter.width > 0 {
         write_exr(&dir.join("inscatter.exr"), &r.inscatter)?;
@@ -57,15 +57,15 @@ pub fn write_render(dir: &Path, r: &RenderResult, resolution: [u32; 3]) -> Resul
     let json = timings_json(r, resolution, [r.final_color.width, r.final_color.height]);
     let path = dir.join("timings.json");
     let text = serde_json::to_string_pretty(&json)
-        .map_err(|e| CliError::Io { path: path.display().to_string(), problem: e.to_string() })?;
+        .map_err(|e| LabError::Io { path: path.display().to_string(), problem: e.to_string() })?;
     std::fs::write(&path, text)
-        .map_err(|e| CliError::Io { path: path.display().to_string(), problem: e.to_string() })
+        .map_err(|e| LabError::Io { path: path.display().to_string(), problem: e.to_string() })
 }
 
 /// Adds `key: value` to `dir/timings.json`.
 pub fn add_to_timings(dir: &Path, key: &str, value: serde_json::Value) -> Result<()> {
     let path = dir.join("timings.json");
-    let err = |problem: String| CliError::Io { path: path.display().to_string(), problem };
+    let err = |problem: String| LabError::Io { path: path.display().to_string(), problem };
     let text = std::fs::read_to_string(&path).map_err(|e| err(e.to_string()))?;
     let mut json: serde_json::Value = serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
     json[key] = value;

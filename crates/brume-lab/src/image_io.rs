@@ -1,5 +1,5 @@
 //! RGB float images: EXR in and out (channels R, G, B, linear f32), PNG out for viewing.
-use crate::{CliError, Result};
+use crate::{LabError, Result};
 use std::path::Path;
 
 /// A linear RGB float image, row-major, row 0 at the top.
@@ -20,8 +20,8 @@ impl RgbImage {
     }
 }
 
-fn io(path: &Path, e: impl std::fmt::Display) -> CliError {
-    CliError::Io { path: path.display().to_string(), problem: e.to_string() }
+fn io(path: &Path, e: impl std::fmt::Display) -> LabError {
+    LabError::Io { path: path.display().to_string(), problem: e.to_string() }
 }
 
 /// Writes an EXR with f32 channels R, G, B.

@@ -5,7 +5,7 @@
 //! (docs/memory.md has the one lavapipe had).
 
 use crate::render::Ring;
-use crate::{CliError, Result};
+use crate::{LabError, Result};
 use brume_fog::{Executor, FogMemory, FogPlugin, FogPluginDesc, RayMarchSettings};
 use brume_host::{AsyncFrames, Host, HostDesc};
 use brume_scene::Scene;
@@ -161,7 +161,7 @@ impl SoakResult {
 /// Runs the case on a device of its own (no validation: the layers' own bookkeeping grows).
 pub fn run(case: &SoakCase) -> Result<SoakResult> {
     if case.frames <= WARM_UP_FRAMES {
-        return Err(CliError::Usage(format!("soak {:?}: frames must exceed {WARM_UP_FRAMES}", case.name)));
+        return Err(LabError::Usage(format!("soak {:?}: frames must exceed {WARM_UP_FRAMES}", case.name)));
     }
     case.scene.fog.validate()?;
     let instance = InstanceDesc { validation: false, sync_validation: false, ..InstanceDesc::default() };
@@ -199,7 +199,7 @@ fn run_on(device: &Arc<Device>, case: &SoakCase) -> Result<SoakResult> {
     let mut fog_scene = scene.fog.clone();
     let reading = |frame: u32, fog: &FogPlugin| -> Result<MemoryReading> {
         MemoryReading::take(frame, device, fog)
-            .ok_or_else(|| CliError::Other("soak: /proc/self/status cannot be read".into()))
+            .ok_or_else(|| LabError::Other("soak: /proc/self/status cannot be read".into()))
     };
     let mut warm = None;
     for f in 0..case.frames {
@@ -228,7 +228,7 @@ fn run_on(device: &Arc<Device>, case: &SoakCase) -> Result<SoakResult> {
     }
     ring.wait_all()?;
     let end = reading(case.frames, &fog)?;
-    let warm = warm.ok_or_else(|| CliError::Other("soak: no warm reading".into()))?;
+    let warm = warm.ok_or_else(|| LabError::Other("soak: no warm reading".into()))?;
     Ok(SoakResult { name: case.name.clone(), warm, end })
 }
 
@@ -293,7 +293,7 @@ pub fn standard_cases(assets: &std::path::Path, frames: u32, small_volume: bool)
     };
     let mut cases = Vec::new();
     let mut files: Vec<String> = std::fs::read_dir(assets.join("scenes"))
-        .map_err(|e| CliError::Io { path: assets.display().to_string(), problem: e.to_string() })?
+        .map_err(|e| LabError::Io { path: assets.display().to_string(), problem: e.to_string() })?
         .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
         .filter(|n| n.ends_with(".toml"))
         .collect();

@@ -1,6 +1,6 @@
 //! `brume reference`: the CPU reference of a scene, with its error estimate.
 use crate::image_io::{write_exr, RgbImage};
-use crate::{CliError, Result};
+use crate::{LabError, Result};
 use brume_reference::{estimate, render, ErrorEstimate, ReferenceImage, ReferenceOptions};
 use brume_scene::Scene;
 use std::path::Path;
@@ -62,7 +62,7 @@ pub fn to_rgb(w: u32, h: u32, v: &[[f64; 3]]) -> RgbImage {
 
 /// Writes inscatter.exr, transmittance.exr and reference.json.
 pub fn write(dir: &Path, scene: &Scene, run: &ReferenceRun) -> Result<()> {
-    let io = |e: std::io::Error| CliError::Io { path: dir.display().to_string(), problem: e.to_string() };
+    let io = |e: std::io::Error| LabError::Io { path: dir.display().to_string(), problem: e.to_string() };
     std::fs::create_dir_all(dir).map_err(io)?;
     let (w, h) = (run.image.width, run.image.height);
     write_exr(&dir.join("inscatter.exr"), &to_rgb(w, h, &run.image.inscatter))?;

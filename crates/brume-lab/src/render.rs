@@ -33,7 +33,7 @@ pub struct RenderOptions {
     pub frames: u32,
     /// Validation and synchronization validation on (also on with `BRUME_VALIDATION=1`).
     pub validation: bool,
-    /// Print a progress line on stderr.
+    /// Show a progress bar on stderr (indicatif; hidden when stderr is not a terminal).
     pub progress: bool,
     /// Texels per side of each of the host's sun cascades. Default 1024.
     pub shadow_resolution: u32,
@@ -204,7 +204,8 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderResult> {
 }
 
 fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Result<RenderResult> {
-    let (frames, progress) = (opts.frames.max(1), opts.progress);
+    let frames = opts.frames.max(1);
+    let bar = crate::progress_bar(frames as u64, opts.progress, "frames");
     let size = [scene.width, scene.height];
     let host = Host::new(&HostDesc {
         device,
@@ -257,16 +258,14 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
             ring.wait_frame(resolved)?;
             // The frame's fence has signalled: its timestamps must be available.
             let timings = profiler.try_resolve(resolved)?.ok_or_else(|| {
-                crate::CliError::Other(format!("frame {resolved}: timestamps not available"))
+                crate::LabError::Other(format!("frame {resolved}: timestamps not available"))
             })?;
             if resolved > 0 || frames == 1 {
                 stats.add_frame(&timings);
                 trace.add_frame(resolved, &timings);
             }
             resolved += 1;
-            if progress {
-                eprint!("\rframe {resolved}/{frames}");
-            }
+            bar.inc(1);
         }
         Ok(())
     };
@@ -361,9 +360,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         ring.submit(device)?;
     }
     resolve_until(&mut profiler, &ring, frames as u64, &mut stats, &mut trace)?;
-    if progress {
-        eprintln!();
-    }
+    bar.finish_and_clear();
     ring.wait_all()?;
     let end_memory = MemoryReading::take(frames, device, &fog);
     let final_image = host.final_color();
