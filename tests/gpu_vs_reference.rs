@@ -15,7 +15,7 @@ use brume_tests::{render_validated, root};
 const CASES: &[(&str, f64, (f64, f64))] = &[
     ("box_sun.toml", 0.010, (0.995, 1.005)), // measured 0.0092, ratio 1.0002
     ("god_rays.toml", 0.03, (0.98, 1.02)),   // measured 0.018, 0.996
-    ("shadowed_lights.toml", 0.015, (0.99, 1.01)), // measured 0.0086, 0.99998
+    ("shadowed_lights.toml", 0.015, (0.99, 1.01)), // measured 0.0116, 1.0001
     ("dense_layer.toml", 0.06, (0.98, 1.02)), // measured 0.042, 1.0006
     ("default.toml", 0.035, (0.98, 1.02)),   // measured 0.024, 1.0015
     ("height_fog.toml", 0.008, (0.99, 1.01)), // measured 0.0050, 0.998

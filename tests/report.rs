@@ -49,7 +49,25 @@ fn report_quick_sweep_writes_a_consistent_report_and_caches_the_reference() {
         let beaten = rows.iter().any(|o| beats(o, r));
         assert_eq!(r.pareto, !beaten, "{}", r.label);
     }
-    assert!(rows.iter().any(|r| r.pareto));
+    // Along the front, more time buys less error; the fastest and the most accurate rows
+    // are on it, and so is a froxel configuration (the product's claim, on real data).
+    let mut front: Vec<&report::Row> = rows.iter().filter(|r| r.pareto).collect();
+    front.sort_by(|a, b| a.gpu_ms.total_cmp(&b.gpu_ms));
+    for w in front.windows(2) {
+        assert!(
+            w[1].inscatter.relative_rmse < w[0].inscatter.relative_rmse,
+            "{} then {}",
+            w[0].label,
+            w[1].label
+        );
+    }
+    let fastest = rows.iter().min_by(|a, b| a.gpu_ms.total_cmp(&b.gpu_ms)).expect("rows");
+    let best = rows
+        .iter()
+        .min_by(|a, b| a.inscatter.relative_rmse.total_cmp(&b.inscatter.relative_rmse))
+        .expect("rows");
+    assert!(fastest.pareto && best.pareto, "{} / {}", fastest.label, best.label);
+    assert!(front.iter().any(|r| r.config.method == "froxel"), "no froxel row on the front");
     // The march converges with its steps; Riemann is worse than the exact integral.
     let err =
         |label: &str| rows.iter().find(|r| r.label == label).map(|r| r.inscatter.relative_rmse).expect(label);

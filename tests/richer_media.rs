@@ -125,12 +125,12 @@ fn richer_media_temporal_converges_to_the_same_error_and_follows_a_moving_camera
     assert!(one.plan.omitted.iter().any(|(w, _)| w == "reprojection"), "the first frame has no history");
     assert!(plain.plan.omitted.iter().any(|(w, why)| w == "temporal" && why.contains("off")));
     let e = |r: &brume_cli::render::RenderResult| stats(&r.inscatter, &s_ref).expect("sizes").relative_rmse;
-    eprintln!(
-        "temporal, all pixels: plain {:.3e}, 1 frame {:.3e}, 16 frames {:.3e}",
-        e(&plain),
-        e(&one),
-        e(&many)
-    );
+    let (e_plain, e_one, e_many) = (e(&plain), e(&one), e(&many));
+    eprintln!("temporal, all pixels: plain {e_plain:.3e}, 1 frame {e_one:.3e}, 16 frames {e_many:.3e}");
+    // Light cores included: one frame of stratified nodes is about the fixed nodes' error,
+    // sixteen still frames no worse (measured 1.02x and 0.97x of plain).
+    assert!(e_one < 1.1 * e_plain, "one temporal frame: {e_one} vs {e_plain}");
+    assert!(e_many < 1.02 * e_plain, "16 temporal frames: {e_many} vs {e_plain}");
     for v in many.inscatter.pixels.iter().chain(&many.transmittance.pixels).flatten() {
         assert!(v.is_finite());
     }

@@ -2,12 +2,43 @@
 use crate::{FogScene, LightKind, LightShadows, LocalLight, ShadowCascades, SunShadowFilter};
 use std::ops::Range;
 
-/// `FogConstants` of fog_common.hlsli: 67 float4s.
+/// `FogConstants` of fog_common.hlsli, member for member (a test checks every name and
+/// offset against the HLSL). Each member is a float4 or uint4, so there is no padding.
+/// What each holds is said beside it in fog_common.hlsli.
 #[repr(C)]
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+#[allow(missing_docs)]
 pub struct FogConstants {
-    /// Every float4 in declaration order (uint4 members carry their bits).
-    pub data: [[f32; 4]; 67],
+    pub cam_pos: [f32; 4],
+    pub cam_right: [f32; 4],
+    pub cam_up: [f32; 4],
+    pub cam_fwd: [f32; 4],
+    pub volume: [u32; 4],
+    pub screen: [u32; 4],
+    pub slicing: [f32; 4],
+    pub scattering: [f32; 4],
+    pub extinction: [f32; 4],
+    pub bounds_min: [f32; 4],
+    pub bounds_max: [f32; 4],
+    pub sun_dir: [f32; 4],
+    pub sun_illum: [f32; 4],
+    pub ambient: [f32; 4],
+    pub cascade_rows: [[f32; 4]; 12],
+    pub cascade_far: [f32; 4],
+    pub shadow_atlas: [f32; 4],
+    pub sky_sh: [[f32; 4]; 9],
+    pub temporal: [f32; 4],
+    pub prev_cam_pos: [f32; 4],
+    pub prev_cam_right: [f32; 4],
+    pub prev_cam_up: [f32; 4],
+    pub prev_cam_fwd: [f32; 4],
+    pub media: [u32; 4],
+    pub noise: [f32; 4],
+    pub noise_frac: [[f32; 4]; 8],
+    pub noise_cell: [[u32; 4]; 8],
+    pub grid_origin: [f32; 4],
+    pub grid_step: [[f32; 4]; 3],
+    pub grid_rows: [[f32; 4]; 3],
 }
 
 const FLAG_SUN: u32 = 1;
@@ -21,16 +52,6 @@ const FLAG_RIEMANN: u32 = 64;
 
 fn v4(v: glam::Vec3, w: f32) -> [f32; 4] {
     [v.x, v.y, v.z, w]
-}
-
-fn u4(v: [u32; 4]) -> [f32; 4] {
-    v.map(f32::from_bits)
-}
-
-impl Default for FogConstants {
-    fn default() -> Self {
-        FogConstants { data: [[0.0; 4]; 67] }
-    }
 }
 
 impl FogConstants {
@@ -72,52 +93,58 @@ impl FogConstants {
             m.bounds.unwrap_or(crate::Aabb { min: glam::Vec3::splat(-1e30), max: glam::Vec3::splat(1e30) });
         let (sun_dir, sun_illum) =
             scene.sun.as_ref().map(|s| (s.direction_to_sun, s.illuminance)).unwrap_or_default();
-        let mut d = [[0.0f32; 4]; 67];
-        d[0] = v4(cam.position, cam.near);
-        d[1] = v4(right * tx, cam.offset[0]);
-        d[2] = v4(up * ty, cam.offset[1]);
-        d[3] = v4(fwd, s.far);
-        d[4] = u4([s.resolution[0], s.resolution[1], s.resolution[2], light_count]);
-        d[5] = u4([output_size[0], output_size[1], flags, cascades.cascades.len() as u32]);
-        d[6] = slicing;
-        d[7] = v4(m.scattering, m.anisotropy);
-        d[8] = v4(m.extinction(), m.height_falloff);
-        d[9] = v4(bounds.min, m.base_height);
-        d[10] = v4(bounds.max, s.lod_distance.unwrap_or(f32::MAX));
         let depth = cam.depth_encoding();
-        d[11] = v4(sun_dir, depth.a);
-        d[12] = v4(sun_illum, depth.b);
-        d[13] = v4(scene.ambient, s.esm_sharpness);
+        let mut k = FogConstants {
+            cam_pos: v4(cam.position, cam.near),
+            cam_right: v4(right * tx, cam.offset[0]),
+            cam_up: v4(up * ty, cam.offset[1]),
+            cam_fwd: v4(fwd, s.far),
+            volume: [s.resolution[0], s.resolution[1], s.resolution[2], light_count],
+            screen: [output_size[0], output_size[1], flags, cascades.cascades.len() as u32],
+            slicing,
+            scattering: v4(m.scattering, m.anisotropy),
+            extinction: v4(m.extinction(), m.height_falloff),
+            bounds_min: v4(bounds.min, m.base_height),
+            bounds_max: v4(bounds.max, s.lod_distance.unwrap_or(f32::MAX)),
+            sun_dir: v4(sun_dir, depth.a),
+            sun_illum: v4(sun_illum, depth.b),
+            ambient: v4(scene.ambient, s.esm_sharpness),
+            shadow_atlas: [
+                esm_size[0] as f32,
+                esm_size[1] as f32,
+                1.0 / esm_size[0] as f32,
+                1.0 / esm_size[1] as f32,
+            ],
+            ..Default::default()
+        };
         for (i, cascade) in cascades.cascades.iter().take(4).enumerate() {
-            for r in 0..3 {
-                d[14 + 3 * i + r] = cascade.rows[r];
-            }
-            d[26][i] = cascade.far;
+            k.cascade_rows[3 * i..3 * i + 3].copy_from_slice(&cascade.rows);
+            k.cascade_far[i] = cascade.far;
         }
-        d[27] = [esm_size[0] as f32, esm_size[1] as f32, 1.0 / esm_size[0] as f32, 1.0 / esm_size[1] as f32];
         for (i, c) in scene.sky_sh.iter().enumerate() {
-            d[28 + i] = v4(*c, 0.0);
+            k.sky_sh[i] = v4(*c, 0.0);
         }
         // No history: the previous camera is this one.
-        for k in 0..4 {
-            d[38 + k] = d[k];
-        }
+        let camera = k.camera_rows();
+        k.set_previous_camera(&camera);
         // The noise: octaves and the camera's lattice origin per octave (f64 on the CPU).
         let noise = &m.noise;
         let octaves = if noise.is_on() && m.extinction().max_element() > 0.0 { noise.octaves } else { 0 };
-        d[42] = u4([0, octaves, 0, 0]);
-        d[43] = [noise.amplitude, noise.frequency, 0.0, 0.0];
+        k.media = [0, octaves, 0, 0];
+        k.noise = [noise.amplitude, noise.frequency, 0.0, 0.0];
         let (cells, fracs) = crate::media::noise_rows(scene);
-        for o in 0..8 {
-            d[44 + o] = fracs[o];
-            d[52 + o] = u4(cells[o]);
-        }
-        FogConstants { data: d }
+        k.noise_frac = fracs;
+        k.noise_cell = cells;
+        k
+    }
+
+    fn set_previous_camera(&mut self, rows: &[[f32; 4]; 4]) {
+        [self.prev_cam_pos, self.prev_cam_right, self.prev_cam_up, self.prev_cam_fwd] = *rows;
     }
 
     /// The camera rows (cam_pos .. cam_fwd), what the next frame's reprojection needs.
     pub fn camera_rows(&self) -> [[f32; 4]; 4] {
-        [self.data[0], self.data[1], self.data[2], self.data[3]]
+        [self.cam_pos, self.cam_right, self.cam_up, self.cam_fwd]
     }
 
     /// Temporal reprojection this frame: the history weight (0: none), the offset in [0, 1)
@@ -125,8 +152,8 @@ impl FogConstants {
     /// the previous frame's camera rows.
     pub fn set_temporal(&mut self, weight: f32, node_offset: Option<f32>, previous_camera: &[[f32; 4]; 4]) {
         let (strata, offset) = node_offset.map(|o| (1.0, o)).unwrap_or((0.0, 0.0));
-        self.data[37] = [weight, strata, offset, 0.0];
-        self.data[38..42].copy_from_slice(previous_camera);
+        self.temporal = [weight, strata, offset, 0.0];
+        self.set_previous_camera(previous_camera);
     }
 
     /// The fog volumes on the GPU this frame (the visible ones, which density + lighting
@@ -137,23 +164,19 @@ impl FogConstants {
         all_volumes: u32,
         grid: Option<&crate::media::ExtinctionGrid>,
     ) {
-        self.data[42][0] = f32::from_bits(visible_volumes);
-        self.data[42][3] = f32::from_bits(all_volumes);
-        self.data[42][2] = f32::from_bits(grid.is_some() as u32);
+        self.media[0] = visible_volumes;
+        self.media[3] = all_volumes;
+        self.media[2] = grid.is_some() as u32;
         if let Some(g) = grid {
-            self.data[60] = v4(g.origin, g.steps[2].length());
-            for k in 0..3 {
-                self.data[61 + k] = v4(g.steps[k], 0.0);
-            }
-            let rows = g.rows();
-            self.data[64..67].copy_from_slice(&rows);
+            self.grid_origin = v4(g.origin, g.steps[2].length());
+            self.grid_step = g.steps.map(|step| v4(step, 0.0));
+            self.grid_rows = g.rows();
         }
     }
 
     /// Sets a FLAG_* bit (fog_common.hlsli) in the flags word.
     pub(crate) fn set_flag(&mut self, flag: u32) {
-        let bits = self.data[5][2].to_bits() | flag;
-        self.data[5][2] = f32::from_bits(bits);
+        self.screen[2] |= flag;
     }
 
     /// A device-local uniform buffer sized for the constants, written with
@@ -179,7 +202,7 @@ impl FogConstants {
 
     /// The bytes to upload.
     pub fn bytes(&self) -> Vec<u8> {
-        self.data.iter().flatten().flat_map(|f| f.to_le_bytes()).collect()
+        bytemuck::bytes_of(self).to_vec()
     }
 }
 
@@ -247,6 +270,81 @@ mod tests {
             .and_then(|l| l.split_whitespace().nth(2))
             .and_then(|v| v.trim_end_matches('u').parse().ok())
             .unwrap_or_else(|| panic!("{name} is not defined as a number in fog_common.hlsli"))
+    }
+
+    /// (name, offset in bytes, bytes, uint) of each member of an HLSL struct whose members
+    /// are all float4 / uint4 (arrays too): their std430 and std140 offsets agree.
+    fn hlsl_struct(name: &str) -> Vec<(String, usize, usize, bool)> {
+        let hlsl = include_str!("../../../shaders_hlsl/include/fog_common.hlsli");
+        let body =
+            hlsl.split(&format!("struct {name}\n{{")).nth(1).expect("struct").split("};").next().unwrap();
+        let mut at = 0;
+        let mut out = Vec::new();
+        for line in body.lines() {
+            let code = line.split("//").next().unwrap_or("").trim();
+            let Some(decl) = code.strip_suffix(';') else { continue };
+            let (ty, member) = decl.split_once(char::is_whitespace).expect("type and name");
+            assert!(ty == "float4" || ty == "uint4", "{member}: {ty} would need padding rules");
+            let (member, count) = match member.trim().split_once('[') {
+                Some((m, n)) => (m.to_string(), n.trim_end_matches(']').parse::<usize>().expect("count")),
+                None => (member.trim().to_string(), 1),
+            };
+            out.push((member, at, 16 * count, ty == "uint4"));
+            at += 16 * count;
+        }
+        out
+    }
+
+    #[test]
+    fn fog_constants_matches_the_hlsl_struct_member_for_member() {
+        let k = FogConstants::default();
+        macro_rules! members {
+            ($($f:ident),* $(,)?) => {
+                vec![$((
+                    stringify!($f).to_string(),
+                    std::mem::offset_of!(FogConstants, $f),
+                    std::mem::size_of_val(&k.$f),
+                    std::any::type_name_of_val(&k.$f).contains("u32"),
+                )),*]
+            };
+        }
+        let rust = members!(
+            cam_pos,
+            cam_right,
+            cam_up,
+            cam_fwd,
+            volume,
+            screen,
+            slicing,
+            scattering,
+            extinction,
+            bounds_min,
+            bounds_max,
+            sun_dir,
+            sun_illum,
+            ambient,
+            cascade_rows,
+            cascade_far,
+            shadow_atlas,
+            sky_sh,
+            temporal,
+            prev_cam_pos,
+            prev_cam_right,
+            prev_cam_up,
+            prev_cam_fwd,
+            media,
+            noise,
+            noise_frac,
+            noise_cell,
+            grid_origin,
+            grid_step,
+            grid_rows,
+        );
+        let hlsl = hlsl_struct("FogConstants");
+        assert_eq!(rust, hlsl, "FogConstants differs from fog_common.hlsli");
+        let end = hlsl.last().map(|(_, at, n, _)| at + n).unwrap_or(0);
+        assert_eq!(std::mem::size_of::<FogConstants>(), end, "no member left out");
+        assert_eq!(hlsl_struct("LocalLight").len() * 16, std::mem::size_of::<GpuLight>());
     }
 
     #[test]

@@ -55,16 +55,16 @@ where
             .y_label_area_size(60)
             .build_cartesian_2d((t0 / 1.5..t1 * 1.5).log_scale(), (e0 / 1.5..e1 * 1.5).log_scale())
             .map_err(plot_err)?;
+        // Log axes: a label at each decade only (plotters' own ticks at 100, 200, … 900
+        // collide), no minor grid (it hid the points), the major grid light.
         chart
             .configure_mesh()
             .x_desc("GPU ms per frame")
             .y_desc("S relative RMSE")
-            .y_label_formatter(&|v| {
-                // Two significant digits: the axis spans decades.
-                let p = v * 100.0;
-                let digits = (1.0 - p.log10().floor()).clamp(0.0, 6.0) as usize;
-                format!("{p:.digits$}%")
-            })
+            .x_label_formatter(&|v| decade_label(*v, |d| format!("{d}")))
+            .y_label_formatter(&|v| decade_label(*v, |d| format!("{}%", d * 100.0)))
+            .light_line_style(TRANSPARENT)
+            .bold_line_style(BLACK.mix(0.12))
             .draw()
             .map_err(plot_err)?;
         for (method, colour) in SERIES {
@@ -100,6 +100,19 @@ where
     Ok(())
 }
 
+/// `v`'s label when it is a power of ten (within float noise), else none: `fmt` gets the
+/// decade's exact value.
+fn decade_label(v: f64, fmt: impl Fn(f64) -> String) -> String {
+    if v <= 0.0 || !v.is_finite() {
+        return String::new();
+    }
+    let e = v.log10().round();
+    if (v.log10() - e).abs() > 1e-6 {
+        return String::new();
+    }
+    fmt(10f64.powi(e as i32))
+}
+
 /// Writes `dir/error_vs_time.svg` and `.png`.
 pub fn error_vs_time(dir: &Path, rows: &[Point]) -> Result<()> {
     // ab_glyph needs a font for layout in both backends; registering twice is harmless.
@@ -114,4 +127,19 @@ pub fn error_vs_time(dir: &Path, rows: &[Point]) -> Result<()> {
     let png = dir.join("error_vs_time.png");
     draw(BitMapBackend::new(&png, size).into_drawing_area(), rows)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_decades_are_labelled() {
+        let f = |v: f64| decade_label(v, |d| format!("{d}"));
+        assert_eq!(f(100.0), "100");
+        assert_eq!(f(0.01), "0.01");
+        assert_eq!(f(1000.0000001), "1000");
+        assert_eq!(f(300.0), "");
+        assert_eq!(f(0.0), "");
+    }
 }

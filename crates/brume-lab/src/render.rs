@@ -11,7 +11,7 @@ use brume_scene::Scene;
 use brume_vk::{vk, Device, DeviceDesc, FramesInFlight, Image, InstanceDesc};
 use std::sync::Arc;
 
-/// Passes the host records (the rest are the fog's).
+/// Passes the host records (the fog's are `brume_fog::Pass::scopes`).
 pub const HOST_PASSES: &[&str] =
     &["host_constants", "sun_cascades", "light_shadows", "depth_prepass", "surface", "reference_copy"];
 
@@ -380,12 +380,13 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         .passes()
         .into_iter()
         .map(|(name, queue, gpu_ms)| {
-            let owner = if HOST_PASSES.contains(&name.as_str()) {
-                "host"
+            // The fog's scopes are its passes' (brume_fog::Pass); the rest are the host's.
+            let owner = if brume_fog::Pass::of_scope(&name).is_some() {
+                "fog"
             } else if name == CALIBRATION_SCOPE {
                 "profiler"
             } else {
-                "fog"
+                "host"
             };
             let budget_ms = match (table, &budget) {
                 (Some(t), Some(b)) => b.budget_of(t, &name),

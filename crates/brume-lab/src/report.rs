@@ -121,6 +121,8 @@ pub struct Row {
     pub transmittance: Stats,
     /// On the scene's Pareto front of (time, S relative RMSE).
     pub pareto: bool,
+    /// The Vulkan device it was rendered on.
+    pub device: String,
 }
 
 fn froxel(resolution: [u32; 3]) -> Config {
@@ -313,10 +315,16 @@ pub fn run(scenes: &[PathBuf], opts: &ReportOptions) -> Result<Vec<Row>> {
                 transmittance: cmp.transmittance_outside_silhouettes,
                 effective: Config {
                     temporal_frames: c.temporal_frames,
-                    ..config_of(&s.fog.settings, c.shadow_resolution, render_options(&c, [1, 1], 1).ray_march)
+                    ..config_of(
+                        &s.fog.settings,
+                        c.shadow_resolution,
+                        render_options(&c, [1, 1], 1).ray_march,
+                        1,
+                    )
                 },
                 config: c,
                 pareto: false,
+                device: timed.device.clone(),
             });
             bar.inc(1);
         }
@@ -485,6 +493,7 @@ pub fn write(dir: &Path, rows: &[Row], opts: &ReportOptions) -> Result<()> {
     md += "```\n";
     std::fs::write(dir.join("report.md"), md).map_err(|e| io(dir, e))?;
     let calibration = Calibration {
+        provenance: Some(Provenance::now(rows.first().map(|r| r.device.as_str()).unwrap_or("unknown"))),
         error_size: opts.error_size,
         rows: rows
             .iter()
@@ -518,10 +527,84 @@ pub fn write(dir: &Path, rows: &[Row], opts: &ReportOptions) -> Result<()> {
 /// its own settings up in (`error_estimate` in timings.json).
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Calibration {
+    /// Where the table came from (absent in tables written before it was recorded).
+    #[serde(default)]
+    pub provenance: Option<Provenance>,
     /// Output size the errors were measured at.
     pub error_size: [u32; 2],
     /// One row per scene and configuration.
     pub rows: Vec<CalibrationRow>,
+}
+
+impl Calibration {
+    /// Reads a table `brume report` wrote; an error names the file and what is wrong.
+    pub fn load(path: &Path) -> Result<Calibration> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| LabError::Io { path: path.display().to_string(), problem: e.to_string() })?;
+        serde_json::from_str(&text).map_err(|e| LabError::Io {
+            path: path.display().to_string(),
+            problem: format!("not a calibration table: {e}"),
+        })
+    }
+
+    /// Where it came from, in a few words.
+    pub fn provenance_line(&self) -> String {
+        match &self.provenance {
+            Some(p) => format!("written {} at {} on {}", p.date, p.commit, p.device),
+            None => "of unrecorded provenance".into(),
+        }
+    }
+}
+
+/// Where a calibration table came from.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Provenance {
+    /// The commit of the working directory `brume report` ran in (`git rev-parse HEAD`;
+    /// "unknown" outside a checkout), with "+changes" when it had uncommitted changes.
+    pub commit: String,
+    /// The day it was written, UTC, YYYY-MM-DD.
+    pub date: String,
+    /// The Vulkan device the rows were rendered on.
+    pub device: String,
+}
+
+impl Provenance {
+    /// This checkout, today, on `device`.
+    pub fn now(device: &str) -> Provenance {
+        let git = |args: &[&str]| {
+            std::process::Command::new("git")
+                .args(args)
+                .output()
+                .ok()
+                .filter(|o| o.status.success())
+                .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        };
+        let commit =
+            match (git(&["rev-parse", "HEAD"]), git(&["status", "--porcelain", "--untracked-files=no"])) {
+                (Some(c), Some(changes)) if !changes.is_empty() => format!("{c}+changes"),
+                (Some(c), _) => c,
+                (None, _) => "unknown".into(),
+            };
+        let days = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs() / 86_400)
+            .unwrap_or(0) as i64;
+        Provenance { commit, date: civil_date(days), device: device.to_string() }
+    }
+}
+
+/// YYYY-MM-DD of `days` since 1970-01-01 (the proleptic Gregorian calendar).
+fn civil_date(days: i64) -> String {
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + (month <= 2) as i64;
+    format!("{year:04}-{month:02}-{day:02}")
 }
 
 /// One calibrated configuration on one scene.
@@ -537,11 +620,13 @@ pub struct CalibrationRow {
     pub t_relative_rmse: f64,
 }
 
-/// The configuration a render with `settings`, `shadow_resolution` and `march` is.
+/// The configuration a render with `settings`, `shadow_resolution` and `march` is, after
+/// `frames` frames (a temporal render is its own configuration: the frames it accumulated).
 pub fn config_of(
     settings: &brume_fog::FogSettings,
     shadow_resolution: u32,
     march: Option<RayMarchSettings>,
+    frames: u32,
 ) -> Config {
     match march {
         Some(m) => Config { shadow_resolution, ..self::march(m.steps, m.jitter) },
@@ -559,7 +644,7 @@ pub fn config_of(
             }),
             shadow_resolution,
             steps: None,
-            temporal_frames: None,
+            temporal_frames: settings.temporal.map(|_| frames),
         },
     }
 }
@@ -592,4 +677,35 @@ pub fn error_estimate(table: &Calibration, want: &Config) -> Option<serde_json::
         "measured_at": table.error_size,
         "calibrated_on": hits.iter().map(|r| serde_json::json!({"scene": r.scene, "s_relative_rmse": r.s_relative_rmse, "t_relative_rmse": r.t_relative_rmse})).collect::<Vec<_>>(),
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn civil_dates() {
+        assert_eq!(civil_date(0), "1970-01-01");
+        assert_eq!(civil_date(20_804), "2026-12-17");
+        assert_eq!(civil_date(11_016), "2000-02-29");
+    }
+
+    #[test]
+    fn a_temporal_render_is_not_matched_to_single_frame_rows() {
+        let mut settings = brume_fog::FogSettings::default();
+        let row = |config| CalibrationRow {
+            scene: "s".into(),
+            config,
+            s_relative_rmse: 0.01,
+            t_relative_rmse: 0.0,
+        };
+        let table = Calibration {
+            provenance: None,
+            error_size: [1, 1],
+            rows: vec![row(config_of(&settings, DEFAULT_SHADOW, None, 10))],
+        };
+        assert!(error_estimate(&table, &config_of(&settings, DEFAULT_SHADOW, None, 10)).is_some());
+        settings.temporal = Some(0.9);
+        assert!(error_estimate(&table, &config_of(&settings, DEFAULT_SHADOW, None, 10)).is_none());
+    }
 }

@@ -329,5 +329,6 @@ pub fn standard_cases(assets: &std::path::Path, frames: u32, small_volume: bool)
 
 /// The repository's assets/ folder, found from this crate's source location.
 pub fn assets_dir() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets")
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets");
+    dir.canonicalize().unwrap_or(dir)
 }

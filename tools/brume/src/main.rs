@@ -82,9 +82,10 @@ enum Command {
         /// device has no other), with timeline semaphores; the early out is left out.
         #[arg(long = "async")]
         async_compute: bool,
-        /// The calibration table `brume report` wrote, for timings.json's error_estimate.
-        #[arg(long, default_value = "assets/error_calibration.json")]
-        calibration: PathBuf,
+        /// The calibration table `brume report` wrote (tools/calibrate.sh), for timings.json's
+        /// error_estimate [default: the repository's assets/error_calibration.json].
+        #[arg(long)]
+        calibration: Option<PathBuf>,
         /// Temporal reprojection on with this history weight in (0, 1) (0.9 is usual),
         /// whatever the scene says.
         #[arg(long)]
@@ -251,23 +252,30 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             };
             let r = render(&scene, &opts)?;
             output::write_render(&out, &r, scene.fog.settings.resolution)?;
-            let want = brume_cli::report::config_of(&scene.fog.settings, shadow_resolution, opts.ray_march);
-            // A missing or unreadable table leaves the estimate out (said on stdout).
-            let table = std::fs::read_to_string(&calibration)
-                .ok()
-                .and_then(|t| serde_json::from_str::<brume_cli::report::Calibration>(&t).ok());
-            match table.as_ref().and_then(|t| brume_cli::report::error_estimate(t, &want)) {
-                Some(estimate) => {
-                    println!(
-                        "error estimate (from {}): S relative RMSE up to {:.2}% on the calibration scenes",
-                        calibration.display(),
-                        100.0 * estimate["s_relative_rmse"].as_f64().unwrap_or(f64::NAN)
-                    );
-                    output::add_to_timings(&out, "error_estimate", estimate)?;
-                }
-                None => {
-                    println!("error estimate: none ({} has no row for these settings)", calibration.display())
-                }
+            let want =
+                brume_cli::report::config_of(&scene.fog.settings, shadow_resolution, opts.ray_march, frames);
+            let path = calibration
+                .clone()
+                .unwrap_or_else(|| brume_cli::soak::assets_dir().join("error_calibration.json"));
+            let table = brume_cli::report::Calibration::load(&path);
+            match table {
+                // A table named on the command line must be there; the default may not be.
+                Err(e) if calibration.is_some() => return Err(e),
+                Err(e) => println!("error estimate: none ({e})"),
+                Ok(table) => match brume_cli::report::error_estimate(&table, &want) {
+                    Some(estimate) => {
+                        println!(
+                            "error estimate (from {}, {}): S relative RMSE up to {:.2}% on the calibration scenes",
+                            path.display(),
+                            table.provenance_line(),
+                            100.0 * estimate["s_relative_rmse"].as_f64().unwrap_or(f64::NAN)
+                        );
+                        output::add_to_timings(&out, "error_estimate", estimate)?;
+                    }
+                    None => {
+                        println!("error estimate: none ({} has no row for these settings)", path.display())
+                    }
+                },
             }
             if let Some(path) = &trace {
                 output::write_trace(path, &r)?;

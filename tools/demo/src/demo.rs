@@ -56,6 +56,9 @@ pub struct DemoResult {
 
 const IN_FLIGHT: usize = 2;
 
+/// Frames between two calibration dispatches.
+const CALIBRATION_EVERY: u64 = 16;
+
 struct Gpu {
     // The UI goes first: it holds image views of the swapchain's images.
     ui: DemoUi,
@@ -67,6 +70,9 @@ struct Gpu {
     acquired: Vec<BinarySemaphore>,
     rendered: Vec<BinarySemaphore>,
     profiler: GpuProfiler,
+    /// The budget scaling rule's calibration dispatch, timed every few frames so the
+    /// overlay scales the budgets as `brume render` does.
+    calibration: brume_profiler::Calibration,
     /// Frames recorded so far, and the first not yet read back from the profiler.
     recorded: u64,
     resolved: u64,
@@ -133,6 +139,7 @@ impl Demo {
         let ring = FramesInFlight::new(&device, device.graphics_queue().family, IN_FLIGHT)?;
         let ui = DemoUi::new(&device, &window, swapchain.format(), IN_FLIGHT)?;
         let profiler = GpuProfiler::new(&device, 48, IN_FLIGHT)?;
+        let calibration = brume_profiler::Calibration::new(&device)?;
         self.gpu = Some(Gpu {
             ui,
             device,
@@ -143,6 +150,7 @@ impl Demo {
             acquired,
             rendered,
             profiler,
+            calibration,
             recorded: 0,
             resolved: 0,
             watcher: self.opts.shader_dir.as_deref().map(ShaderWatcher::new),
@@ -281,6 +289,14 @@ impl Demo {
             let mut exec = Executor::new(&device, cmd, Some(&mut gpu.profiler), "graphics");
             let shadows = gpu.host.record(&mut exec, &scene)?;
             gpu.fog.record(&mut exec, &scene, &gpu.host.frame_inputs(&shadows))?;
+            // Every 16th frame: the calibration's cost is one streamed volume, not nothing.
+            if gpu.recorded % CALIBRATION_EVERY == 0 {
+                let calibration = &mut gpu.calibration;
+                exec.scoped(brume_profiler::CALIBRATION_SCOPE, |cmd| {
+                    calibration.record(cmd);
+                    Ok(())
+                })?;
+            }
         }
         gpu.profiler.end_frame()?;
         gpu.recorded += 1;

@@ -37,6 +37,9 @@ pub struct DemoUi {
     to_free: Vec<(u64, Vec<egui::TextureId>)>,
     stats: LiveStats,
     budgets: Budgets,
+    /// The calibration dispatch's last time on this device, ms: the budgets' scale, by
+    /// the same rule as `brume render` (none until it was timed once).
+    calibration_ms: Option<f64>,
     plan: PlanView,
     /// Shown (F1 toggles).
     pub visible: bool,
@@ -102,6 +105,7 @@ impl DemoUi {
             to_free: Vec::new(),
             stats: LiveStats::new(120),
             budgets: Budgets::default(),
+            calibration_ms: None,
             plan: PlanView::default(),
             visible: true,
             last_vertices: 0,
@@ -118,6 +122,9 @@ impl DemoUi {
     /// One resolved frame of the profiler and the plan it ran.
     pub fn add_frame(&mut self, timings: &[ScopeTiming], plan: Option<&FramePlan>) {
         self.stats.add_frame(timings);
+        if let Some(t) = timings.iter().find(|t| t.name == brume_profiler::CALIBRATION_SCOPE) {
+            self.calibration_ms = Some(t.gpu_ms);
+        }
         if let Some(p) = plan {
             self.plan = PlanView {
                 passes: p.passes.iter().map(|s| s.to_string()).collect(),
@@ -172,6 +179,7 @@ impl DemoUi {
         let mut change = UiChange::default();
         let visible = self.visible;
         let (stats, budgets, plan, status) = (&self.stats, &self.budgets, &self.plan, &self.shader_status);
+        let calibration_ms = self.calibration_ms;
         let memory = self.memory;
         let device_name = self.device.name().to_string();
         let mut output = self.ctx.run_ui(raw, |ui| {
@@ -190,7 +198,11 @@ impl DemoUi {
                 egui::CollapsingHeader::new("GPU profiler").default_open(true).show(ui, |ui| {
                     let overlay = ProfilerOverlay {
                         stats,
-                        budget: budgets.for_device(&device_name).map(|b| (b, 1.0)),
+                        // One rule with `brume render`: budgets scaled by the calibration
+                        // dispatch timed on this device (no bars against them before that).
+                        budget: budgets
+                            .for_device(&device_name)
+                            .and_then(|b| b.scale(calibration_ms).map(|s| (b, s))),
                         plan: Some(plan),
                         enabled: true,
                     };
