@@ -691,6 +691,25 @@ mod tests {
     }
 
     #[test]
+    fn the_committed_calibration_table_reads_with_todays_schema() {
+        let assets = crate::soak::assets_dir();
+        let table = Calibration::load(&assets.join("error_calibration.json")).expect("reads");
+        assert!(table.rows.len() > 50, "{} rows", table.rows.len());
+        for r in &table.rows {
+            assert!(
+                ["froxel", "march", "march-jittered"].contains(&r.config.method.as_str()),
+                "{:?}",
+                r.config
+            );
+            assert!(r.s_relative_rmse.is_finite() && r.s_relative_rmse >= 0.0);
+        }
+        // The default scene's own settings are in it: `brume render` of it gets an estimate.
+        let scene = Scene::load(&assets.join("scenes/default.toml")).expect("scene");
+        let want = config_of(&scene.fog.settings, DEFAULT_SHADOW, None, 10);
+        assert!(error_estimate(&table, &want).is_some(), "{want:?}");
+    }
+
+    #[test]
     fn a_temporal_render_is_not_matched_to_single_frame_rows() {
         let mut settings = brume_fog::FogSettings::default();
         let row = |config| CalibrationRow {
