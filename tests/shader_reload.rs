@@ -1,7 +1,7 @@
 //! Live shader reload (`brume demo --shaders DIR`): on a copy of shaders_hlsl/, an edit
 //! that does not compile is reported with its file and changes nothing; an edit that
-//! compiles becomes the SPIR-V of every fog plugin made after it. Its own test binary:
-//! the override table is process-wide.
+//! compiles comes back as a `ShaderSet`, and a plugin made with it runs it while one made
+//! without keeps the built-in modules (the set is per plugin, not process-wide).
 use brume_cli::shader_reload::{Reload, ShaderWatcher};
 use brume_tests::root;
 use std::path::Path;
@@ -18,9 +18,9 @@ fn copy_dir(from: &Path, to: &Path) {
     }
 }
 
-/// One frame of `scene` through a new host and fog plugin: S read back.
-fn render_s(scene: &brume_scene::Scene) -> Vec<[f32; 3]> {
-    let mut gpu = brume_tests::HeadlessFog::new(scene, [64, 36], 1);
+/// One frame of `scene` through a new host and fog plugin made with `shaders`: S read back.
+fn render_s(scene: &brume_scene::Scene, shaders: &brume_fog::ShaderSet) -> Vec<[f32; 3]> {
+    let mut gpu = brume_tests::HeadlessFog::with_shaders(scene, [64, 36], 1, shaders);
     gpu.submit(&scene.fog);
     let s = gpu.inscatter();
     gpu.finish();
@@ -37,7 +37,8 @@ fn shader_reload_keeps_the_last_good_shaders_and_takes_new_ones() {
     let scene = brume_scene::Scene::load(&root().join("assets/scenes/box_sun.toml"))
         .expect("scene")
         .with_size(64, 36);
-    let before = render_s(&scene);
+    let built_in = brume_fog::ShaderSet::default();
+    let before = render_s(&scene, &built_in);
 
     // A broken edit: reported with the file, and nothing changes.
     let apply = dir.join("fog_apply.cs.hlsl");
@@ -48,8 +49,7 @@ fn shader_reload_keeps_the_last_good_shaders_and_takes_new_ones() {
         Some(Reload::Failed(e)) => assert!(e.contains("fog_apply.cs.hlsl"), "{e}"),
         other => panic!("expected a compile error, got {other:?}"),
     }
-    assert!(brume_shaders::overrides().is_empty(), "a failed compile installs nothing");
-    assert_eq!(render_s(&scene), before, "the last good shaders keep running");
+    assert_eq!(render_s(&scene, &built_in), before, "the last good shaders keep running");
 
     // A good edit: apply writes twice the in-scatter into the debug S.
     std::thread::sleep(std::time::Duration::from_millis(20));
@@ -59,11 +59,12 @@ fn shader_reload_keeps_the_last_good_shaders_and_takes_new_ones() {
     );
     assert_ne!(doubled, good, "the edit applies");
     std::fs::write(&apply, doubled).expect("write");
-    match watcher.poll() {
-        Some(Reload::Compiled(n)) => assert!(n >= 10, "{n} entry points"),
-        other => panic!("expected a reload, got {other:?}"),
-    }
-    let after = render_s(&scene);
+    let shaders = match watcher.poll() {
+        Some(Reload::Compiled(set)) => set,
+        other => panic!("expected a reload, got {:?}", other.map(|_| "a failure")),
+    };
+    assert!(shaders.len() >= 10, "{} entry points", shaders.len());
+    let after = render_s(&scene, &shaders);
     let (mut worst, mut lit) = (0.0f32, 0);
     for (a, b) in after.iter().zip(&before) {
         for c in 0..3 {
@@ -74,6 +75,7 @@ fn shader_reload_keeps_the_last_good_shaders_and_takes_new_ones() {
         }
     }
     assert!(lit > 1000 && worst < 1e-5, "S did not double: {worst} over {lit}");
-    brume_shaders::set_overrides(Default::default());
+    // Per plugin: one made without the set still runs the built-in modules.
+    assert_eq!(render_s(&scene, &built_in), before, "the set is the new plugin's, not the process's");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -64,8 +64,18 @@ pub struct HeadlessFog {
 impl HeadlessFog {
     /// For `scene`'s geometry and settings at `size`, with `in_flight` frames in flight.
     pub fn new(scene: &Scene, size: [u32; 2], in_flight: usize) -> HeadlessFog {
+        HeadlessFog::with_shaders(scene, size, in_flight, &brume_fog::ShaderSet::default())
+    }
+
+    /// As [`HeadlessFog::new`], the host and the plugin made with `shaders`.
+    pub fn with_shaders(
+        scene: &Scene,
+        size: [u32; 2],
+        in_flight: usize,
+        shaders: &brume_fog::ShaderSet,
+    ) -> HeadlessFog {
         let device = brume_vk::Device::new_validated().expect("device");
-        let host = brume_host::Host::new(&brume_host::HostDesc {
+        let desc = brume_host::HostDesc {
             device: &device,
             geometry: &scene.geometry,
             size,
@@ -73,16 +83,19 @@ impl HeadlessFog {
             shadow_resolution: 1024,
             light_shadow_faces: brume_host::light_shadows::face_count(&scene.fog),
             light_shadow_resolution: 512,
-        })
-        .expect("host");
-        let fog = brume_fog::FogPlugin::new(&brume_fog::FogPluginDesc {
-            device: &device,
-            settings: &scene.fog.settings,
-            output_size: size,
-            frames_in_flight: in_flight as u32,
-            sun_atlas: Some(host.sun_atlas_desc()),
-            debug_outputs: true,
-        })
+        };
+        let host = brume_host::Host::with_shaders(&desc, shaders).expect("host");
+        let fog = brume_fog::FogPlugin::with_shaders(
+            &brume_fog::FogPluginDesc {
+                device: &device,
+                settings: &scene.fog.settings,
+                output_size: size,
+                frames_in_flight: in_flight as u32,
+                sun_atlas: Some(host.sun_atlas_desc()),
+                debug_outputs: true,
+            },
+            shaders.clone(),
+        )
         .expect("plugin");
         let ring =
             brume_vk::FramesInFlight::new(&device, device.graphics_queue().family, in_flight).expect("ring");

@@ -75,6 +75,7 @@ mod plan;
 mod plugin;
 
 pub use brume_data::glam;
+pub use brume_shaders::ShaderSet;
 #[cfg(feature = "profiler")]
 pub use budget::check_budgets;
 pub use constants::{FogConstants, GpuLight};

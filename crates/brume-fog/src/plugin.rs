@@ -118,8 +118,14 @@ pub struct FogPlugin {
 }
 
 impl FogPlugin {
-    /// Creates pipelines and volumes. Records and submits nothing.
+    /// Creates pipelines and volumes from the built-in shaders. Records and submits nothing.
     pub fn new(desc: &FogPluginDesc) -> Result<FogPlugin> {
+        FogPlugin::with_shaders(desc, brume_shaders::ShaderSet::default())
+    }
+
+    /// As [`FogPlugin::new`], with `shaders` in place of the built-in modules of the same
+    /// names (live shader reload); the variants built later use them too.
+    pub fn with_shaders(desc: &FogPluginDesc, shaders: brume_shaders::ShaderSet) -> Result<FogPlugin> {
         desc.settings.validate()?;
         crate::check_output_size(desc.output_size)?;
         if !(1..=8).contains(&desc.frames_in_flight) {
@@ -132,7 +138,7 @@ impl FogPlugin {
             crate::inputs::check_sun_atlas(a)?;
         }
         let device = desc.device;
-        let pipelines = Pipelines::new(device)?;
+        let pipelines = Pipelines::new(device, shaders)?;
         let res = Resources::new(
             device,
             &pipelines,

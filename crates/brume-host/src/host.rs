@@ -60,8 +60,8 @@ pub struct Host {
     size: [u32; 2],
 }
 
-fn shader(name: &'static str) -> Result<Vec<u32>> {
-    brume_shaders::spirv(name).ok_or(FogError::MissingShader(name))
+fn shader(shaders: &brume_shaders::ShaderSet, name: &'static str) -> Result<Vec<u32>> {
+    shaders.spirv(name).ok_or(FogError::MissingShader(name))
 }
 
 fn vertex_layout() -> VertexLayout {
@@ -104,8 +104,13 @@ fn rows_bytes(rows: &[[f32; 4]]) -> Vec<u8> {
 }
 
 impl Host {
-    /// Uploads the geometry and creates targets and pipelines.
+    /// Uploads the geometry and creates targets and pipelines (built-in shaders).
     pub fn new(desc: &HostDesc) -> Result<Host> {
+        Host::with_shaders(desc, &brume_shaders::ShaderSet::default())
+    }
+
+    /// As [`Host::new`], with `shaders` in place of the built-in modules of the same names.
+    pub fn with_shaders(desc: &HostDesc, shaders: &brume_shaders::ShaderSet) -> Result<Host> {
         let device = desc.device;
         let [w, h] = desc.size;
         // Even, so the fog's 2x2 shadow downsample never straddles two cascades.
@@ -169,8 +174,11 @@ impl Host {
             Some((Image::new(device, &ImageDesc::d2("host light shadows", aw, ah, DEPTH, usage))?, tile))
         };
         let constants = FogConstants::create_buffer(device, "host constants")?;
-        let (shadow_vs, mesh_vs, surface_ps) =
-            (shader("host_shadow.vs")?, shader("host_mesh.vs")?, shader("host_surface.ps")?);
+        let (shadow_vs, mesh_vs, surface_ps) = (
+            shader(shaders, "host_shadow.vs")?,
+            shader(shaders, "host_mesh.vs")?,
+            shader(shaders, "host_surface.ps")?,
+        );
         let shadow = depth_only(device, "host shadow", &shadow_vs, vk::CompareOp::LESS, 48)?;
         let prepass = depth_only(device, "host depth prepass", &mesh_vs, vk::CompareOp::GREATER, 64)?;
         let surface = GraphicsPipeline::new(

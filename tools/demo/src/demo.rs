@@ -76,10 +76,11 @@ struct Gpu {
     /// Frames recorded so far, and the first not yet read back from the profiler.
     recorded: u64,
     resolved: u64,
-    /// Live shader reload: the watcher, when it last looked, and the last good overrides.
+    /// Live shader reload: the watcher, when it last looked, and the last good modules
+    /// (what the host and the plugin are made with).
     watcher: Option<ShaderWatcher>,
     polled: std::time::Instant,
-    good_shaders: std::collections::BTreeMap<String, Vec<u32>>,
+    good_shaders: brume_shaders::ShaderSet,
 }
 
 struct Demo {
@@ -155,7 +156,7 @@ impl Demo {
             resolved: 0,
             watcher: self.opts.shader_dir.as_deref().map(ShaderWatcher::new),
             polled: std::time::Instant::now(),
-            good_shaders: brume_shaders::overrides(),
+            good_shaders: brume_shaders::ShaderSet::default(),
         });
         self.window = Some(window);
         Ok(())
@@ -164,15 +165,19 @@ impl Demo {
     fn renderer(&mut self, device: &Arc<Device>, size: [u32; 2]) -> Result<(Host, FogPlugin)> {
         self.opts.scene.fog.camera.aspect = size[0] as f32 / size[1] as f32;
         let fog_scene = &self.opts.scene.fog;
-        let host = Host::new(&HostDesc {
-            device,
-            geometry: &self.opts.scene.geometry,
-            size,
-            shadow_resolution: 1024,
-            light_shadow_faces: brume_host::light_shadows::face_count(fog_scene),
-            light_shadow_resolution: 256,
-        })?;
-        let fog = fog_plugin(device, fog_scene, &host, size)?;
+        let shaders = self.gpu.as_ref().map(|g| g.good_shaders.clone()).unwrap_or_default();
+        let host = Host::with_shaders(
+            &HostDesc {
+                device,
+                geometry: &self.opts.scene.geometry,
+                size,
+                shadow_resolution: 1024,
+                light_shadow_faces: brume_host::light_shadows::face_count(fog_scene),
+                light_shadow_resolution: 256,
+            },
+            &shaders,
+        )?;
+        let fog = fog_plugin(device, fog_scene, &host, size, &shaders)?;
         Ok((host, fog))
     }
 
@@ -189,11 +194,11 @@ impl Demo {
         let Some(reload) = gpu.watcher.as_mut().and_then(|w| w.poll()) else { return Ok(()) };
         match reload {
             Reload::Failed(e) => gpu.ui.shader_status = Some((false, e)),
-            Reload::Compiled(n) => {
+            Reload::Compiled(shaders) => {
                 gpu.ring.wait_all()?;
                 let variant = gpu.fog.last_plan().map(|p| p.variant);
-                let made =
-                    fog_plugin(&gpu.device, scene, &gpu.host, gpu.swapchain.extent()).and_then(|mut f| {
+                let made = fog_plugin(&gpu.device, scene, &gpu.host, gpu.swapchain.extent(), &shaders)
+                    .and_then(|mut f| {
                         if let Some(v) = variant {
                             f.prepare_variant(v)?;
                         }
@@ -202,11 +207,12 @@ impl Demo {
                 match made {
                     Ok(fog) => {
                         gpu.fog = fog;
-                        gpu.good_shaders = brume_shaders::overrides();
+                        let n = shaders.len();
+                        gpu.good_shaders = shaders;
                         gpu.ui.shader_status = Some((true, format!("reloaded {n} shaders")));
                     }
+                    // The old plugin and the last good set stay.
                     Err(e) => {
-                        brume_shaders::set_overrides(gpu.good_shaders.clone());
                         gpu.ui.shader_status =
                             Some((false, format!("the new shaders do not make pipelines: {e}")));
                     }
@@ -410,15 +416,19 @@ fn fog_plugin(
     scene: &brume_fog::FogScene,
     host: &Host,
     size: [u32; 2],
+    shaders: &brume_shaders::ShaderSet,
 ) -> Result<FogPlugin> {
-    Ok(FogPlugin::new(&FogPluginDesc {
-        device,
-        settings: &scene.settings,
-        output_size: size,
-        frames_in_flight: IN_FLIGHT as u32,
-        sun_atlas: Some(host.sun_atlas_desc()),
-        debug_outputs: false,
-    })?)
+    Ok(FogPlugin::with_shaders(
+        &FogPluginDesc {
+            device,
+            settings: &scene.settings,
+            output_size: size,
+            frames_in_flight: IN_FLIGHT as u32,
+            sun_atlas: Some(host.sun_atlas_desc()),
+            debug_outputs: false,
+        },
+        shaders.clone(),
+    )?)
 }
 
 /// The host's composite (RGBA32F, GENERAL) scaled into the swapchain image, left in

@@ -1,7 +1,7 @@
 //! Live shader reload for `brume demo`: watches a shaders_hlsl/ folder (its `*.hlsl` and
 //! `include/*.hlsli` modification times), and when anything changed compiles every entry
 //! point (`*.cs.hlsl`, `*.vs.hlsl`, `*.ps.hlsl`) with brume-shaderc. All of them compiled:
-//! they become brume-shaders' overrides and the caller makes its pipelines again. Any
+//! they come back as a `ShaderSet` the caller makes its plugin (and host) with. Any
 //! compile error: nothing changes (the last good modules and pipelines keep running) and
 //! the error, naming the file and line, is returned for the overlay.
 use brume_shaderc::{compile_hlsl, Stage};
@@ -12,8 +12,8 @@ use std::time::SystemTime;
 /// What a poll found.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Reload {
-    /// Every entry point compiled; the new modules are in place (their count).
-    Compiled(usize),
+    /// Every entry point compiled: the modules, for the plugin and host made next.
+    Compiled(brume_shaders::ShaderSet),
     /// A compile failed; the error text (file, line, message).
     Failed(String),
 }
@@ -68,7 +68,7 @@ impl ShaderWatcher {
         Some(self.compile_all())
     }
 
-    /// Compiles every entry point now; on success installs them as the overrides.
+    /// Compiles every entry point now; on success returns them as a set.
     pub fn compile_all(&self) -> Reload {
         let include = [self.dir.join("include")];
         let mut modules = BTreeMap::new();
@@ -83,8 +83,6 @@ impl ShaderWatcher {
                 Err(e) => return Reload::Failed(e.to_string()),
             }
         }
-        let n = modules.len();
-        brume_shaders::set_overrides(modules);
-        Reload::Compiled(n)
+        Reload::Compiled(brume_shaders::ShaderSet::new(modules))
     }
 }

@@ -8,6 +8,7 @@
 //! writes only what its descriptor set names; the executor adds the barrier after it.
 use crate::plan::V_APPLY_FOG;
 use crate::{FogError, Pass, Result};
+use brume_shaders::ShaderSet;
 use brume_vk::spirv::ReflectedBinding;
 use brume_vk::{ComputePipeline, ComputePipelineDesc, DescriptorSet, Device, Resource};
 use std::collections::HashMap;
@@ -120,8 +121,8 @@ pub(crate) struct FogPipeline {
 }
 
 impl FogPipeline {
-    fn new(device: &Arc<Device>, d: &PassDecl, variant: u32) -> Result<FogPipeline> {
-        let mut spirv = brume_shaders::spirv(d.shader).ok_or(FogError::MissingShader(d.shader))?;
+    fn new(device: &Arc<Device>, shaders: &ShaderSet, d: &PassDecl, variant: u32) -> Result<FogPipeline> {
+        let mut spirv = shaders.spirv(d.shader).ok_or(FogError::MissingShader(d.shader))?;
         let bindings = brume_vk::spirv::reflect_bindings(&spirv)?;
         if d.any_storage_format {
             spirv = brume_vk::spirv::storage_images_without_format(&spirv)?;
@@ -161,13 +162,15 @@ impl FogPipeline {
 /// variant-specialised ones per variant key, the ray march when it is switched on.
 pub(crate) struct Pipelines {
     device: Arc<Device>,
+    /// Where the SPIR-V comes from: variants built later use the same modules.
+    shaders: ShaderSet,
     built: HashMap<(&'static str, u32), FogPipeline>,
 }
 
 impl Pipelines {
     /// Builds every pass that is neither variant-specialised nor the ray march.
-    pub(crate) fn new(device: &Arc<Device>) -> Result<Pipelines> {
-        let mut p = Pipelines { device: device.clone(), built: HashMap::new() };
+    pub(crate) fn new(device: &Arc<Device>, shaders: ShaderSet) -> Result<Pipelines> {
+        let mut p = Pipelines { device: device.clone(), shaders, built: HashMap::new() };
         for d in PASSES.iter().filter(|d| d.variant_bits == 0 && d.pass != Pass::RayMarch) {
             p.prepare(d.pass, 0)?;
         }
@@ -183,7 +186,7 @@ impl Pipelines {
         let d = declaration(pass)?;
         let key = Self::key(d, variant);
         if !self.built.contains_key(&key) {
-            let p = FogPipeline::new(&self.device, d, key.1)?;
+            let p = FogPipeline::new(&self.device, &self.shaders, d, key.1)?;
             self.built.insert(key, p);
         }
         Ok(())
