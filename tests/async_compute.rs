@@ -7,12 +7,22 @@ use brume_host::{AsyncFrames, Host, HostDesc};
 use brume_tests::root;
 use brume_vk::{plan_queues, vk, Device, QueueFamilyDesc, QueuePlan};
 
+/// One device at a time in this binary: once, in CI, with these tests' devices working in
+/// parallel threads, lavapipe (Mesa 22.3) crashed the process (SIGSEGV) mid-test; alone,
+/// 4 runs of 4 passed. Serialising costs about 15 s.
+static ONE_DEVICE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_device_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_DEVICE_AT_A_TIME.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 fn asset(name: &str) -> brume_scene::Scene {
     brume_scene::Scene::load(&root().join("assets/scenes").join(name)).expect("scene")
 }
 
 #[test]
 fn async_and_inline_paths_give_identical_images() {
+    let _alone = one_device_at_a_time();
     for name in ["default.toml", "shadowed_lights.toml", "god_rays.toml"] {
         let s = asset(name);
         let opts = |async_compute| RenderOptions {
@@ -42,6 +52,7 @@ fn async_and_inline_paths_give_identical_images() {
 
 #[test]
 fn async_trace_shows_the_compute_phase_on_its_own_track() {
+    let _alone = one_device_at_a_time();
     let r = render(
         &asset("default.toml"),
         &RenderOptions {
@@ -90,6 +101,7 @@ fn async_trace_shows_the_compute_phase_on_its_own_track() {
 
 #[test]
 fn async_sync_validation_clean_over_many_frames_with_changing_plans() {
+    let _alone = one_device_at_a_time();
     let device = Device::new_validated().expect("device");
     let log = device.validation_log();
     let base = asset("default.toml");
