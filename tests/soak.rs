@@ -12,8 +12,10 @@ fn no_frame_costs_memory() {
     let cases = soak::standard_cases(&soak::assets_dir(), 200, true).expect("soak cases");
     assert!(cases.len() >= 15, "every asset scene and the variations: {}", cases.len());
     let mut failures = Vec::new();
+    // One device for every case: lavapipe 22.3 once aborted tearing one down (docs/toolchain.md).
+    let device = soak::soak_device().expect("device");
     for case in &cases {
-        let r = soak::run(case).expect("soak run");
+        let r = soak::run_on(&device, case).expect("soak run");
         eprintln!("{}", r.line());
         // The plugin holds its volumes, history, per-frame slots and buffers.
         assert!(r.end.fog.volumes > 0 && r.end.fog.per_frame > 0 && r.end.fog.buffers > 0, "{:?}", r.end.fog);

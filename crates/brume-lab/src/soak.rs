@@ -160,18 +160,25 @@ impl SoakResult {
 
 /// Runs the case on a device of its own (no validation: the layers' own bookkeeping grows).
 pub fn run(case: &SoakCase) -> Result<SoakResult> {
-    if case.frames <= WARM_UP_FRAMES {
-        return Err(LabError::Usage(format!("soak {:?}: frames must exceed {WARM_UP_FRAMES}", case.name)));
-    }
-    case.scene.fog.validate()?;
-    let instance = InstanceDesc { validation: false, sync_validation: false, ..InstanceDesc::default() };
-    let device = Device::new(&DeviceDesc { instance, device_name: None, extensions: Vec::new() })?;
+    let device = soak_device()?;
     let result = run_on(&device, case);
     drop(device);
     result
 }
 
-fn run_on(device: &Arc<Device>, case: &SoakCase) -> Result<SoakResult> {
+/// A device for soaking: no validation (the layers' own bookkeeping grows).
+pub fn soak_device() -> Result<Arc<Device>> {
+    let instance = InstanceDesc { validation: false, sync_validation: false, ..InstanceDesc::default() };
+    Ok(Device::new(&DeviceDesc { instance, device_name: None, extensions: Vec::new() })?)
+}
+
+/// Runs the case on `device` (shared by several cases: lavapipe 22.3 has crashed tearing
+/// devices down, docs/toolchain.md, so the test makes one).
+pub fn run_on(device: &Arc<Device>, case: &SoakCase) -> Result<SoakResult> {
+    if case.frames <= WARM_UP_FRAMES {
+        return Err(LabError::Usage(format!("soak {:?}: frames must exceed {WARM_UP_FRAMES}", case.name)));
+    }
+    case.scene.fog.validate()?;
     let scene = &case.scene;
     let size = [scene.width, scene.height];
     let host = Host::new(&HostDesc {
