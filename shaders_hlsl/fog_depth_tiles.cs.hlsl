@@ -15,6 +15,7 @@ struct TileParams { uint mode; uint3 pad; };
 [numthreads(8, 8, 1)]
 void main(uint3 id : SV_DispatchThreadID)
 {
+    FOG_LOAD_CONSTANTS();
     if (any(id.xy >= fog.volume.xy)) return;
     if (params.mode == 0u)
     {

@@ -13,6 +13,7 @@
 [numthreads(8, 8, 1)]
 void main(uint3 id : SV_DispatchThreadID)
 {
+    FOG_LOAD_CONSTANTS();
     uint3 n;
     out_sigma.GetDimensions(n.x, n.y, n.z);
     if (any(id.xy >= n.xy)) return;

@@ -7,7 +7,12 @@
 //                        and dimming at 4 points spread over the segment, every local
 //                        light integrated over the segment in its equiangular angle (the
 //                        1/r^2 peak in closed form), dimmed by the medium between the
-//                        light and each node.
+//                        light and each node; out_source.a = 1 for a computed cell, 0
+//                        for one the early out skipped (the temporal pass's coverage).
+// Under temporal reprojection (fog.temporal.y = 1) every integral takes ONE node per cell
+// per frame instead: the sun, each light and a heterogeneous medium at the cell's own
+// offset along its segment (this frame's Halton point, rotated per cell), and the frames
+// average them (docs/temporal.md).
 #define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_common.hlsli"
 #include "fog_light_shadow.hlsli"
@@ -28,6 +33,18 @@ static const float SUN_W[4] = { 0.1739274226, 0.3260725774, 0.3260725774, 0.1739
 static const float LIGHT_X[3] = { 0.1127016654, 0.5, 0.8872983346 };
 static const float LIGHT_W[3] = { 0.2777777778, 0.4444444444, 0.2777777778 };
 
+// This frame's node offset in [0, 1) for cell id under temporal reprojection: the frame's
+// Halton point (fog.temporal.z), rotated by a per-cell hash once the history has begun
+// (fog.temporal.w), so neighbouring cells sample different depths while each cell's own
+// sequence over frames stays stratified.
+float cell_offset(uint3 id)
+{
+    if (fog.temporal.w < 0.5) return fog.temporal.z;
+    uint h = (id.x * 73856093u) ^ (id.y * 19349663u) ^ (id.z * 83492791u);
+    h ^= h >> 16; h *= 0x7feb352du; h ^= h >> 15; h *= 0x846ca68bu; h ^= h >> 16;
+    return frac(fog.temporal.z + float(h >> 8) * (1.0 / 16777216.0));
+}
+
 
 // Local lights over the cell's segment [a, b] of view depth, each in its equiangular angle.
 // Returns the sum over lights of I * factor * w * e^(-tau_camera(z)) averaged over the cell
@@ -37,6 +54,8 @@ static const float LIGHT_W[3] = { 0.2777777778, 0.4444444444, 0.2777777778 };
 float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a, float b, float z0, float dz,
                            float3 ext_a, float k_rho, bool het, float3 strata_sigma[4], float strata_rho[4], uint mask)
 {
+    bool strata = fog.temporal.y > 0.5;
+    float offset = strata ? cell_offset(id) : 0.5;
     float g = fog.scattering.w;
     float3 lights_rho = 0.0;
     // Local lights over [a, b] in ray distance t = z * sec. With t = tc + h tan(theta),
@@ -76,13 +95,13 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
         float width = atan2((tb - ta) * h, h * h + (ta - tc) * (tb - tc));
         // A segment that the light sees under less than 0.1 rad is smooth in the angle:
         // its midpoint is good to about width^2 / 24 relative. Nearer segments get 3 nodes.
-        int nodes = (width < 0.1 || z0 > fog.bounds_max.w) ? 1 : 3;
+        // Under temporal reprojection: one node at the cell's offset in the angle.
+        int nodes = (strata || width < 0.1 || z0 > fog.bounds_max.w) ? 1 : 3;
         float3 sum = 0.0;
         for (int k = 0; k < nodes; ++k)
         {
-            bool strata = fog.temporal.y > 0.5;
-            float xk = strata ? (float(k) + fog.temporal.z) / float(nodes) : (nodes == 1 ? 0.5 : LIGHT_X[k]);
-            float wk = strata ? 1.0 / float(nodes) : (nodes == 1 ? 1.0 : LIGHT_W[k]);
+            float xk = nodes == 1 ? offset : LIGHT_X[k];
+            float wk = nodes == 1 ? 1.0 : LIGHT_W[k];
             float th = th_a + width * xk;
             float t = tc + h * tan(th);
             float3 p = fog.cam_pos.xyz + view * t;
@@ -113,8 +132,8 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
 }
 
 // A cell of a heterogeneous medium (noise, fog volumes): the medium at four stratified
-// nodes of the segment (midpoints, or a per-frame offset under temporal reprojection),
-// sigma_t taken constant over each quarter; the source at each node weighted by the camera
+// nodes of the segment (midpoints; under temporal reprojection one node at the cell's
+// offset, which stands for the whole segment), sigma_t taken constant over each quarter; the source at each node weighted by the camera
 // transmittance from the segment's start and divided by the homogeneous cell's mean
 // weight, as below.
 void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, float z1, uint mask)
@@ -130,7 +149,7 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
         b = min(b, t.y);
         if (!(b > a))
         {
-            out_source[id] = 0.0;
+            out_source[id] = float4(0.0, 0.0, 0.0, 1.0);  // computed: nothing here
             out_extinction[id] = 0.0;
             return;
         }
@@ -143,10 +162,13 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
     bool strata = fog.temporal.y > 0.5;
     bool lod = z0 > fog.bounds_max.w;
     float3 sun_light = 0.0;
-    for (int k = 0; k < 4; ++k)
+    // Strata: 4 quarters, or under temporal reprojection the whole segment as one.
+    int n_strata = strata ? 1 : 4;
+    float frac_k = strata ? cell_offset(id) : 0.5;
+    float part = 1.0 / float(n_strata);
+    for (int k = 0; k < n_strata; ++k)
     {
-        float frac_k = strata ? fog.temporal.z : 0.5;
-        float z = a + len * (float(k) + frac_k) * 0.25;
+        float z = a + len * (float(k) + frac_k) * part;
         float3 r = dir * z;
         float3 p = fog.cam_pos.xyz + r;
         MediumPoint m = medium_at(r, p, view, mask);
@@ -159,23 +181,29 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
         }
         sigma[k] = m.sigma_t;
         rho[k] = m.rho;
-        sum += src * exp(-(tau + m.sigma_t * frac_k) * (0.25 * len * sec));
+        sum += src * exp(-(tau + m.sigma_t * frac_k) * (part * len * sec));
         tau += m.sigma_t;
+    }
+    if (strata)
+    {
+        // The one node's medium stands for every quarter (the lights read them below).
+        [unroll] for (int q = 1; q < 4; ++q) { sigma[q] = sigma[0]; rho[q] = rho[0]; }
     }
     // Cell means over [z0, z1]: the medium fills len / dz of it.
     float fill = len / dz;
     float3 sigma_t = 0.25 * fill * (sigma[0] + sigma[1] + sigma[2] + sigma[3]);
     float3 w_mean = max(one_minus_exp_over_x(sigma_t * sec * dz), 1e-30);
-    float3 J = 0.25 * fill * sum;
+    float3 J = part * fill * sum;
     if (HAS(V_LIGHTS))
         J += lights_over_segment(id, dir, sec, view, a, b, z0, dz, 0.0, 0.0, true, sigma, rho, mask);
-    out_source[id] = float4(J / w_mean, 0.0);
+    out_source[id] = float4(J / w_mean, 1.0);
     out_extinction[id] = float4(sigma_t, 0.0);
 }
 
 [numthreads(8, 8, 1)]
 void main(uint3 id : SV_DispatchThreadID)
 {
+    FOG_LOAD_CONSTANTS();
     if (any(id >= fog.volume.xyz)) return;
     float2 uv = (float2(id.xy) + 0.5) / float2(fog.volume.xy);
     float3 dir = ray_dir(uv);  // forward component 1: the ray parameter is view depth
@@ -214,7 +242,7 @@ void main(uint3 id : SV_DispatchThreadID)
     }
     if (!(b > a) || all(fog.extinction.rgb == 0.0))
     {
-        out_source[id] = 0.0;
+        out_source[id] = float4(0.0, 0.0, 0.0, 1.0);  // computed: nothing here
         out_extinction[id] = 0.0;
         return;
     }
@@ -254,14 +282,14 @@ void main(uint3 id : SV_DispatchThreadID)
         // Distance LOD: beyond fog.bounds_max.w a cell takes one node at its transmittance
         // midpoint (one shadow lookup instead of four).
         bool lod = z0 > fog.bounds_max.w;
-        int sun_nodes = lod ? 1 : 4;
+        // With temporal reprojection (fog.temporal.y = 1) one node at the cell's offset,
+        // so frames average to many shadow samples along the segment; otherwise
+        // Gauss-Legendre.
+        bool strata = fog.temporal.y > 0.5;
+        int sun_nodes = (lod || strata) ? 1 : 4;
         for (int k = 0; k < sun_nodes; ++k)
         {
-            // With temporal reprojection (fog.temporal.y = 1) the nodes are stratified with
-            // a per-frame offset (fog.temporal.z), so frames average to many more shadow
-            // samples along the segment; otherwise Gauss-Legendre.
-            bool strata = fog.temporal.y > 0.5;
-            float xk = lod ? 0.5 : (strata ? (float(k) + fog.temporal.z) * 0.25 : SUN_X[k]);
+            float xk = strata ? cell_offset(id) : (lod ? 0.5 : SUN_X[k]);
             float x;  // metres of z past a
             if (tau_cell > 1e-4)
             {
@@ -276,7 +304,7 @@ void main(uint3 id : SV_DispatchThreadID)
             float3 p = fog.cam_pos.xyz + dir * z;
             float tau_mean = (ext_a.x + ext_a.y + ext_a.z) / 3.0 * x * one_minus_exp_over_x1(k_rho * x);
             float3 tau_c = ext_a * x * one_minus_exp_over_x1(k_rho * x);
-            float3 w = (lod ? 1.0 : (strata ? 0.25 : SUN_W[k])) * exp(tau_mean - tau_c);
+            float3 w = (sun_nodes == 1 ? 1.0 : SUN_W[k]) * exp(tau_mean - tau_c);
             // Exact at every node: interpolating the sun's optical depth between the
             // segment's ends saves 14 ms here but misses the kinks where the sun's exit
             // face changes (box scene 0.92% -> 1.38%).
@@ -290,6 +318,6 @@ void main(uint3 id : SV_DispatchThreadID)
     float3 strata_sigma[4] = { 0.0, 0.0, 0.0, 0.0 };  // unused on this path
     float strata_rho[4] = { 0.0, 0.0, 0.0, 0.0 };
     float3 lights_rho = lights_over_segment(id, dir, sec, view, a, b, z0, dz, ext_a, k_rho, false, strata_sigma, strata_rho, 0u);
-    out_source[id] = float4(fog.scattering.rgb * (radiance_rho + lights_rho / w_mean), 0.0);
+    out_source[id] = float4(fog.scattering.rgb * (radiance_rho + lights_rho / w_mean), 1.0);
     out_extinction[id] = float4(sigma_t, 0.0);
 }

@@ -13,6 +13,7 @@
 [numthreads(64, 1, 1)]
 void main(uint3 id : SV_DispatchThreadID)
 {
+    FOG_LOAD_CONSTANTS();
     uint3 clusters = light_clusters();
     uint total = clusters.x * clusters.y * clusters.z;
     if (id.x >= total) return;

@@ -37,6 +37,7 @@ float ign(float2 p)
 [numthreads(8, 8, 1)]
 void main(uint3 id : SV_DispatchThreadID)
 {
+    FOG_LOAD_CONSTANTS();
     if (any(id.xy >= fog.screen.xy)) return;
     float2 uv = (float2(id.xy) + 0.5) / float2(fog.screen.xy);
     float3 dir = ray_dir(uv);

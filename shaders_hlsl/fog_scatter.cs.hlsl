@@ -17,6 +17,7 @@
 [numthreads(8, 8, 1)]
 void main(uint3 id : SV_DispatchThreadID)
 {
+    FOG_LOAD_CONSTANTS();
     if (any(id.xy >= fog.volume.xy)) return;
     float2 uv = (float2(id.xy) + 0.5) / float2(fog.volume.xy);
     float sec = length(ray_dir(uv));

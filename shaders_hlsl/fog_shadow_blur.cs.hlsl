@@ -11,6 +11,7 @@ struct BlurParams { int2 direction; uint tile_width; uint pad; };
 [numthreads(8, 8, 1)]
 void main(uint3 id : SV_DispatchThreadID)
 {
+    FOG_LOAD_CONSTANTS();
     if (any(float2(id.xy) >= fog.shadow_atlas.xy)) return;
     float c = esm_exponent(esm_tile(id.x));
     int2 size = int2(fog.shadow_atlas.xy);

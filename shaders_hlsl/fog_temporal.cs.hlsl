@@ -1,9 +1,16 @@
-// Temporal reprojection: one thread per froxel. Density + lighting took this frame's sun
-// and light nodes along each cell's segment at a per-frame stratified offset (Halton);
-// here each cell's source J and extinction are blended with last frame's, fetched where
-// this cell's centre was in last frame's volume (the previous camera), so over frames a
-// cell averages many more shadow samples along its segment. History that falls outside last frame's volume, or is not
-// finite, is dropped; nothing non-finite is ever written into the history.
+// Temporal reprojection: one thread per froxel. Density + lighting took one node per cell
+// along its segment at this frame's offset (Halton, rotated per cell); here each cell's
+// source J and extinction are blended with the history, fetched where this cell's centre
+// was in last frame's volume (the previous camera), so over frames a cell averages many
+// nodes along its segment.
+//
+// The history carries, per cell, a coverage (next_source.a: 1 where the cell was computed,
+// 0 where the early out skipped it) and the frames it holds (next_extinction.a). The
+// trilinear fetch averages both with the values, so the reprojected history is the mean
+// over the computed neighbours only (a skipped cell behind a wall never darkens the one in
+// front), its weight scales with their coverage, and a cell's weight is the running mean's
+// n / (n + 1) until it reaches the set weight. History that falls outside last frame's
+// volume, or is not finite, is dropped; nothing non-finite is ever written into it.
 #define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_common.hlsli"
 
@@ -15,18 +22,20 @@
 [[vk::binding(6, 0)]] RWTexture3D<float4> next_source;    // the history next frame reads
 [[vk::binding(7, 0)]] RWTexture3D<float4> next_extinction;
 
-bool finite3(float3 v) { return all(v == v) && all(abs(v) < 3.0e38); }
+bool finite4(float4 v) { return all(v == v) && all(abs(v) < 3.0e38); }
 
 [numthreads(8, 8, 1)]
 void main(uint3 id : SV_DispatchThreadID)
 {
+    FOG_LOAD_CONSTANTS();
     if (any(id >= fog.volume.xyz)) return;
-    float3 j = io_source[id].rgb;
+    float4 j = io_source[id];
     float3 e = io_extinction[id].rgb;
-    if (!finite3(j) || !finite3(e)) { j = 0.0; e = 0.0; }
+    bool computed = j.a > 0.5;  // not skipped by the early out
+    if (!finite4(j) || !all(e == e && abs(e) < 3.0e38)) { j = float4(0.0, 0.0, 0.0, 1.0); e = 0.0; }
     float weight = 0.0;
     float3 hj = 0.0, he = 0.0;
-    if (fog.temporal.x > 0.0)
+    if (fog.temporal.x > 0.0 && computed)
     {
         // The cell's centre in the world, then in last frame's froxel coordinates.
         float2 uv = (float2(id.xy) + 0.5) / float2(fog.volume.xy);
@@ -45,19 +54,29 @@ void main(uint3 id : SV_DispatchThreadID)
             float3 c = float3(0.5 * ndc.x + 0.5, 0.5 - 0.5 * ndc.y, slice_of_depth(pz) / float(fog.volume.z));
             if (all(c >= 0.0) && all(c <= 1.0))
             {
-                hj = history_source.SampleLevel(linear_clamp, c, 0).rgb;
-                he = history_extinction.SampleLevel(linear_clamp, c, 0).rgb;
-                // The history moved by this many cells: each resample blurs it by up to
-                // half a cell, so a moving view trusts it less (1 / (1 + cells moved)).
-                float moved = length(c * float3(fog.volume.xyz) - (float3(id) + 0.5));
-                if (finite3(hj) && finite3(he)) weight = fog.temporal.x / (1.0 + moved);
+                float4 hs = history_source.SampleLevel(linear_clamp, c, 0);
+                float4 hx = history_extinction.SampleLevel(linear_clamp, c, 0);
+                float coverage = hs.a;
+                if (finite4(hs) && finite4(hx) && coverage > 1e-3)
+                {
+                    hj = hs.rgb / coverage;
+                    he = hx.rgb / coverage;
+                    float n = hx.a / coverage;  // frames the history holds
+                    // The history moved by this many cells: each resample blurs it by up to
+                    // half a cell, so a moving view trusts it less (1 / (1 + cells moved)).
+                    float moved = length(c * float3(fog.volume.xyz) - (float3(id) + 0.5));
+                    weight = min(fog.temporal.x, n / (n + 1.0)) * coverage / (1.0 + moved);
+                }
             }
         }
     }
-    j = lerp(j, hj, weight);
+    float3 js = lerp(j.rgb, hj, weight);
     e = lerp(e, he, weight);
-    io_source[id] = float4(j, 0.0);
+    // The frames this cell now holds: the running mean's n + 1 at weight n / (n + 1).
+    float frames = computed ? 1.0 / (1.0 - weight) : 0.0;
+    float coverage = computed ? 1.0 : 0.0;
+    io_source[id] = float4(js, coverage);
     io_extinction[id] = float4(e, 0.0);
-    next_source[id] = float4(j, 0.0);
-    next_extinction[id] = float4(e, 0.0);
+    next_source[id] = float4(js * coverage, coverage);
+    next_extinction[id] = float4(e * coverage, frames);
 }

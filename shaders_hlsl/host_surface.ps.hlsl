@@ -2,6 +2,7 @@
 // (Lambertian under a sun and a uniform sky). Shadows from the cascade depth atlas.
 // The constants as a storage buffer, as the fog's passes (fog_common.hlsli says why).
 #define FOG_CONSTANTS_STORAGE
+#define FOG_CONSTANTS_IN_PLACE  // a few members per pixel: read where used (fog_common.hlsli)
 #include "fog_common.hlsli"
 
 [[vk::binding(1, 0)]] Texture2D<float> cascades;  // D32 atlas, light depth
@@ -34,6 +35,7 @@ float sun_shadow(float3 p, float3 n)
 
 float4 main(PsIn i) : SV_Target0
 {
+    FOG_LOAD_CONSTANTS();
     // Two-sided: the normal that faces the camera.
     float3 n = normalize(i.normal);
     if (dot(n, fog.cam_pos.xyz - i.world) < 0.0) n = -n;

@@ -3,23 +3,29 @@
 //! whose ray passes within 2° of a light, where the 1/r² spike makes an all-pixel RMSE a
 //! measure of a few pixels) and transmittance outside the reference's silhouettes (where
 //! no froxel grid coarser than the pixels can follow an edge); both are printed whole too.
+//! Twice: one exact frame with temporal reprojection off (the deterministic nodes), and
+//! the default, temporal on with one node per cell per frame, after 8 still frames.
 use brume_cli::compare::comparison;
 use brume_cli::reference::to_rgb;
 use brume_reference::{render as reference, ReferenceOptions};
 use brume_tests::{render_validated, root};
 
-/// (scene, bound on S relative RMSE outside the light cores, S mean-ratio range).
-/// The issue's acceptance bounds are box 1%, god rays 12%, shadowed point lights 10%,
-/// dense layer 15%; the bounds here sit just above what was measured on lavapipe
-/// (docs/report.md), so a regression fails even inside the acceptance bound.
-const CASES: &[(&str, f64, (f64, f64))] = &[
-    ("box_sun.toml", 0.010, (0.995, 1.005)), // measured 0.0092, ratio 1.0002
-    ("god_rays.toml", 0.03, (0.98, 1.02)),   // measured 0.018, 0.996
-    ("shadowed_lights.toml", 0.015, (0.99, 1.01)), // measured 0.0116, 1.0001
-    ("dense_layer.toml", 0.06, (0.98, 1.02)), // measured 0.042, 1.0006
-    ("default.toml", 0.035, (0.98, 1.02)),   // measured 0.024, 1.0015
-    ("height_fog.toml", 0.008, (0.99, 1.01)), // measured 0.0050, 0.998
+/// (scene, bound on S relative RMSE outside the light cores, S mean-ratio range, the
+/// exact frame's S error in docs/report.md). The issue's acceptance bounds are box 1%, god
+/// rays 12%, shadowed point lights 10%, dense layer 15%; the bounds here sit just above
+/// what was measured on lavapipe (docs/report.md), so a regression fails even inside the
+/// acceptance bound. Temporal, after 8 still frames: within 1.1x of the exact frame's
+/// docs/report.md number ("Pay per cell once"), the same mean-ratio range.
+const CASES: &[(&str, f64, (f64, f64), f64)] = &[
+    ("box_sun.toml", 0.010, (0.995, 1.005), 0.0092), // ratio 1.0002
+    ("god_rays.toml", 0.03, (0.98, 1.02), 0.0181),   // 0.996
+    ("shadowed_lights.toml", 0.015, (0.99, 1.01), 0.0116), // 1.0001
+    ("dense_layer.toml", 0.06, (0.98, 1.02), 0.0419), // 1.0006
+    ("default.toml", 0.035, (0.98, 1.02), 0.0239),   // 1.0015
+    ("height_fog.toml", 0.008, (0.99, 1.01), 0.0050), // 0.998
 ];
+/// Still frames temporal reprojection accumulates before it is compared.
+const TEMPORAL_FRAMES: u32 = 8;
 /// Transmittance relative RMSE outside silhouettes, every scene (measured ≤ 1.7e-3).
 const T_BOUND: f64 = 0.005;
 
@@ -27,11 +33,15 @@ const T_BOUND: f64 = 0.005;
 fn gpu_agrees_with_the_reference_on_every_asset_scene() {
     let (w, h) = (320, 180);
     let mut failures = Vec::new();
-    for &(name, s_bound, (lo, hi)) in CASES {
-        let scene = brume_scene::Scene::load(&root().join("assets/scenes").join(name))
+    for &(name, s_bound, (lo, hi), exact) in CASES {
+        let temporal = brume_scene::Scene::load(&root().join("assets/scenes").join(name))
             .expect("scene")
             .with_size(w, h);
+        assert!(temporal.fog.settings.temporal.is_some(), "{name}: temporal is on by default");
+        let mut scene = temporal.clone();
+        scene.fog.settings.temporal = None;
         let gpu = render_validated(&scene, w, h, 1);
+        let accumulated = render_validated(&temporal, w, h, TEMPORAL_FRAMES);
         let opts = ReferenceOptions::default();
         let r = reference(&scene, w, h, &opts, None);
         // The ruler first: its own half-node change stays below 1e-3 relative RMS.
@@ -72,6 +82,30 @@ fn gpu_agrees_with_the_reference_on_every_asset_scene() {
         if c.core_fraction > 0.02 || c.silhouette_fraction > 0.1 {
             failures
                 .push(format!("{name}: {} cores, {} silhouettes", c.core_fraction, c.silhouette_fraction));
+        }
+        let ct = comparison(
+            &scene.fog,
+            (&accumulated.inscatter, &accumulated.transmittance),
+            (&to_rgb(w, h, &r.inscatter), &to_rgb(w, h, &r.transmittance)),
+        )
+        .expect("same size");
+        let (st, tt) = (&ct.inscatter_outside_cores, &ct.transmittance_outside_silhouettes);
+        eprintln!(
+            "{name}, temporal after {TEMPORAL_FRAMES} still frames: S rRMSE {:.4} ({:.2}x the exact \
+             frame's {exact}), ratio {:.4}; T rRMSE {:.2e}",
+            st.relative_rmse,
+            st.relative_rmse / exact,
+            st.mean_ratio,
+            tt.relative_rmse
+        );
+        if st.relative_rmse >= 1.1 * exact {
+            failures.push(format!("{name}: temporal S relative RMSE {} >= 1.1 x {exact}", st.relative_rmse));
+        }
+        if !(lo..hi).contains(&st.mean_ratio) {
+            failures.push(format!("{name}: temporal S mean ratio {} outside {lo}..{hi}", st.mean_ratio));
+        }
+        if tt.relative_rmse >= T_BOUND {
+            failures.push(format!("{name}: temporal T relative RMSE {} >= {T_BOUND}", tt.relative_rmse));
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");

@@ -115,9 +115,11 @@ fn richer_media_temporal_converges_to_the_same_error_and_follows_a_moving_camera
         validation: true,
         ..Default::default()
     };
-    let plain = render(&s, &opts(1)).expect("plain");
-    let mut t = s.clone();
-    t.fog.settings.temporal = Some(0.9);
+    let mut exact = s.clone();
+    exact.fog.settings.temporal = None;
+    let plain = render(&exact, &opts(1)).expect("plain");
+    let t = s.clone();
+    assert_eq!(t.fog.settings.temporal, Some(0.9), "temporal is on by default");
     let one = render(&t, &opts(1)).expect("temporal, 1 frame");
     let many = render(&t, &opts(16)).expect("temporal, 16 frames");
     assert_eq!(many.validation_errors, 0);

@@ -91,11 +91,24 @@ struct LocalLight
 // old one: a leak of one shader a frame (docs/memory.md). Storage-buffer loads are never
 // folded. The host's shaders (surfaces, transparents through fog_apply.hlsli) keep the
 // uniform buffer; every member is 16 bytes, so both layouts are the same.
-#ifdef FOG_CONSTANTS_STORAGE
+//
+// Each entry point begins with FOG_LOAD_CONSTANTS(): the storage buffer is read once into
+// private memory. lavapipe bounds-checks every storage-buffer load lane by lane and cannot
+// hoist one past the shader's image stores, so reading fog_constants[0] where it is used
+// cost density + lighting 4.6x its time with the uniform buffer (docs/temporal.md).
+// A pixel shader that reads a few members (host_surface.ps) defines
+// FOG_CONSTANTS_IN_PLACE too: copying the whole block per pixel cost it more than it saved.
+#if defined(FOG_CONSTANTS_STORAGE) && defined(FOG_CONSTANTS_IN_PLACE)
 [[vk::binding(0, 0)]] StructuredBuffer<FogConstants> fog_constants;
 #define fog (fog_constants[0])
+#define FOG_LOAD_CONSTANTS()
+#elif defined(FOG_CONSTANTS_STORAGE)
+[[vk::binding(0, 0)]] StructuredBuffer<FogConstants> fog_constants;
+static FogConstants fog;
+#define FOG_LOAD_CONSTANTS() fog = fog_constants[0]
 #else
 [[vk::binding(0, 0)]] ConstantBuffer<FogConstants> fog;
+#define FOG_LOAD_CONSTANTS()
 #endif
 
 static const float PI = 3.14159265358979;

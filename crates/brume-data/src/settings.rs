@@ -1,6 +1,10 @@
 //! The froxel volume's settings and its depth slicing.
 use crate::{InputError, Result};
 
+/// The history weight temporal reprojection takes by default: after its first 9 frames a
+/// cell keeps 0.9 of its history each frame (about 19 frames' worth of nodes).
+pub const DEFAULT_TEMPORAL_WEIGHT: f32 = 0.9;
+
 /// Settings of the froxel volume.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FogSettings {
@@ -26,11 +30,13 @@ pub struct FogSettings {
     /// (one shadow lookup) instead of four and one node per light instead of three.
     /// Default `None`: off (docs/frame-plan.md has what each distance costs in error).
     pub lod_distance: Option<f32>,
-    /// Temporal reprojection: the largest weight of the reprojected history, in (0, 1)
-    /// (0.9 is usual). While the view holds still, the sun and light nodes along each
-    /// froxel's segment take a per-frame offset (base-2 Halton) and frames are averaged —
-    /// a running mean while the history is young, then this weight. Default `None`: off
-    /// (each frame stands alone); on, it turns off the early out.
+    /// Temporal reprojection: the largest weight of the reprojected history, in (0, 1).
+    /// On, density + lighting takes ONE node per cell per frame for the sun, each light
+    /// and a heterogeneous medium (at a per-frame base-2 Halton offset, rotated per cell)
+    /// and frames are averaged — per cell a running mean while its history is young, then
+    /// this weight. Default `Some(0.9)` ([`DEFAULT_TEMPORAL_WEIGHT`]). `None`: off, each
+    /// frame stands alone with the deterministic nodes (4 for the sun, up to 3 per light,
+    /// 4 strata in a heterogeneous cell): what a tool wanting one exact frame sets.
     pub temporal: Option<f32>,
     /// Texels of the extinction volume: a world-space grid, aligned with the sun, over the
     /// froxel frustum, that holds what density noise and fog volumes add to σt and the
@@ -74,7 +80,7 @@ impl Default for FogSettings {
             sun_shadow_filter: SunShadowFilter::default(),
             integration: Integration::default(),
             lod_distance: None,
-            temporal: None,
+            temporal: Some(DEFAULT_TEMPORAL_WEIGHT),
             extinction_volume: [64, 64, 64],
         }
     }
@@ -92,6 +98,7 @@ impl FogSettings {
             far: 100.0,
             integration: Integration::Riemann,
             sun_shadow_filter: SunShadowFilter::Esm,
+            temporal: None,
             ..FogSettings::default()
         }
     }

@@ -147,12 +147,20 @@ impl FogConstants {
         [self.cam_pos, self.cam_right, self.cam_up, self.cam_fwd]
     }
 
-    /// Temporal reprojection this frame: the history weight (0: none), the offset in [0, 1)
-    /// of this frame's stratified sun and light nodes (`None`: the fixed Gauss nodes), and
-    /// the previous frame's camera rows.
-    pub fn set_temporal(&mut self, weight: f32, node_offset: Option<f32>, previous_camera: &[[f32; 4]; 4]) {
+    /// Temporal reprojection this frame: the largest history weight (0: none; each cell
+    /// takes at most its running mean's n / (n + 1)), the offset in [0, 1) of this frame's
+    /// one node per cell (`None`: the fixed Gauss nodes), whether that offset is rotated
+    /// per cell (from the second frame of a history on), and the previous frame's camera
+    /// rows.
+    pub fn set_temporal(
+        &mut self,
+        weight: f32,
+        node_offset: Option<f32>,
+        per_cell: bool,
+        previous_camera: &[[f32; 4]; 4],
+    ) {
         let (strata, offset) = node_offset.map(|o| (1.0, o)).unwrap_or((0.0, 0.0));
-        self.temporal = [weight, strata, offset, 0.0];
+        self.temporal = [weight, strata, offset, per_cell as u32 as f32];
         self.set_previous_camera(previous_camera);
     }
 

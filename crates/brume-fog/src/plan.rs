@@ -274,11 +274,10 @@ impl FramePlan {
         // Early out (the host always hands its depth): on lavapipe a cell costs about as
         // much as the tile-depth load and the two stores that skipping it still needs, so
         // it pays only where cells are expensive: lights or shadow lookups.
-        if settings.temporal.is_some() {
-            // Skipped cells would write zeros into the temporal history, which would then
-            // come back dark when what hid them moves.
-            omit("early_out", "temporal reprojection keeps every cell's history");
-        } else if v & (V_LIGHTS | V_SUN_SHADOWS | V_LIGHT_SHADOWS) != 0 {
+        // Under temporal reprojection a skipped cell is marked so in the history (coverage
+        // 0): the reprojection averages over computed cells only, and a cell that comes
+        // into view starts its own history (fog_temporal.cs).
+        if v & (V_LIGHTS | V_SUN_SHADOWS | V_LIGHT_SHADOWS) != 0 {
             if inputs.async_compute {
                 omit(
                     "early_out",
@@ -383,11 +382,15 @@ mod tests {
     use crate::{Aabb, LocalLight, Medium, Sun};
     use glam::Vec3;
 
+    /// A medium and nothing else; temporal off, so each plan lists only the scene's passes
+    /// (the temporal ones are checked on their own).
     fn fog() -> FogScene {
-        FogScene {
+        let mut s = FogScene {
             medium: Medium { scattering: Vec3::splat(0.02), ..Default::default() },
             ..Default::default()
-        }
+        };
+        s.settings.temporal = None;
+        s
     }
 
     fn plan(s: &FogScene, cascades: bool) -> FramePlan {
@@ -557,5 +560,9 @@ mod tests {
                 .any(|o| o.what == "reprojection")
         };
         assert!(young(0) && !young(3));
+        // Temporal keeps the early out: skipped cells are marked in the history.
+        let t = FramePlan::for_scene(&s, &s.settings, &base);
+        assert!(t.runs(Pass::Temporal) && t.runs(Pass::DepthTiles) && t.variant & V_EARLY_OUT != 0);
+        assert!(FogSettings::default().temporal.is_some(), "temporal is on by default");
     }
 }

@@ -17,6 +17,7 @@
 pub mod budget;
 pub mod compare;
 pub mod image_io;
+pub mod motion;
 pub mod output;
 pub mod plot;
 pub mod reference;

@@ -279,6 +279,8 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
             ProcessMemory::reset_peak();
             warm_memory = MemoryReading::take(f as u32, device, &fog);
         }
+        // The scene's motion (still unless the file keys it): frame f's camera and lights.
+        let frame_fog = scene.fog_at(f as u32);
         let cmds = ring.begin()?;
         // The profiler slot this frame reuses belonged to frame f - IN_FLIGHT: read it first.
         resolve_until(
@@ -295,7 +297,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
             let shadows = {
                 let mut exec = Executor::new(device, a.shadows, Some(&mut profiler), "graphics");
                 let submit = exec.open_scope(SUBMIT_SCOPE)?;
-                let shadows = host.record_shadows(&mut exec, &scene.fog)?;
+                let shadows = host.record_shadows(&mut exec, &frame_fog)?;
                 exec.close_scope(submit);
                 shadows
             };
@@ -305,7 +307,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
                 let submit = exec.open_scope(COMPUTE_SUBMIT_SCOPE)?;
                 let fog_scope = exec.open_scope(FOG_SCOPE)?;
                 let t0 = std::time::Instant::now();
-                fog.record_compute(&mut exec, &scene.fog, &inputs)?;
+                fog.record_compute(&mut exec, &frame_fog, &inputs)?;
                 fog_cpu += t0.elapsed();
                 exec.close_scope(fog_scope);
                 exec.close_scope(submit);
@@ -313,7 +315,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
             {
                 let mut exec = Executor::new(device, a.surfaces, Some(&mut profiler), "graphics");
                 let submit = exec.open_scope(SUBMIT_SCOPE)?;
-                host.record_surfaces(&mut exec, &scene.fog)?;
+                host.record_surfaces(&mut exec, &frame_fog)?;
                 exec.close_scope(submit);
             }
             {
@@ -337,11 +339,11 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
             let cmd = cmds.0;
             let mut exec = Executor::new(device, cmd, Some(&mut profiler), "graphics");
             let submit = exec.open_scope(SUBMIT_SCOPE)?;
-            let shadows = host.record(&mut exec, &scene.fog)?;
+            let shadows = host.record(&mut exec, &frame_fog)?;
             let inputs = host.frame_inputs(&shadows);
             let t0 = std::time::Instant::now();
             let fog_scope = exec.open_scope(FOG_SCOPE)?;
-            fog.record(&mut exec, &scene.fog, &inputs)?;
+            fog.record(&mut exec, &frame_fog, &inputs)?;
             exec.close_scope(fog_scope);
             if f > 0 || frames == 1 {
                 record_us.push(t0.elapsed().as_secs_f64() * 1e6);

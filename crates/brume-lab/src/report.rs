@@ -64,9 +64,14 @@ pub struct Config {
     pub shadow_resolution: u32,
     /// Ray-march steps per pixel.
     pub steps: Option<u32>,
-    /// Temporal reprojection: frames accumulated (static camera) before the error is taken.
+    /// Temporal reprojection: frames accumulated before the error is taken (of a still
+    /// camera unless `motion` names a path). `None`: temporal off, one exact frame.
     #[serde(default)]
     pub temporal_frames: Option<u32>,
+    /// The camera path ([`crate::motion::PATHS`]) the frames move along, ending on the
+    /// scene's view. `None`: still.
+    #[serde(default)]
+    pub motion: Option<String>,
 }
 
 impl Config {
@@ -89,6 +94,9 @@ impl Config {
                 }
                 if let Some(n) = self.temporal_frames {
                     l += &format!(" temporal {n} frames");
+                }
+                if let Some(m) = &self.motion {
+                    l += &format!(" in motion ({m})");
                 }
                 l
             }
@@ -135,6 +143,7 @@ fn froxel(resolution: [u32; 3]) -> Config {
         shadow_resolution: DEFAULT_SHADOW,
         steps: None,
         temporal_frames: None,
+        motion: None,
     }
 }
 
@@ -148,6 +157,7 @@ fn march(steps: u32, jitter: bool) -> Config {
         shadow_resolution: DEFAULT_SHADOW,
         steps: Some(steps),
         temporal_frames: None,
+        motion: None,
     }
 }
 
@@ -185,9 +195,13 @@ pub fn sweep(scene: &Scene, quick: bool) -> Vec<Config> {
             v.push(Config { shadow_resolution: r, ..froxel(base) });
         }
     }
-    // Temporal accumulation: the error after N frames of a still camera.
-    for n in if quick { &[16][..] } else { &[4, 16, 64][..] } {
+    // Temporal accumulation (one node per cell per frame): the error after N frames of a
+    // still camera, and after 16 frames along each camera path.
+    for n in if quick { &[1, 8, 16][..] } else { &[1, 4, 8, 16, 64][..] } {
         v.push(Config { temporal_frames: Some(*n), ..froxel(base) });
+    }
+    for m in crate::motion::PATHS {
+        v.push(Config { temporal_frames: Some(16), motion: Some(m.to_string()), ..froxel(base) });
     }
     let steps: &[u32] = if quick { &[8, 32, 128] } else { &[8, 16, 32, 64, 128, 256, 512] };
     v.extend(steps.iter().map(|&n| march(n, false)));
@@ -215,10 +229,13 @@ fn configured(scene: &Scene, c: &Config) -> Scene {
     if c.sun_shadow_filter.as_deref() == Some("esm") {
         f.sun_shadow_filter = SunShadowFilter::Esm;
     }
-    if c.temporal_frames.is_some() {
-        f.temporal = Some(0.9);
+    // Temporal reprojection only in the rows that accumulate frames: every other row is
+    // one exact frame, whatever the scene says.
+    f.temporal = c.temporal_frames.map(|_| brume_fog::DEFAULT_TEMPORAL_WEIGHT);
+    match c.motion.as_deref().and_then(|m| crate::motion::along(&s, m, c.temporal_frames.unwrap_or(1))) {
+        Some(moving) => moving,
+        None => s,
     }
-    s
 }
 
 fn render_options(c: &Config, size: [u32; 2], frames: u32) -> RenderOptions {
@@ -248,6 +265,17 @@ pub fn cached_reference(
     size: [u32; 2],
     cache: &Path,
 ) -> Result<(RgbImage, RgbImage)> {
+    cached_reference_of(path, scene, size, cache, "")
+}
+
+/// [`cached_reference`] of `scene` as changed from its file by `variant` (part of the key).
+fn cached_reference_of(
+    path: &Path,
+    scene: &Scene,
+    size: [u32; 2],
+    cache: &Path,
+    variant: &str,
+) -> Result<(RgbImage, RgbImage)> {
     let io =
         |p: &Path, e: std::io::Error| LabError::Io { path: p.display().to_string(), problem: e.to_string() };
     let text = std::fs::read(path).map_err(|e| io(path, e))?;
@@ -262,6 +290,7 @@ pub fn cached_reference(
         }
     }
     key = fnv(format!("{size:?} {:?}", brume_reference::ReferenceOptions::default()).as_bytes(), key);
+    key = fnv(variant.as_bytes(), key);
     let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scene");
     let dir = cache.join(format!("{stem}-{key:016x}-{}x{}", size[0], size[1]));
     let (s_path, t_path) = (dir.join("inscatter.exr"), dir.join("transmittance.exr"));
@@ -296,10 +325,21 @@ pub fn run(scenes: &[PathBuf], opts: &ReportOptions) -> Result<Vec<Row>> {
             let s = configured(scene, &c);
             let timed = render(&s, &render_options(&c, opts.timing_size, opts.frames.max(2)))?;
             let measured = render(&s, &render_options(&c, opts.error_size, c.temporal_frames.unwrap_or(1)))?;
+            // In motion: the reference at the path's last frame, the scene's own view (its
+            // lights may have moved with it).
+            let moved_ref;
+            let (s_ref, t_ref) = match &c.motion {
+                Some(m) if !s.motion.lights.iter().all(|l| *l == Default::default()) => {
+                    let last = s.at_frame(c.temporal_frames.unwrap_or(1) - 1);
+                    moved_ref = cached_reference_of(path, &last, opts.error_size, &opts.cache, m)?;
+                    (&moved_ref.0, &moved_ref.1)
+                }
+                _ => (&s_ref, &t_ref),
+            };
             let cmp = comparison(
                 &s.clone().with_size(opts.error_size[0], opts.error_size[1]).fog,
                 (&measured.inscatter, &measured.transmittance),
-                (&s_ref, &t_ref),
+                (s_ref, t_ref),
             )?;
             scene_rows.push(Row {
                 scene: stem.clone(),
@@ -315,6 +355,7 @@ pub fn run(scenes: &[PathBuf], opts: &ReportOptions) -> Result<Vec<Row>> {
                 transmittance: cmp.transmittance_outside_silhouettes,
                 effective: Config {
                     temporal_frames: c.temporal_frames,
+                    motion: c.motion.clone(),
                     ..config_of(
                         &s.fog.settings,
                         c.shadow_resolution,
@@ -645,6 +686,7 @@ pub fn config_of(
             shadow_resolution,
             steps: None,
             temporal_frames: settings.temporal.map(|_| frames),
+            motion: None,
         },
     }
 }
@@ -656,6 +698,7 @@ fn same(c: &Config, want: &Config) -> bool {
         && c.steps == want.steps
         && c.shadow_resolution == want.shadow_resolution
         && c.temporal_frames == want.temporal_frames
+        && c.motion == want.motion
         && (c.steps.is_some()
             || (c.resolution == want.resolution
                 && c.depth_concentration == want.depth_concentration

@@ -1,5 +1,6 @@
 //! File structs → checked plain data, with errors that name the key.
 use crate::file::*;
+use crate::motion::{CameraMotion, LightMotion, Motion};
 use crate::{BoxShape, Geometry, Scene, SceneError, Triangle};
 use brume_data::{
     Aabb, Camera, DensityTexture, FogScene, FogSettings, FogVolume, LightKind, LocalLight, Medium, Noise,
@@ -97,7 +98,12 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
             .transpose()?
             .unwrap_or(d.esm_sharpness),
         lod_distance: f.fog.lod_distance.map(|v| ck.finite("fog.lod_distance", v)).transpose()?,
-        temporal: f.fog.temporal.map(|v| ck.finite("fog.temporal", v)).transpose()?,
+        temporal: match f.fog.temporal {
+            None => d.temporal,
+            Some(TemporalFile::On(false)) => None,
+            Some(TemporalFile::On(true)) => Some(brume_data::DEFAULT_TEMPORAL_WEIGHT),
+            Some(TemporalFile::Weight(v)) => Some(ck.finite("fog.temporal", v)?),
+        },
         extinction_volume: f.fog.extinction_volume.unwrap_or(d.extinction_volume),
         integration: match f.fog.integration.as_deref() {
             None => d.integration,
@@ -172,8 +178,24 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
     };
     let mut lights = Vec::new();
     let d_light = LocalLight::default();
+    let mut motion = Motion::default();
+    if let Some(m) = &c.motion {
+        motion.camera = CameraMotion {
+            translate: ck.vec("camera.motion.translate", m.translate)?,
+            forward: ck.finite("camera.motion.forward", m.forward)?,
+            yaw_deg: ck.finite("camera.motion.yaw_deg", m.yaw_deg)?,
+        };
+    }
     for (i, l) in f.light.iter().enumerate() {
         let k = |s: &str| format!("light[{i}].{s}");
+        motion.lights.push(LightMotion {
+            translate: match &l.motion {
+                Some(m) => ck.vec(&k("motion.translate"), m.translate)?,
+                None => Vec3::ZERO,
+            },
+            follow_camera: l.follow_camera.unwrap_or(false),
+            off_from_frame: l.off_from_frame,
+        });
         let kind = match l.kind.as_str() {
             "point" => LightKind::Point,
             "spot" => LightKind::Spot {
@@ -263,7 +285,7 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
     };
     // The plugin's own checks (ranges, angles, camera degeneracy) with the file named.
     fog.validate().map_err(|e| ck.err(e.field, e.problem))?;
-    Ok(Scene { path: path.to_owned(), fog, geometry, width: c.width, height: c.height })
+    Ok(Scene { path: path.to_owned(), fog, geometry, width: c.width, height: c.height, motion })
 }
 
 fn volume(ck: &Check, v: &VolumeFile, i: usize, path: &Path) -> Result<FogVolume, SceneError> {

@@ -42,6 +42,27 @@ pub struct CameraFile {
     pub width: u32,
     #[serde(default = "height")]
     pub height: u32,
+    pub motion: Option<CameraMotionFile>,
+}
+
+/// `camera.motion`: per frame.
+#[derive(Deserialize, Debug, Default)]
+#[serde(deny_unknown_fields)]
+pub struct CameraMotionFile {
+    #[serde(default)]
+    pub translate: [f32; 3],
+    #[serde(default)]
+    pub forward: f32,
+    #[serde(default)]
+    pub yaw_deg: f32,
+}
+
+/// `light[i].motion`: per frame.
+#[derive(Deserialize, Debug, Default)]
+#[serde(deny_unknown_fields)]
+pub struct LightMotionFile {
+    #[serde(default)]
+    pub translate: [f32; 3],
 }
 fn up() -> [f32; 3] {
     [0.0, 1.0, 0.0]
@@ -71,8 +92,17 @@ pub struct FogFile {
     pub sun_shadow_filter: Option<String>,
     pub integration: Option<String>,
     pub lod_distance: Option<f32>,
-    pub temporal: Option<f32>,
+    /// `false`, `true` (weight 0.9) or the largest history weight; absent: on, 0.9.
+    pub temporal: Option<TemporalFile>,
     pub extinction_volume: Option<[u32; 3]>,
+}
+
+/// `fog.temporal`: on or off, or the history weight.
+#[derive(Deserialize, Debug, Clone, Copy)]
+#[serde(untagged)]
+pub enum TemporalFile {
+    On(bool),
+    Weight(f32),
 }
 
 #[derive(Deserialize, Debug)]
@@ -167,6 +197,9 @@ pub struct LightFile {
     pub direction: Option<[f32; 3]>,
     pub inner_angle_deg: Option<f32>,
     pub outer_angle_deg: Option<f32>,
+    pub motion: Option<LightMotionFile>,
+    pub follow_camera: Option<bool>,
+    pub off_from_frame: Option<u32>,
 }
 
 #[derive(Deserialize, Debug)]

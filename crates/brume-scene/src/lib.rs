@@ -13,9 +13,11 @@ mod error;
 mod file;
 mod geometry;
 mod gltf_mesh;
+mod motion;
 
 pub use error::SceneError;
 pub use geometry::{BoxShape, Geometry, Triangle};
+pub use motion::{CameraMotion, LightMotion, Motion};
 
 use std::path::{Path, PathBuf};
 
@@ -32,6 +34,8 @@ pub struct Scene {
     pub width: u32,
     /// Default output height, pixels.
     pub height: u32,
+    /// How the camera and lights move from frame to frame (still by default).
+    pub motion: Motion,
 }
 
 impl Scene {
@@ -55,5 +59,15 @@ impl Scene {
         self.height = height;
         self.fog.camera.aspect = width as f32 / height as f32;
         self
+    }
+
+    /// The fog at frame `k` of the scene's motion (frame 0: `self.fog`).
+    pub fn fog_at(&self, k: u32) -> brume_data::FogScene {
+        self.motion.fog_at(&self.fog, k)
+    }
+
+    /// The scene as it stands at frame `k` (what `brume reference --frame K` renders).
+    pub fn at_frame(&self, k: u32) -> Scene {
+        Scene { fog: self.fog_at(k), ..self.clone() }
     }
 }

@@ -5,5 +5,7 @@
 #![warn(missing_docs)]
 
 pub use brume_demo::{demo, demo_ui, shader_reload};
-pub use brume_lab::{budget, compare, image_io, output, plot, reference, render, report, soak, stability};
+pub use brume_lab::{
+    budget, compare, image_io, motion, output, plot, reference, render, report, soak, stability,
+};
 pub use brume_lab::{LabError as CliError, Result};

@@ -86,8 +86,14 @@ enum Command {
         /// error_estimate [default: the repository's assets/error_calibration.json].
         #[arg(long)]
         calibration: Option<PathBuf>,
-        /// Temporal reprojection on with this history weight in (0, 1) (0.9 is usual),
-        /// whatever the scene says.
+        /// Move the camera along a named path (`pan_turn`: 0.3 m sideways and 1° a frame;
+        /// `forward`: 0.3 m a frame along the view) that ends on the scene's view at the
+        /// last frame, so `brume reference` of the scene is the truth for it.
+        #[arg(long)]
+        motion: Option<String>,
+        /// Temporal reprojection with this history weight in (0, 1), whatever the scene
+        /// says; 0 turns it off (one exact frame, the deterministic nodes). Scenes have it
+        /// on at 0.9 unless they set `fog.temporal = false`.
         #[arg(long)]
         temporal: Option<f32>,
     },
@@ -156,6 +162,10 @@ enum Command {
     Reference {
         #[command(flatten)]
         target: SceneArgs,
+        /// The frame of the scene's motion whose camera and lights to take (0: the file's
+        /// own; what `brume render --frames K+1` ends on).
+        #[arg(long, default_value_t = 0)]
+        frame: u32,
     },
     /// Compare two output folders (A against the reference B): S and T statistics.
     Compare {
@@ -224,11 +234,17 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             jitter,
             async_compute,
             calibration,
+            motion,
             temporal,
         } => {
             let mut scene = brume_scene::Scene::load(&scene)?;
-            if temporal.is_some() {
-                scene.fog.settings.temporal = temporal;
+            if let Some(m) = motion {
+                scene = brume_cli::motion::along(&scene, &m, frames).ok_or_else(|| {
+                    CliError::Usage(format!("--motion {m:?}: the paths are {:?}", brume_cli::motion::PATHS))
+                })?;
+            }
+            if let Some(w) = temporal {
+                scene.fog.settings.temporal = (w != 0.0).then_some(w);
             }
             if let Some(f) = sun_shadow_filter {
                 scene.fog.settings.sun_shadow_filter = match f {
@@ -377,8 +393,8 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             }
             Ok(ok(r.validation_errors == 0))
         }
-        Command::Reference { target: SceneArgs { scene, out, width, height } } => {
-            let scene = brume_scene::Scene::load(&scene)?;
+        Command::Reference { target: SceneArgs { scene, out, width, height }, frame } => {
+            let scene = brume_scene::Scene::load(&scene)?.at_frame(frame);
             let (w, h) = (width.unwrap_or(scene.width), height.unwrap_or(scene.height));
             brume_fog::check_output_size([w, h])?;
             let scene = scene.with_size(w, h);

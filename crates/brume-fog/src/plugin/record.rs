@@ -144,14 +144,14 @@ impl FogPlugin {
                     Some(History::new(&self.device, self.settings.resolution, constants.camera_rows())?);
             }
             if let Some(h) = &self.res.history {
-                // A running mean while the history is young, then the set weight.
-                let n = h.frames as f32;
-                let weight = scene.settings.temporal.unwrap_or(0.0).min(n / (n + 1.0));
-                // Stratified, moving nodes only while the view holds still: in motion the
-                // history is trusted less (the shader scales its weight down by the cells it
-                // moved), and one frame of Gauss nodes is the better estimate to blend in.
-                let still = h.camera == constants.camera_rows();
-                constants.set_temporal(weight, still.then(|| halton(self.frame)), &h.camera);
+                // One node per cell per frame, still or moving. The first frame of a history
+                // takes every cell's midpoint (a single centred sample, like AC4's); from
+                // the second on, this frame's Halton point rotated per cell. Each cell
+                // keeps a running mean while its history is young, then the set weight
+                // (fog_temporal.cs).
+                let weight = if h.frames == 0 { 0.0 } else { scene.settings.temporal.unwrap_or(0.0) };
+                let offset = if h.frames == 0 { 0.5 } else { halton(self.frame) };
+                constants.set_temporal(weight, Some(offset), h.frames > 0, &h.camera);
             }
         } else if let Some(h) = &mut self.res.history {
             h.frames = 0; // off: the next frame that turns it on starts afresh
