@@ -95,13 +95,15 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
         float width = atan2((tb - ta) * h, h * h + (ta - tc) * (tb - tc));
         // A segment that the light sees under less than 0.1 rad is smooth in the angle:
         // its midpoint is good to about width^2 / 24 relative. Nearer segments get 3 nodes.
-        // Under temporal reprojection: one node at the cell's offset in the angle.
-        int nodes = (strata || width < 0.1 || z0 > fog.bounds_max.w) ? 1 : 3;
+        // Under temporal reprojection the nodes are strata at the cell's offset: one, or
+        // three on a segment the light sees wide (near the light, where one node a frame
+        // left dense_layer 2.2x its exact-frame error after 8 frames).
+        int nodes = (width < 0.1 || z0 > fog.bounds_max.w) ? 1 : 3;
         float3 sum = 0.0;
         for (int k = 0; k < nodes; ++k)
         {
-            float xk = nodes == 1 ? offset : LIGHT_X[k];
-            float wk = nodes == 1 ? 1.0 : LIGHT_W[k];
+            float xk = strata ? (float(k) + offset) / float(nodes) : (nodes == 1 ? 0.5 : LIGHT_X[k]);
+            float wk = strata ? 1.0 / float(nodes) : (nodes == 1 ? 1.0 : LIGHT_W[k]);
             float th = th_a + width * xk;
             float t = tc + h * tan(th);
             float3 p = fog.cam_pos.xyz + view * t;

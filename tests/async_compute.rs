@@ -24,7 +24,11 @@ fn asset(name: &str) -> brume_scene::Scene {
 fn async_and_inline_paths_give_identical_images() {
     let _alone = one_device_at_a_time();
     for name in ["default.toml", "shadowed_lights.toml", "god_rays.toml"] {
-        let s = asset(name);
+        // Bit identity of exact frames. Under temporal reprojection the inline path's early
+        // out marks skipped cells in the history, and the fetch of a neighbour weighs them at
+        // float roundoff, so the two paths differ in the last bits there.
+        let mut s = asset(name);
+        s.fog.settings.temporal = None;
         let opts = |async_compute| RenderOptions {
             width: Some(96),
             height: Some(54),
@@ -89,12 +93,13 @@ fn async_trace_shows_the_compute_phase_on_its_own_track() {
         assert!(on(graphics).contains(&pass) && !on(compute).contains(&pass), "{pass}");
     }
     for p in &r.passes {
-        let expected =
-            if ["fog_constants", "light_bins", "density_lighting", "scatter"].contains(&p.name.as_str()) {
-                "compute"
-            } else {
-                "graphics"
-            };
+        let expected = if ["fog_constants", "light_bins", "density_lighting", "temporal", "scatter"]
+            .contains(&p.name.as_str())
+        {
+            "compute"
+        } else {
+            "graphics"
+        };
         assert_eq!(p.queue, expected, "{}", p.name);
     }
 }

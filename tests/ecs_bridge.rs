@@ -126,7 +126,10 @@ fn ecs_bridge_dirty_uploads_render_the_toml_scene() {
     let device = Device::new_validated().expect("device");
     let log = device.validation_log();
     for name in ["default.toml", "shadowed_lights.toml"] {
-        let scene = brume_scene::Scene::load(&root().join("assets/scenes").join(name)).expect("scene");
+        let mut scene = brume_scene::Scene::load(&root().join("assets/scenes").join(name)).expect("scene");
+        // Exact frames: the lights move and come back, and this compares the last frame
+        // with the file's to 1e-6 (temporal history would still hold the moved light).
+        scene.fog.settings.temporal = None;
         let toml = &scene.fog;
         let mut once = Some((toml.clone(), None));
         let (s_ref, t_ref) = render(&device, &scene.geometry, &mut |_| once.take());

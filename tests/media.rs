@@ -10,7 +10,7 @@ use brume_scene::Scene;
 use brume_tests::{render_validated, root};
 
 fn asset(name: &str, w: u32, h: u32) -> Scene {
-    Scene::load(&root().join("assets/scenes").join(name)).expect("scene").with_size(w, h)
+    brume_tests::exact_asset(name, w, h)
 }
 
 /// (S rRMSE outside light cores, S mean ratio, T rRMSE outside silhouettes) of the GPU

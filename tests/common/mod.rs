@@ -8,9 +8,23 @@ pub fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// A scene from TOML text (relative paths resolve against assets/scenes/).
+/// A scene from TOML text (relative paths resolve against assets/scenes/). The tests'
+/// own scenes are exact frames: temporal reprojection off unless the text sets
+/// `temporal` (it is on by default in a scene file; docs/temporal.md).
 pub fn scene(text: &str) -> Scene {
-    Scene::parse(text, &root().join("assets/scenes/test.toml")).expect("test scene parses")
+    let mut s = Scene::parse(text, &root().join("assets/scenes/test.toml")).expect("test scene parses");
+    if !text.contains("temporal") {
+        s.fog.settings.temporal = None;
+    }
+    s
+}
+
+/// An asset scene as one exact frame (temporal reprojection off), at `width`×`height`.
+pub fn exact_asset(name: &str, width: u32, height: u32) -> Scene {
+    let mut s =
+        Scene::load(&root().join("assets/scenes").join(name)).expect("asset scene").with_size(width, height);
+    s.fog.settings.temporal = None;
+    s
 }
 
 /// Renders with validation and synchronization validation on; fails on any error.

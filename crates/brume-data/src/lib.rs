@@ -22,8 +22,8 @@ pub use media::{
 };
 pub use scene::{sh_basis, Aabb, Camera, DepthEncoding, FogScene, LightKind, LocalLight, Medium, Sun};
 pub use settings::{
-    check_output_size, slice_boundary_depth, FogSettings, Integration, SunShadowFilter, DEFAULT_TEMPORAL_WEIGHT,
-    MAX_OUTPUT_SIZE,
+    check_output_size, slice_boundary_depth, FogSettings, Integration, SunShadowFilter,
+    DEFAULT_TEMPORAL_WEIGHT, MAX_OUTPUT_SIZE,
 };
 pub use shadows::{
     Cascade, FrameShadows, LightShadowFace, LightShadows, ShadowCascades, MAX_LIGHT_SHADOW_FACES,

@@ -94,8 +94,8 @@ pub mod variant {
     };
 }
 pub use brume_data::{
-    check_output_size, slice_boundary_depth, FogSettings, Integration, SunShadowFilter, DEFAULT_TEMPORAL_WEIGHT,
-    MAX_OUTPUT_SIZE,
+    check_output_size, slice_boundary_depth, FogSettings, Integration, SunShadowFilter,
+    DEFAULT_TEMPORAL_WEIGHT, MAX_OUTPUT_SIZE,
 };
 pub use brume_data::{
     sh_basis, Aabb, Camera, DensityTexture, DepthEncoding, FogScene, FogVolume, InputError, LightKind,

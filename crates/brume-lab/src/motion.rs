@@ -15,7 +15,9 @@ pub fn camera_motion(scene: &Scene, name: &str) -> Option<CameraMotion> {
     let right = forward.cross(c.up).normalize_or_zero();
     match name {
         "pan_turn" => Some(CameraMotion { translate: right * 0.3, forward: 0.0, yaw_deg: 1.0 }),
-        "forward" => Some(CameraMotion { translate: brume_fog::glam::Vec3::ZERO, forward: 0.3, yaw_deg: 0.0 }),
+        "forward" => {
+            Some(CameraMotion { translate: brume_fog::glam::Vec3::ZERO, forward: 0.3, yaw_deg: 0.0 })
+        }
         _ => None,
     }
 }

@@ -115,7 +115,11 @@ mod tests {
         assert_eq!(motion.fog_at(&fog, 0), fog);
         let f2 = motion.fog_at(&fog, 2);
         // Frame 0 steps 1 m along -z, frame 1 along -x (turned 90° left).
-        assert!((f2.camera.position - Vec3::new(-1.0, 0.0, -1.0)).length() < 1e-5, "{:?}", f2.camera.position);
+        assert!(
+            (f2.camera.position - Vec3::new(-1.0, 0.0, -1.0)).length() < 1e-5,
+            "{:?}",
+            f2.camera.position
+        );
         // Looking along +z after two quarter turns; the light kept its place to the right.
         assert!((f2.camera.look_at - f2.camera.position - Vec3::Z).length() < 1e-5);
         assert!((f2.lights[0].position - (f2.camera.position + Vec3::new(-0.5, 0.0, 0.0))).length() < 1e-5);
