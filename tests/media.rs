@@ -7,7 +7,7 @@ use brume_cli::compare::comparison;
 use brume_cli::reference::to_rgb;
 use brume_reference::{render as reference, ReferenceOptions};
 use brume_scene::Scene;
-use brume_tests::{render_validated, root};
+use brume_tests::render_validated;
 
 fn asset(name: &str, w: u32, h: u32) -> Scene {
     brume_tests::exact_asset(name, w, h)
