@@ -35,11 +35,11 @@ static const float LIGHT_W[3] = { 0.2777777778, 0.4444444444, 0.2777777778 };
 
 // This frame's node offset in [0, 1) for cell id under temporal reprojection: the frame's
 // Halton point (fog.temporal.z), rotated by a per-cell hash once the history has begun
-// (fog.temporal.w), so neighbouring cells sample different depths while each cell's own
+// (fog.temporal.y = 2), so neighbouring cells sample different depths while each cell's own
 // sequence over frames stays stratified.
 float cell_offset(uint3 id)
 {
-    if (fog.temporal.w < 0.5) return fog.temporal.z;
+    if (fog.temporal.y < 1.5) return fog.temporal.z;
     uint h = (id.x * 73856093u) ^ (id.y * 19349663u) ^ (id.z * 83492791u);
     h ^= h >> 16; h *= 0x7feb352du; h ^= h >> 15; h *= 0x846ca68bu; h ^= h >> 16;
     return frac(fog.temporal.z + float(h >> 8) * (1.0 / 16777216.0));
@@ -95,15 +95,19 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
         float width = atan2((tb - ta) * h, h * h + (ta - tc) * (tb - tc));
         // A segment that the light sees under less than 0.1 rad is smooth in the angle:
         // its midpoint is good to about width^2 / 24 relative. Nearer segments get 3 nodes.
-        // Under temporal reprojection the nodes are strata at the cell's offset: one, or
-        // three on a segment the light sees wide (near the light, where one node a frame
-        // left dense_layer 2.2x its exact-frame error after 8 frames).
+        // Under temporal reprojection a light with a shadow map takes its nodes as strata at
+        // the cell's offset (frames then average over the shadow's edges); one without keeps
+        // these fixed nodes, because its integrand is smooth in the angle and a moving
+        // offset only adds noise, which cells whose history a moving light rejects show
+        // (docs/temporal.md). One node a frame near a light left dense_layer at 2.2x its
+        // exact-frame error after 8 frames, so the node count is the same either way.
         int nodes = (width < 0.1 || z0 > fog.bounds_max.w) ? 1 : 3;
+        bool jitter = strata && light.spot_extra.y >= 0.0;
         float3 sum = 0.0;
         for (int k = 0; k < nodes; ++k)
         {
-            float xk = strata ? (float(k) + offset) / float(nodes) : (nodes == 1 ? 0.5 : LIGHT_X[k]);
-            float wk = strata ? 1.0 / float(nodes) : (nodes == 1 ? 1.0 : LIGHT_W[k]);
+            float xk = jitter ? (float(k) + offset) / float(nodes) : (nodes == 1 ? 0.5 : LIGHT_X[k]);
+            float wk = jitter ? 1.0 / float(nodes) : (nodes == 1 ? 1.0 : LIGHT_W[k]);
             float th = th_a + width * xk;
             float t = tc + h * tan(th);
             float3 p = fog.cam_pos.xyz + view * t;

@@ -11,6 +11,13 @@
 // front), its weight scales with their coverage, and a cell's weight is the running mean's
 // n / (n + 1) until it reaches the set weight. History that falls outside last frame's
 // volume, or is not finite, is dropped; nothing non-finite is ever written into it.
+//
+// Lights that changed since last frame (moved, switched, re-aimed: the plugin compares the
+// packed light table, fog.temporal.w pairs of old and new slots in changed_lights) make the
+// history of the cells they light wrong. Each pair's change of in-scattering at the cell is
+// estimated unshadowed and undimmed (an upper bound, I phase window cone / (r^2 + s^2), times
+// the cell's sigma_s), and the history's weight falls as e^(-change / (0.02 J)): a cell whose
+// light changed by more than a few percent of its source starts again from this frame.
 #define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_common.hlsli"
 
@@ -21,6 +28,28 @@
 [[vk::binding(5, 0)]] SamplerState linear_clamp;
 [[vk::binding(6, 0)]] RWTexture3D<float4> next_source;    // the history next frame reads
 [[vk::binding(7, 0)]] RWTexture3D<float4> next_extinction;
+[[vk::binding(8, 0)]] StructuredBuffer<LocalLight> changed_lights;  // (old, new) per changed slot
+
+// Unshadowed, undimmed radiance per unit sigma_s light `l` sends toward the camera from p
+// (view direction -to_camera), the lateral softening s as in density + lighting.
+float3 light_estimate(LocalLight l, float3 p, float3 to_camera, float s)
+{
+    if (l.pos_range.w < 0.0) return 0.0;  // an empty slot
+    float3 d = l.pos_range.xyz - p;
+    float r2 = dot(d, d);
+    float att = 1.0;
+    if (l.pos_range.w > 0.0)
+    {
+        float x = r2 / (l.pos_range.w * l.pos_range.w);
+        float window = saturate(1.0 - x * x);
+        att = window * window;
+    }
+    float3 dir = d * rsqrt(max(r2, 1e-30));
+    if (l.intensity.w > 0.5) att *= smoothstep(l.spot_dir.w, l.spot_extra.x, dot(l.spot_dir.xyz, -dir));
+    return l.intensity.rgb * (att * phase_hg_dirs(fog.scattering.w, -dir, to_camera) / (r2 + s * s));
+}
+
+float lum(float3 c) { return dot(c, float3(0.2126, 0.7152, 0.0722)); }
 
 bool finite4(float4 v) { return all(v == v) && all(abs(v) < 3.0e38); }
 
@@ -66,6 +95,21 @@ void main(uint3 id : SV_DispatchThreadID)
                     // half a cell, so a moving view trusts it less (1 / (1 + cells moved)).
                     float moved = length(c * float3(fog.volume.xyz) - (float3(id) + 0.5));
                     weight = min(fog.temporal.x, n / (n + 1.0)) * coverage / (1.0 + moved);
+                    uint changed = uint(fog.temporal.w);
+                    if (changed > 0u && weight > 0.0)
+                    {
+                        // sigma_s of the cell: its sigma_t times the global medium's albedo.
+                        float albedo = lum(fog.extinction.rgb) > 0.0 ? lum(fog.scattering.rgb) / lum(fog.extinction.rgb) : 1.0;
+                        float sigma_s = lum(max(e, he)) * albedo;
+                        float3 to_camera = normalize(fog.cam_pos.xyz - p);
+                        float s = 0.5 * z * length(fog.cam_right.xyz) / float(fog.volume.x);
+                        float change = 0.0;
+                        for (uint k = 0u; k < changed; ++k)
+                            change += lum(abs(light_estimate(changed_lights[2u * k + 1u], p, to_camera, s)
+                                              - light_estimate(changed_lights[2u * k], p, to_camera, s)));
+                        float source = max(max(lum(j.rgb), lum(hj)), 1e-30);
+                        weight *= exp(-sigma_s * change / (0.02 * source));
+                    }
                 }
             }
         }

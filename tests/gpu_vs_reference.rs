@@ -98,12 +98,9 @@ fn gpu_agrees_with_the_reference_on_every_asset_scene() {
             st.mean_ratio,
             tt.relative_rmse
         );
-        // dense_layer (sigma_t 5, a light 2 m away) is the one scene not yet within 1.1x:
-        // measured 1.22x after 8 frames (docs/temporal.md), held at 1.3x until it is.
-        let factor = if name == "dense_layer.toml" { 1.3 } else { 1.1 };
-        if st.relative_rmse >= factor * exact {
-            failures
-                .push(format!("{name}: temporal S relative RMSE {} >= {factor} x {exact}", st.relative_rmse));
+        // Measured 0.73x (shadowed_lights) to 1.02x (box_sun) after 8 frames.
+        if st.relative_rmse >= 1.1 * exact {
+            failures.push(format!("{name}: temporal S relative RMSE {} >= 1.1 x {exact}", st.relative_rmse));
         }
         if !(lo..hi).contains(&st.mean_ratio) {
             failures.push(format!("{name}: temporal S mean ratio {} outside {lo}..{hi}", st.mean_ratio));

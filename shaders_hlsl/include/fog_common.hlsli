@@ -32,7 +32,7 @@ struct FogConstants
     float4 cascade_far;    // view depth where each cascade ends (m)
     float4 shadow_atlas;   // xy ESM atlas size (texels), zw = 1 / size
     float4 sky_sh[9];      // rgb sky radiance as real SH, band 0..2 (W/(m^2 sr)), world axes
-    float4 temporal;       // x = history weight this frame (0: none), y = 1 when temporal is on, z = this frame's node offset in [0, 1)
+    float4 temporal;       // x = largest history weight this frame (0: none), y = 1 when temporal is on (2: offsets rotated per cell), z = this frame's node offset in [0, 1), w = changed light pairs
     float4 prev_cam_pos;   // last frame's camera, as cam_pos .. cam_fwd (temporal reprojection)
     float4 prev_cam_right;
     float4 prev_cam_up;

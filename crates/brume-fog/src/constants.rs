@@ -150,17 +150,21 @@ impl FogConstants {
     /// Temporal reprojection this frame: the largest history weight (0: none; each cell
     /// takes at most its running mean's n / (n + 1)), the offset in [0, 1) of this frame's
     /// one node per cell (`None`: the fixed Gauss nodes), whether that offset is rotated
-    /// per cell (from the second frame of a history on), and the previous frame's camera
-    /// rows.
+    /// per cell (from the second frame of a history on), the number of (old, new) light
+    /// pairs in the changed-light buffer, and the previous frame's camera rows.
     pub fn set_temporal(
         &mut self,
         weight: f32,
         node_offset: Option<f32>,
         per_cell: bool,
+        changed_lights: u32,
         previous_camera: &[[f32; 4]; 4],
     ) {
-        let (strata, offset) = node_offset.map(|o| (1.0, o)).unwrap_or((0.0, 0.0));
-        self.temporal = [weight, strata, offset, per_cell as u32 as f32];
+        let (strata, offset) = match node_offset {
+            Some(o) => (if per_cell { 2.0 } else { 1.0 }, o),
+            None => (0.0, 0.0),
+        };
+        self.temporal = [weight, strata, offset, changed_lights as f32];
         self.set_previous_camera(previous_camera);
     }
 
@@ -215,7 +219,7 @@ impl FogConstants {
 }
 
 /// `LocalLight` of fog_common.hlsli.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct GpuLight {
     /// Four float4s.
     pub data: [[f32; 4]; 4],
@@ -257,11 +261,14 @@ impl GpuLight {
     /// `out` has grown to the largest upload).
     pub fn pack_slots(lights: &[LocalLight], shadows: &LightShadows, range: Range<usize>, out: &mut Vec<u8>) {
         for i in range {
-            let face = shadows.first_face.get(i).copied().flatten();
-            let packed = GpuLight::pack(&lights[i], face);
-            for f in packed.data.iter().flatten() {
-                out.extend_from_slice(&f.to_le_bytes());
-            }
+            GpuLight::pack(&lights[i], shadows.first_face.get(i).copied().flatten()).write(out);
+        }
+    }
+
+    /// Appends the slot's bytes as the shader reads them.
+    pub fn write(&self, out: &mut Vec<u8>) {
+        for f in self.data.iter().flatten() {
+            out.extend_from_slice(&f.to_le_bytes());
         }
     }
 }

@@ -75,6 +75,12 @@ struct LightUploads {
     /// Scratch for this frame's packed slots and the (first slot, slots) of each upload.
     bytes: Vec<u8>,
     uploads: Vec<(usize, usize)>,
+    /// Every slot as last packed, to tell which changed.
+    packed: Vec<crate::GpuLight>,
+    /// This frame's changed slots as (old, new), for temporal reprojection, and whether
+    /// more changed than it is told of.
+    changed: Vec<(crate::GpuLight, crate::GpuLight)>,
+    changed_overflow: bool,
 }
 
 /// A compute phase recorded and waiting for its apply.
@@ -160,6 +166,9 @@ impl FogPlugin {
             lights: LightUploads {
                 current: false,
                 faces_packed: Vec::new(),
+                packed: Vec::new(),
+                changed: Vec::new(),
+                changed_overflow: false,
                 bytes: Vec::new(),
                 uploads: Vec::new(),
             },

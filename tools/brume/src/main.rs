@@ -180,6 +180,10 @@ enum Command {
         /// (2° around each light) and T outside the reference's silhouettes.
         #[arg(long)]
         scene: Option<PathBuf>,
+        /// With --scene: the frame of its motion both were rendered at (the light cores
+        /// follow moving lights).
+        #[arg(long, default_value_t = 0)]
+        frame: u32,
     },
     /// Stiff and extreme cases on the GPU against closed forms; exits non-zero when a
     /// default-scheme row fails.
@@ -456,7 +460,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             })?;
             Ok(ExitCode::SUCCESS)
         }
-        Command::Compare { a, b, diff_png, scene } => {
+        Command::Compare { a, b, diff_png, scene, frame } => {
             let (s, t) = brume_cli::compare::compare_dirs(&a, &b, diff_png.as_deref())?;
             println!(
                 "{:<22} {:>14} {:>12} {:>12} {:>12}",
@@ -471,7 +475,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             row("inscatter S", &s);
             row("transmittance", &t);
             if let Some(path) = scene {
-                let scene = brume_scene::Scene::load(&path)?;
+                let scene = brume_scene::Scene::load(&path)?.at_frame(frame);
                 let read = |d: &PathBuf, f: &str| brume_cli::image_io::read_exr(&d.join(f));
                 let c = brume_cli::compare::comparison(
                     &scene.fog,

@@ -149,9 +149,13 @@ impl FogPlugin {
                 // the second on, this frame's Halton point rotated per cell. Each cell
                 // keeps a running mean while its history is young, then the set weight
                 // (fog_temporal.cs).
-                let weight = if h.frames == 0 { 0.0 } else { scene.settings.temporal.unwrap_or(0.0) };
+                // Lights that changed let the cells they light start again; more than the
+                // shader is told of, and every cell does.
+                let fresh = h.frames == 0 || self.lights.changed_overflow;
+                let weight = if fresh { 0.0 } else { scene.settings.temporal.unwrap_or(0.0) };
                 let offset = if h.frames == 0 { 0.5 } else { halton(self.frame) };
-                constants.set_temporal(weight, Some(offset), h.frames > 0, &h.camera);
+                let changed = self.lights.changed.len() as u32;
+                constants.set_temporal(weight, Some(offset), h.frames > 0, changed, &h.camera);
             }
         } else if let Some(h) = &mut self.res.history {
             h.frames = 0; // off: the next frame that turns it on starts afresh
@@ -274,6 +278,7 @@ impl FogPlugin {
                         ("linear_clamp", Resource::Sampler(&self.res.sampler)),
                         ("next_source", Resource::Image(&write.0, GENERAL)),
                         ("next_extinction", Resource::Image(&write.1, GENERAL)),
+                        ("changed_lights", Resource::Buffer(&self.res.changed_lights)),
                     ])?;
                     self.dispatch(exec, pass, name, 0, &set, &[])?;
                     made.push(set);

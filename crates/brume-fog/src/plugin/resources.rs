@@ -112,6 +112,8 @@ pub(crate) struct Resources {
     pub history: Option<History>,
     /// The light table, slot for slot as `FogScene::lights` (see [`crate::LightChanges`]).
     pub lights: Buffer,
+    /// This frame's changed light slots as (old, new) pairs, for temporal reprojection.
+    pub changed_lights: Buffer,
     pub light_faces: Buffer,
     pub sampler: Sampler,
     pub volumes: Volumes,
@@ -191,6 +193,11 @@ impl Resources {
         desc: &ResourcesDesc,
     ) -> Result<Resources> {
         let lights = storage_buffer(device, "fog lights", MAX_LIGHTS * std::mem::size_of::<GpuLight>())?;
+        let changed_lights = storage_buffer(
+            device,
+            "fog changed lights",
+            2 * super::uploads::MAX_CHANGED_LIGHTS * std::mem::size_of::<GpuLight>(),
+        )?;
         let light_faces = storage_buffer(device, "fog light shadow faces", MAX_LIGHT_SHADOW_FACES * 80)?;
         let sampler = Sampler::new(
             device,
@@ -284,6 +291,7 @@ impl Resources {
             slots,
             history: None,
             lights,
+            changed_lights,
             light_faces,
             sampler,
             volumes,

@@ -15,6 +15,9 @@ use std::sync::Arc;
 
 /// Slots per vkCmdUpdateBuffer, which takes at most 64 KiB.
 const LIGHTS_PER_UPDATE: usize = 65536 / std::mem::size_of::<GpuLight>();
+/// Changed light slots temporal reprojection is told of per frame; more, and every cell's
+/// history starts again that frame.
+pub(crate) const MAX_CHANGED_LIGHTS: usize = 16;
 
 impl FogPlugin {
     /// Packs the light slots this frame uploads into `lights.bytes`, split into
@@ -42,15 +45,40 @@ impl FogPlugin {
         l.current = false;
         l.bytes.clear();
         l.uploads.clear();
+        // What temporal reprojection must know: each slot whose packed light differs from
+        // last frame's, as (old, new) (fog_temporal.cs lets the cells it lights start again).
+        let mut changed = std::mem::take(&mut l.changed);
+        changed.clear();
+        let mut overflow = false;
+        let mut note = |old: GpuLight, new: GpuLight| {
+            if old != new {
+                if changed.len() < MAX_CHANGED_LIGHTS {
+                    changed.push((old, new));
+                } else {
+                    overflow = true;
+                }
+            }
+        };
+        l.packed.resize(n.max(l.packed.len()), GpuLight::EMPTY);
         for r in ranges {
             let (mut first, end) = ((r.start as usize).min(n), (r.end as usize).min(n));
             while first < end {
                 let count = (end - first).min(LIGHTS_PER_UPDATE);
-                GpuLight::pack_slots(&scene.lights, shadows, first..first + count, &mut l.bytes);
+                for i in first..first + count {
+                    let new = GpuLight::pack(&scene.lights[i], shadows.first_face.get(i).copied().flatten());
+                    new.write(&mut l.bytes);
+                    note(std::mem::replace(&mut l.packed[i], new), new);
+                }
                 l.uploads.push((first, count));
                 first += count;
             }
         }
+        // Slots past the end of the table are gone (the passes loop over n slots).
+        for old in l.packed.drain(n..) {
+            note(old, GpuLight::EMPTY);
+        }
+        l.changed = changed;
+        l.changed_overflow = overflow;
     }
 
     /// This frame's fog volumes and density textures, packed for upload into
@@ -170,6 +198,12 @@ impl FogPlugin {
         let (vbuf, tbuf) = (self.res.media.volumes.raw(), self.res.media.texels.raw());
         let (volume_bytes, texel_bytes) = (&self.res.media.volume_bytes, &self.res.media.texel_bytes);
         let slot_bytes = std::mem::size_of::<GpuLight>();
+        let changed_buf = self.res.changed_lights.raw();
+        let mut changed = Vec::with_capacity(self.lights.changed.len() * 2 * slot_bytes);
+        for (old, new) in &self.lights.changed {
+            old.write(&mut changed);
+            new.write(&mut changed);
+        }
         let (host_stage, host_access) = if exec.compute_only() {
             // On the compute queue the host's last uses are graphics stages this queue does
             // not have; the semaphore the submission waits on orders them.
@@ -222,6 +256,9 @@ impl FogPlugin {
                 }
                 if !faces.is_empty() {
                     device.raw().cmd_update_buffer(cmd, fbuf, 0, &faces);
+                }
+                if !changed.is_empty() {
+                    device.raw().cmd_update_buffer(cmd, changed_buf, 0, &changed);
                 }
                 if !volume_bytes.is_empty() {
                     device.raw().cmd_update_buffer(cmd, vbuf, 0, volume_bytes);
