@@ -67,49 +67,37 @@ void main(uint3 id : SV_DispatchThreadID)
     if (fog.temporal.x > 0.0 && computed)
     {
         // The cell's centre in the world, then in last frame's froxel coordinates.
-        float2 uv = (float2(id.xy) + 0.5) / float2(fog.volume.xy);
-        // The centre in slice coordinates, so a still camera lands on texel centres.
-        float z = slice_boundary_depth(float(id.z) + 0.5);
-        float3 p = fog.cam_pos.xyz + ray_dir(uv) * z;
-        float3 d = p - fog.prev_cam_pos.xyz;
-        float pz = dot(d, fog.prev_cam_fwd.xyz);
-        if (pz > 0.0)
+        float3 p, c;
+        float z;
+        bool in_front = previous_coords(id, p, z, c);
+        float moved = cells_moved(id, c, in_front);
+        if (moved < 1e29)
         {
-            float3 dir = d / pz;
-            float2 ndc = float2(dot(dir, fog.prev_cam_right.xyz) / dot(fog.prev_cam_right.xyz, fog.prev_cam_right.xyz)
-                                    - fog.prev_cam_right.w / length(fog.prev_cam_right.xyz),
-                                dot(dir, fog.prev_cam_up.xyz) / dot(fog.prev_cam_up.xyz, fog.prev_cam_up.xyz)
-                                    - fog.prev_cam_up.w / length(fog.prev_cam_up.xyz));
-            float3 c = float3(0.5 * ndc.x + 0.5, 0.5 - 0.5 * ndc.y, slice_of_depth(pz) / float(fog.volume.z));
-            if (all(c >= 0.0) && all(c <= 1.0))
+            float4 hs = history_source.SampleLevel(linear_clamp, c, 0);
+            float4 hx = history_extinction.SampleLevel(linear_clamp, c, 0);
+            float coverage = hs.a;
+            if (finite4(hs) && finite4(hx) && coverage > 1e-3)
             {
-                float4 hs = history_source.SampleLevel(linear_clamp, c, 0);
-                float4 hx = history_extinction.SampleLevel(linear_clamp, c, 0);
-                float coverage = hs.a;
-                if (finite4(hs) && finite4(hx) && coverage > 1e-3)
+                hj = hs.rgb / coverage;
+                he = hx.rgb / coverage;
+                float n = hx.a / coverage;  // frames the history holds
+                // The history moved by this many cells: each resample blurs it by up to
+                // half a cell, so a moving view trusts it less (1 / (1 + cells moved)).
+                weight = min(fog.temporal.x, n / (n + 1.0)) * coverage / (1.0 + moved);
+                uint changed = uint(fog.temporal.w);
+                if (changed > 0u && weight > 0.0)
                 {
-                    hj = hs.rgb / coverage;
-                    he = hx.rgb / coverage;
-                    float n = hx.a / coverage;  // frames the history holds
-                    // The history moved by this many cells: each resample blurs it by up to
-                    // half a cell, so a moving view trusts it less (1 / (1 + cells moved)).
-                    float moved = length(c * float3(fog.volume.xyz) - (float3(id) + 0.5));
-                    weight = min(fog.temporal.x, n / (n + 1.0)) * coverage / (1.0 + moved);
-                    uint changed = uint(fog.temporal.w);
-                    if (changed > 0u && weight > 0.0)
-                    {
-                        // sigma_s of the cell: its sigma_t times the global medium's albedo.
-                        float albedo = lum(fog.extinction.rgb) > 0.0 ? lum(fog.scattering.rgb) / lum(fog.extinction.rgb) : 1.0;
-                        float sigma_s = lum(max(e, he)) * albedo;
-                        float3 to_camera = normalize(fog.cam_pos.xyz - p);
-                        float s = 0.5 * z * length(fog.cam_right.xyz) / float(fog.volume.x);
-                        float change = 0.0;
-                        for (uint k = 0u; k < changed; ++k)
-                            change += lum(abs(light_estimate(changed_lights[2u * k + 1u], p, to_camera, s)
-                                              - light_estimate(changed_lights[2u * k], p, to_camera, s)));
-                        float source = max(max(lum(j.rgb), lum(hj)), 1e-30);
-                        weight *= exp(-sigma_s * change / (0.02 * source));
-                    }
+                    // sigma_s of the cell: its sigma_t times the global medium's albedo.
+                    float albedo = lum(fog.extinction.rgb) > 0.0 ? lum(fog.scattering.rgb) / lum(fog.extinction.rgb) : 1.0;
+                    float sigma_s = lum(max(e, he)) * albedo;
+                    float3 to_camera = normalize(fog.cam_pos.xyz - p);
+                    float s = 0.5 * z * length(fog.cam_right.xyz) / float(fog.volume.x);
+                    float change = 0.0;
+                    for (uint k = 0u; k < changed; ++k)
+                        change += lum(abs(light_estimate(changed_lights[2u * k + 1u], p, to_camera, s)
+                                          - light_estimate(changed_lights[2u * k], p, to_camera, s)));
+                    float source = max(max(lum(j.rgb), lum(hj)), 1e-30);
+                    weight *= exp(-sigma_s * change / (0.02 * source));
                 }
             }
         }

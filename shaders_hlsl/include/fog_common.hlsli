@@ -327,4 +327,33 @@ float3 sun_transmittance(float3 p)
     return exp(-tau);
 }
 
+// Temporal reprojection: where the centre of cell id (world position p, view depth z)
+// was in last frame's volume, in texture coordinates c. False when it was behind the
+// previous camera; c outside [0, 1] is outside last frame's volume.
+bool previous_coords(uint3 id, out float3 p, out float z, out float3 c)
+{
+    float2 uv = (float2(id.xy) + 0.5) / float2(fog.volume.xy);
+    // The centre in slice coordinates, so a still camera lands on texel centres.
+    z = slice_boundary_depth(float(id.z) + 0.5);
+    p = fog.cam_pos.xyz + ray_dir(uv) * z;
+    c = -1.0;
+    float3 d = p - fog.prev_cam_pos.xyz;
+    float pz = dot(d, fog.prev_cam_fwd.xyz);
+    if (!(pz > 0.0)) return false;
+    float3 dir = d / pz;
+    float2 ndc = float2(dot(dir, fog.prev_cam_right.xyz) / dot(fog.prev_cam_right.xyz, fog.prev_cam_right.xyz)
+                            - fog.prev_cam_right.w / length(fog.prev_cam_right.xyz),
+                        dot(dir, fog.prev_cam_up.xyz) / dot(fog.prev_cam_up.xyz, fog.prev_cam_up.xyz)
+                            - fog.prev_cam_up.w / length(fog.prev_cam_up.xyz));
+    c = float3(0.5 * ndc.x + 0.5, 0.5 - 0.5 * ndc.y, slice_of_depth(pz) / float(fog.volume.z));
+    return true;
+}
+
+// Cells the history of cell id moved since last frame (1e30 where it has none to move).
+float cells_moved(uint3 id, float3 c, bool valid)
+{
+    if (!valid || any(c < 0.0) || any(c > 1.0)) return 1e30;
+    return length(c * float3(fog.volume.xyz) - (float3(id) + 0.5));
+}
+
 #endif
