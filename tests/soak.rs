@@ -19,7 +19,9 @@ fn no_frame_costs_memory() {
         eprintln!("{}", r.line());
         // The plugin holds its volumes, history, per-frame slots and buffers.
         assert!(r.end.fog.volumes > 0 && r.end.fog.per_frame > 0 && r.end.fog.buffers > 0, "{:?}", r.end.fog);
-        assert_eq!(r.end.fog.history > 0, case.scene.fog.settings.temporal.is_some(), "{}", case.name);
+        // A temporal history (on by default) unless the per-pixel march replaces the froxels.
+        let history = case.scene.fog.settings.temporal.is_some() && case.ray_march.is_none();
+        assert_eq!(r.end.fog.history > 0, history, "{}", case.name);
         assert!(
             r.end.device.allocated_bytes >= r.end.fog.total(),
             "{}: the plugin's memory is the device's",
