@@ -127,7 +127,7 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
             }
             else
             {
-                float3 w = wk * density_unbounded(p.y) * exp(-ext_a * x * one_minus_exp_over_x1(k_rho * x));
+                float3 w = wk * density_unbounded(p.y) * exp(-ext_a * x * falloff_mean(k_rho * x));
                 sum += w * phase_hg_dirs(g, -l, -view) * light_factor(light, p);
             }
         }
@@ -257,7 +257,7 @@ void main(uint3 id : SV_DispatchThreadID)
     // e^(-b (y - base)) over [a, b] (the exponent changes by falloff * dir.y per unit z).
     // Capped like density_unbounded: a cell of density 1e26 is opaque either way.
     float rho_mean = min((b - a) / dz * density_unbounded(pa.y)
-                         * one_minus_exp_over_x1(fog.extinction.w * dir.y * (b - a)), 1.1e26);
+                         * falloff_mean(fog.extinction.w * dir.y * (b - a)), 1.1e26);
     float3 sigma_t = fog.extinction.rgb * rho_mean;
     float g = fog.scattering.w;
     // The scatter pass takes each cell as homogeneous (sigma_t) with a uniform source J.
@@ -301,15 +301,15 @@ void main(uint3 id : SV_DispatchThreadID)
             {
                 float tau = -log1p_safe(-xk * absorbed);          // channel mean
                 float r = tau * k_rho / e_avg;
-                x = abs(r) < 1e-4 ? tau / e_avg * (1.0 + 0.5 * r) : -log1p_safe(-r) / k_rho;
+                x = (!HAS(V_FALLOFF) || abs(r) < 1e-4) ? tau / e_avg * (1.0 + 0.5 * r) : -log1p_safe(-r) / k_rho;
                 x = clamp(x, 0.0, b - a);
             }
             else
                 x = (b - a) * xk;
             float z = a + x;
             float3 p = fog.cam_pos.xyz + dir * z;
-            float tau_mean = (ext_a.x + ext_a.y + ext_a.z) / 3.0 * x * one_minus_exp_over_x1(k_rho * x);
-            float3 tau_c = ext_a * x * one_minus_exp_over_x1(k_rho * x);
+            float tau_mean = (ext_a.x + ext_a.y + ext_a.z) / 3.0 * x * falloff_mean(k_rho * x);
+            float3 tau_c = ext_a * x * falloff_mean(k_rho * x);
             float3 w = (sun_nodes == 1 ? 1.0 : SUN_W[k]) * exp(tau_mean - tau_c);
             // Exact at every node: interpolating the sun's optical depth between the
             // segment's ends saves 14 ms here but misses the kinks where the sun's exit

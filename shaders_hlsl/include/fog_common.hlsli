@@ -121,18 +121,16 @@ float3 choose3(bool3 c, float3 a, float3 b)
 }
 
 // e^x - 1 to float precision at every x, where exp(x) - 1 would lose all digits as
-// x -> 0: a Taylor series below |x| = 0.01 (truncation x^4/120 < 1e-9 relative), above it
-// Kahan's form, in which the rounding of exp(x) cancels in (u - 1) / log(u). (The series
-// is needed: lavapipe's log near 1 is not accurate enough for Kahan's form alone.)
+// x -> 0: a Taylor series to x^9 below |x| = 0.5 (truncation x^10/10! < 3e-10 relative),
+// above it exp(x) - 1, whose rounding the subtraction amplifies at most 2.5x there. One
+// exp and nine multiply-adds: lavapipe runs both sides of every branch (docs/temporal.md),
+// so the Kahan form (u - 1) x / log(u) this replaced cost an exp, a log and a division on
+// every call.
 float expm1_safe1(float x)
 {
-    if (abs(x) < 0.01) return x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0))));
-    float u = exp(x);
-    if (u == 1.0) return x;
-    float um1 = u - 1.0;
-    if (um1 == -1.0) return -1.0;
-    if (isinf(u)) return u;
-    return um1 * x / log(u);
+    float series = x * (1.0 + x * (1.0 / 2.0 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0
+                   + x * (1.0 / 720.0 + x * (1.0 / 5040.0 + x * (1.0 / 40320.0 + x * (1.0 / 362880.0)))))))));
+    return abs(x) < 0.5 ? series : exp(x) - 1.0;
 }
 float3 expm1_safe(float3 x)
 {
@@ -155,6 +153,13 @@ float one_minus_exp_over_x1(float x)
 float3 one_minus_exp_over_x(float3 x)
 {
     return float3(one_minus_exp_over_x1(x.x), one_minus_exp_over_x1(x.y), one_minus_exp_over_x1(x.z));
+}
+// The mean of e^(-k s) over s in [0, x], given kx = k x: one_minus_exp_over_x1 where
+// the medium has a height falloff, and exactly 1 in a pipeline without one (V_FALLOFF
+// off), where k is 0, so that pipeline does not evaluate it.
+float falloff_mean(float kx)
+{
+    return HAS(V_FALLOFF) ? one_minus_exp_over_x1(kx) : 1.0;
 }
 // 1 - e^-x, accurate for small x.
 float3 one_minus_exp(float3 x) { return -expm1_safe(-x); }
@@ -293,7 +298,7 @@ float3 optical_depth_between(float3 a, float3 b)
     }
     float x = t1 - t0;
     float rho = density_unbounded(a.y + d.y * t0);
-    float depth = min(rho * x * one_minus_exp_over_x1(fog.extinction.w * d.y * x), 1e30);
+    float depth = min(rho * x * falloff_mean(fog.extinction.w * d.y * x), 1e30);
     return choose3(fog.extinction.rgb > 0.0, fog.extinction.rgb * depth, 0.0);
 }
 
@@ -323,7 +328,7 @@ float3 sun_transmittance(float3 p)
     if (path >= 1e29)  // unbounded: converges only when the density falls toward the sun
         tau = k > 0.0 ? sigma_t * rel / k : choose3(sigma_t > 0.0, 1e30, 0.0);
     else
-        tau = sigma_t * rel * path * one_minus_exp_over_x1(k * path);
+        tau = sigma_t * rel * path * falloff_mean(k * path);
     return exp(-tau);
 }
 

@@ -53,6 +53,10 @@ pub struct RenderOptions {
     /// The fog's compute phase in its own command buffer on the compute queue (the
     /// graphics queue where there is none), with timeline semaphores: docs/async-compute.md.
     pub async_compute: bool,
+    /// Shader modules in place of the built-in ones (`brume render --shaders DIR`
+    /// compiles a shaders_hlsl/ folder at start, so a shader edit is timed without a
+    /// rebuild). Default: the built-in modules.
+    pub shaders: brume_fog::ShaderSet,
 }
 
 impl Default for RenderOptions {
@@ -70,6 +74,7 @@ impl Default for RenderOptions {
             budgets: Budgets::default(),
             ray_march: None,
             async_compute: false,
+            shaders: brume_fog::ShaderSet::default(),
         }
     }
 }
@@ -207,23 +212,29 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
     let frames = opts.frames.max(1);
     let bar = crate::progress_bar(frames as u64, opts.progress, "frames");
     let size = [scene.width, scene.height];
-    let host = Host::new(&HostDesc {
-        device,
-        geometry: &scene.geometry,
-        size,
-        shadow_resolution: opts.shadow_resolution,
-        light_shadow_faces: brume_host::light_shadows::face_count(&scene.fog),
-        light_shadow_resolution: opts.light_shadow_resolution,
-    })?;
+    let host = Host::with_shaders(
+        &HostDesc {
+            device,
+            geometry: &scene.geometry,
+            size,
+            shadow_resolution: opts.shadow_resolution,
+            light_shadow_faces: brume_host::light_shadows::face_count(&scene.fog),
+            light_shadow_resolution: opts.light_shadow_resolution,
+        },
+        &opts.shaders,
+    )?;
     const IN_FLIGHT: usize = 2;
-    let mut fog = FogPlugin::new(&FogPluginDesc {
-        device,
-        settings: &scene.fog.settings,
-        output_size: size,
-        frames_in_flight: IN_FLIGHT as u32,
-        sun_atlas: Some(host.sun_atlas_desc()),
-        debug_outputs: !opts.apply_benchmark,
-    })?;
+    let mut fog = FogPlugin::with_shaders(
+        &FogPluginDesc {
+            device,
+            settings: &scene.fog.settings,
+            output_size: size,
+            frames_in_flight: IN_FLIGHT as u32,
+            sun_atlas: Some(host.sun_atlas_desc()),
+            debug_outputs: !opts.apply_benchmark,
+        },
+        opts.shaders.clone(),
+    )?;
     fog.force_full_plan(opts.full_plan);
     fog.set_ray_march(opts.ray_march)?;
     let scratch = if opts.apply_benchmark {

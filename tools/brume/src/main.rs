@@ -96,6 +96,10 @@ enum Command {
         /// on at 0.9 unless they set `fog.temporal = false`.
         #[arg(long)]
         temporal: Option<f32>,
+        /// Compile this shaders_hlsl/ folder at start and render with its modules instead
+        /// of the built-in ones, so a shader edit is timed without rebuilding brume.
+        #[arg(long)]
+        shaders: Option<PathBuf>,
     },
     /// Render a scene and check each pass's median GPU time against the device's budget
     /// table: exits 0 within budget, 1 when any pass or the total is over, 2 on error.
@@ -240,6 +244,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             calibration,
             motion,
             temporal,
+            shaders,
         } => {
             let mut scene = brume_scene::Scene::load(&scene)?;
             if let Some(m) = motion {
@@ -269,6 +274,15 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
                 budgets: brume_cli::budget::budgets(budget.as_deref())?,
                 ray_march: march.map(|steps| brume_fog::RayMarchSettings { steps, jitter }),
                 async_compute,
+                shaders: match shaders {
+                    None => brume_fog::ShaderSet::default(),
+                    Some(dir) => match brume_demo::shader_reload::ShaderWatcher::new(&dir).compile_all() {
+                        brume_demo::shader_reload::Reload::Compiled(set) => set,
+                        brume_demo::shader_reload::Reload::Failed(e) => {
+                            return Err(CliError::Usage(format!("--shaders {}: {e}", dir.display())))
+                        }
+                    },
+                },
             };
             let r = render(&scene, &opts)?;
             output::write_render(&out, &r, scene.fog.settings.resolution)?;
