@@ -102,7 +102,7 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
         // (docs/temporal.md). One node a frame near a light left dense_layer at 2.2x its
         // exact-frame error after 8 frames, so the node count is the same either way.
         int nodes = (width < 0.1 || z0 > fog.bounds_max.w) ? 1 : 3;
-        bool jitter = strata && light.spot_extra.y >= 0.0;
+        bool jitter = strata && HAS(V_LIGHT_SHADOWS) && light.spot_extra.y >= 0.0;
         float3 sum = 0.0;
         for (int k = 0; k < nodes; ++k)
         {

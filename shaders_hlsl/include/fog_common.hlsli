@@ -76,6 +76,7 @@ struct LocalLight
 #define V_NOISE         4096u
 #define V_VOLUMES       8192u
 #define V_MEDIA_GRID    16384u
+#define V_SPOT_LIGHTS   32768u
 #define V_APPLY_FOG     65536u
 #define HAS(bit) ((VARIANT & (bit)) != 0u)
 

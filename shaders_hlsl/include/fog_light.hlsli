@@ -21,7 +21,7 @@ float3 light_factor(LocalLight light, float3 p)
         att *= window * window;
     }
     float3 l = to_light / max(r, 1e-20);
-    if (light.intensity.w > 0.5)
+    if (HAS(V_SPOT_LIGHTS) && light.intensity.w > 0.5)
         att *= smoothstep(light.spot_dir.w, light.spot_extra.x, dot(light.spot_dir.xyz, -l));
     if (att <= 0.0) return 0.0;
     if (HAS(V_LIGHT_SHADOWS)) att *= light_visibility(light, p);

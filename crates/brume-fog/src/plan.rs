@@ -37,6 +37,9 @@ pub const V_NOISE: u32 = 1 << 12;
 pub const V_VOLUMES: u32 = 1 << 13;
 /// The extinction volume: the sun and the dimmed lights see noise and volumes through it.
 pub const V_MEDIA_GRID: u32 = 1 << 14;
+/// The spot cone: some light slot is a spot (without it every light is a point light,
+/// and the cone's test and its buffer loads are compiled out).
+pub const V_SPOT_LIGHTS: u32 = 1 << 15;
 /// From this many light slots the plan bins them (measured crossover, docs/frame-plan.md).
 pub const LIGHT_BIN_CROSSOVER: usize = 2;
 /// The apply pass composites the fog; without it, it copies the surface through.
@@ -61,6 +64,7 @@ pub const VARIANT_NAMES: &[(u32, &str)] = &[
     (V_NOISE, "noise"),
     (V_VOLUMES, "volumes"),
     (V_MEDIA_GRID, "media_grid"),
+    (V_SPOT_LIGHTS, "spot_lights"),
     (V_APPLY_FOG, "apply_fog"),
 ];
 
@@ -234,6 +238,12 @@ impl FramePlan {
                 v |= V_LIGHT_BINS;
             } else {
                 omit("light_bins", "fewer light slots than the binning crossover: one plain loop");
+            }
+            // Every slot, not only those in view: without binning the loop visits them all.
+            if scene.lights.iter().any(|l| matches!(l.kind, crate::LightKind::Spot { .. })) {
+                v |= V_SPOT_LIGHTS;
+            } else {
+                omit("spot_lights", "no light is a spot");
             }
             if lights.iter().any(|l| l.shadows) && inputs.light_shadow_faces {
                 v |= V_LIGHT_SHADOWS;
@@ -433,6 +443,7 @@ mod tests {
             ("V_NOISE", V_NOISE),
             ("V_VOLUMES", V_VOLUMES),
             ("V_MEDIA_GRID", V_MEDIA_GRID),
+            ("V_SPOT_LIGHTS", V_SPOT_LIGHTS),
             ("V_LIGHT_BINS", V_LIGHT_BINS),
             ("V_EARLY_OUT", V_EARLY_OUT),
             ("V_APPLY_FOG", V_APPLY_FOG),
@@ -503,7 +514,14 @@ mod tests {
         s.medium.noise.amplitude = 0.5;
         s.volumes.push(crate::FogVolume { center: Vec3::new(0.0, 0.0, -5.0), ..Default::default() });
         let p = plan(&s, true);
-        assert_eq!(p.variant, VARIANT_NAMES.iter().fold(0, |a, (b, _)| a | b) & !V_LIGHT_BINS);
+        assert_eq!(
+            p.variant,
+            VARIANT_NAMES.iter().fold(0, |a, (b, _)| a | b) & !V_LIGHT_BINS & !V_SPOT_LIGHTS
+        );
+        // A spot among the slots compiles the cone in.
+        s.lights[0].kind =
+            crate::LightKind::Spot { direction: Vec3::NEG_Z, inner_angle_deg: 10.0, outer_angle_deg: 20.0 };
+        assert!(plan(&s, true).variant & V_SPOT_LIGHTS != 0);
         assert_eq!(
             FramePlan::full(&s.settings, true).variant & V_EARLY_OUT,
             0,
@@ -520,7 +538,9 @@ mod tests {
         let p = plan(&s, true);
         assert!(p.variant & V_LIGHT_BINS != 0 && p.runs(Pass::LightBins));
         assert!(
-            p.omitted.iter().all(|o| ["shadow_downsample", "light_bins", "temporal"].contains(&o.what)),
+            p.omitted
+                .iter()
+                .all(|o| ["shadow_downsample", "light_bins", "temporal", "spot_lights"].contains(&o.what)),
             "{:?}",
             p.omitted
         );
