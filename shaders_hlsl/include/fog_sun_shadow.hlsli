@@ -66,19 +66,28 @@ float sun_visibility_pcf(uint i, float3 s)
     return v;
 }
 
-// Visibility of the sun at p (view depth z); 1 outside every cascade.
+// Visibility of the sun at p (view depth z); 1 outside every cascade. The first cascade
+// that reaches z and covers p is chosen with selects, then looked up once: as a loop that
+// returned from its lookup, lavapipe ran the lookup once per cascade any lane of a batch
+// used (it runs a loop while any lane is in it, every lane's path masked).
 float sun_visibility(float3 p, float z)
 {
     if (!HAS(V_SUN_SHADOWS) || (fog.screen.z & FLAG_SUN_SHADOWS) == 0u) return 1.0;
-    for (uint i = 0; i < fog.screen.w; ++i)
+    uint found = 4u;
+    float3 s_found = 0.0;
+    float4 p1 = float4(p, 1.0);
+    [unroll] for (uint i = 0; i < 4; ++i)
     {
-        if (z > fog.cascade_far[i]) continue;
-        float4 p1 = float4(p, 1.0);
         float3 s = float3(dot(fog.cascade_rows[3 * i], p1), dot(fog.cascade_rows[3 * i + 1], p1),
                           dot(fog.cascade_rows[3 * i + 2], p1));
-        if (any(s.xy < 0.0) || any(s.xy > 1.0)) continue;
-        return (fog.screen.z & FLAG_SUN_PCF) != 0u ? sun_visibility_pcf(i, s) : sun_visibility_esm(i, s);
+        bool covers = found == 4u && i < fog.screen.w && z <= fog.cascade_far[i]
+                      && all(s.xy >= 0.0) && all(s.xy <= 1.0);
+        found = covers ? i : found;
+        s_found = covers ? s : s_found;
     }
-    return 1.0;
+    // Lanes that no cascade covers look up cascade 0 and discard it.
+    uint c = found == 4u ? 0u : found;
+    float v = (fog.screen.z & FLAG_SUN_PCF) != 0u ? sun_visibility_pcf(c, s_found) : sun_visibility_esm(c, s_found);
+    return found == 4u ? 1.0 : v;
 }
 #endif
