@@ -127,7 +127,7 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
             }
             else
             {
-                float3 w = wk * density_unbounded(p.y) * exp(-ext_a * x * falloff_mean(k_rho * x));
+                float3 w = wk * density_unbounded(p.y) * exp_depth(-ext_a * x * falloff_mean(k_rho * x));
                 sum += w * phase_hg_dirs(g, -l, -view) * light_factor(light, p);
             }
         }
@@ -310,7 +310,7 @@ void main(uint3 id : SV_DispatchThreadID)
             float3 p = fog.cam_pos.xyz + dir * z;
             float tau_mean = (ext_a.x + ext_a.y + ext_a.z) / 3.0 * x * falloff_mean(k_rho * x);
             float3 tau_c = ext_a * x * falloff_mean(k_rho * x);
-            float3 w = (sun_nodes == 1 ? 1.0 : SUN_W[k]) * exp(tau_mean - tau_c);
+            float3 w = (sun_nodes == 1 ? 1.0 : SUN_W[k]) * exp_depth(tau_mean - tau_c);
             // Exact at every node: interpolating the sun's optical depth between the
             // segment's ends saves 14 ms here but misses the kinks where the sun's exit
             // face changes (box scene 0.92% -> 1.38%).

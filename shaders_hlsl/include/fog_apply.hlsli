@@ -33,7 +33,7 @@ FogSample fog_lookup(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, Sampler
     float sec = length(ray_dir(uv));
     float3 tau = tau_z * sec;
     FogSample r;
-    r.transmittance = exp(-tau);
+    r.transmittance = exp_depth(-tau);
     r.inscatter = q * one_minus_exp(tau);
     return r;
 }

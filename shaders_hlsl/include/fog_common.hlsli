@@ -77,6 +77,7 @@ struct LocalLight
 #define V_VOLUMES       8192u
 #define V_MEDIA_GRID    16384u
 #define V_SPOT_LIGHTS   32768u
+#define V_CHROMATIC     131072u
 #define V_APPLY_FOG     65536u
 #define HAS(bit) ((VARIANT & (bit)) != 0u)
 
@@ -151,8 +152,15 @@ float one_minus_exp_over_x1(float x)
 {
     return abs(x) < 1e-30 ? 1.0 : -expm1_safe1(-x) / x;
 }
+// e^x per channel for an optical depth: one exp where every channel's depth is the same
+// (a grey medium without noise or volumes: V_CHROMATIC off), else three.
+float3 exp_depth(float3 x)
+{
+    return HAS(V_CHROMATIC) ? exp(x) : exp(x.x).xxx;
+}
 float3 one_minus_exp_over_x(float3 x)
 {
+    if (!HAS(V_CHROMATIC)) return one_minus_exp_over_x1(x.x).xxx;
     return float3(one_minus_exp_over_x1(x.x), one_minus_exp_over_x1(x.y), one_minus_exp_over_x1(x.z));
 }
 // The mean of e^(-k s) over s in [0, x], given kx = k x: one_minus_exp_over_x1 where
@@ -163,7 +171,7 @@ float falloff_mean(float kx)
     return HAS(V_FALLOFF) ? one_minus_exp_over_x1(kx) : 1.0;
 }
 // 1 - e^-x, accurate for small x.
-float3 one_minus_exp(float3 x) { return -expm1_safe(-x); }
+float3 one_minus_exp(float3 x) { return HAS(V_CHROMATIC) ? -expm1_safe(-x) : (-expm1_safe1(-x.x)).xxx; }
 
 // View depth of slice boundary b (0 = the camera, volume.z = the fog range).
 float slice_boundary_depth(float b)
@@ -330,7 +338,7 @@ float3 sun_transmittance(float3 p)
         tau = k > 0.0 ? sigma_t * rel / k : choose3(sigma_t > 0.0, 1e30, 0.0);
     else
         tau = sigma_t * rel * path * falloff_mean(k * path);
-    return exp(-tau);
+    return exp_depth(-tau);
 }
 
 // Temporal reprojection: where the centre of cell id (world position p, view depth z)

@@ -32,7 +32,7 @@ float3 light_factor(LocalLight light, float3 p)
         // What noise and volumes add, from the extinction volume.
         if (HAS(V_MEDIA_GRID))
             tau = max(tau + grid_depth_between(light.pos_range.xyz - fog.cam_pos.xyz, p - fog.cam_pos.xyz), 0.0);
-        transmittance = exp(-tau);
+        transmittance = exp_depth(-tau);
     }
     return att * transmittance;
 }

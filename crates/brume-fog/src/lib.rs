@@ -88,9 +88,9 @@ pub use plan::{FramePlan, Omission, PlanInputs, ViewVolume};
 /// The variant bits of a [`FramePlan`].
 pub mod variant {
     pub use crate::plan::{
-        VARIANT_NAMES, V_ALL, V_AMBIENT, V_APPLY_FOG, V_BOUNDED, V_EARLY_OUT, V_FALLOFF, V_LIGHTS,
-        V_LIGHT_BINS, V_LIGHT_DIMMING, V_LIGHT_SHADOWS, V_MEDIA_GRID, V_NOISE, V_SKY_SH, V_SPOT_LIGHTS,
-        V_SUN, V_SUN_DIMMED, V_SUN_SHADOWS, V_VOLUMES,
+        VARIANT_NAMES, V_ALL, V_AMBIENT, V_APPLY_FOG, V_BOUNDED, V_CHROMATIC, V_EARLY_OUT, V_FALLOFF,
+        V_LIGHTS, V_LIGHT_BINS, V_LIGHT_DIMMING, V_LIGHT_SHADOWS, V_MEDIA_GRID, V_NOISE, V_SKY_SH,
+        V_SPOT_LIGHTS, V_SUN, V_SUN_DIMMED, V_SUN_SHADOWS, V_VOLUMES,
     };
 }
 pub use brume_data::{

@@ -40,6 +40,10 @@ pub const V_MEDIA_GRID: u32 = 1 << 14;
 /// The spot cone: some light slot is a spot (without it every light is a point light,
 /// and the cone's test and its buffer loads are compiled out).
 pub const V_SPOT_LIGHTS: u32 = 1 << 15;
+/// Optical depths that differ between colour channels: the medium's extinction is not
+/// grey, or noise or fog volumes can add their own. Without it every transmittance is
+/// one `exp` of the red channel's depth (exact: the three channels are equal).
+pub const V_CHROMATIC: u32 = 1 << 17;
 /// From this many light slots the plan bins them (measured crossover, docs/frame-plan.md).
 pub const LIGHT_BIN_CROSSOVER: usize = 2;
 /// The apply pass composites the fog; without it, it copies the surface through.
@@ -65,6 +69,7 @@ pub const VARIANT_NAMES: &[(u32, &str)] = &[
     (V_VOLUMES, "volumes"),
     (V_MEDIA_GRID, "media_grid"),
     (V_SPOT_LIGHTS, "spot_lights"),
+    (V_CHROMATIC, "chromatic_extinction"),
     (V_APPLY_FOG, "apply_fog"),
 ];
 
@@ -253,6 +258,12 @@ impl FramePlan {
         }
         // Noise or volumes anywhere that can shade the view (those toward the sun too).
         let shading = noise_on || !selection.indices.is_empty();
+        let sigma_t = m.extinction();
+        if shading || sigma_t.x != sigma_t.y || sigma_t.x != sigma_t.z {
+            v |= V_CHROMATIC;
+        } else {
+            omit("chromatic_extinction", "grey extinction and no noise or volume: one exp per transmittance");
+        }
         let dimmed = v & (V_SUN_DIMMED | V_LIGHT_DIMMING) != 0;
         if shading && dimmed {
             v |= V_MEDIA_GRID;
@@ -444,6 +455,7 @@ mod tests {
             ("V_VOLUMES", V_VOLUMES),
             ("V_MEDIA_GRID", V_MEDIA_GRID),
             ("V_SPOT_LIGHTS", V_SPOT_LIGHTS),
+            ("V_CHROMATIC", V_CHROMATIC),
             ("V_LIGHT_BINS", V_LIGHT_BINS),
             ("V_EARLY_OUT", V_EARLY_OUT),
             ("V_APPLY_FOG", V_APPLY_FOG),
