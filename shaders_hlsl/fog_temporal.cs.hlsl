@@ -109,6 +109,15 @@ void main(uint3 id : SV_DispatchThreadID)
     float coverage = computed ? 1.0 : 0.0;
     io_source[id] = float4(js, coverage);
     io_extinction[id] = float4(e, 0.0);
-    next_source[id] = float4(js * coverage, coverage);
-    next_extinction[id] = float4(e * coverage, frames);
+    float4 next_j = float4(js * coverage, coverage);
+    float4 next_e = float4(e * coverage, frames);
+    // The stability suite's test hook: NaN stored in every other texel of the history, so
+    // next frame's fetch meets it through the trilinear filter as corrupted memory would.
+    if ((fog.screen.z & FLAG_POISON_HISTORY) != 0u && ((id.x + id.y + id.z) & 1u) == 0u)
+    {
+        next_j = asfloat(0x7fc00000u).xxxx;
+        next_e = next_j;
+    }
+    next_source[id] = next_j;
+    next_extinction[id] = next_e;
 }

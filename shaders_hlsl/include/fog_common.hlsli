@@ -11,6 +11,7 @@
 #define FLAG_SUN_PCF        16u   // sun shadows: PCF of the raw cascades, not the ESM
 #define FLAG_DEBUG_OUTPUTS  32u   // apply also writes S and T images
 #define FLAG_RIEMANN        64u   // scatter: AC4's Riemann sum instead of the exact slice integral
+#define FLAG_POISON_HISTORY 128u  // test hook: temporal writes NaN into half the history texels
 
 struct FogConstants
 {

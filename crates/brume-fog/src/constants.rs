@@ -49,6 +49,9 @@ const FLAG_SUN_PCF: u32 = 16;
 /// Apply writes the S and T images too.
 pub(crate) const FLAG_DEBUG_OUTPUTS: u32 = 32;
 const FLAG_RIEMANN: u32 = 64;
+/// Test hook (`FogPlugin::poison_next_history`): the temporal pass writes NaN into half
+/// of the history texels it stores this frame.
+pub(crate) const FLAG_POISON_HISTORY: u32 = 128;
 
 fn v4(v: glam::Vec3, w: f32) -> [f32; 4] {
     [v.x, v.y, v.z, w]
@@ -372,6 +375,7 @@ mod tests {
             ("FLAG_SUN_PCF", FLAG_SUN_PCF),
             ("FLAG_DEBUG_OUTPUTS", FLAG_DEBUG_OUTPUTS),
             ("FLAG_RIEMANN", FLAG_RIEMANN),
+            ("FLAG_POISON_HISTORY", FLAG_POISON_HISTORY),
         ] {
             assert_eq!(hlsl_define(name), value, "{name}");
         }

@@ -121,6 +121,8 @@ pub struct FogPlugin {
     storable: std::sync::Mutex<HashMap<vk::Format, bool>>,
     /// The per-pixel ray march instead of the froxel passes (`brume report`'s peer).
     ray_march: Option<RayMarchSettings>,
+    /// Test hook: the next temporal frame stores NaN into half its history texels.
+    poison_history: bool,
 }
 
 impl FogPlugin {
@@ -181,6 +183,7 @@ impl FogPlugin {
             full_plan: false,
             storable: std::sync::Mutex::new(HashMap::new()),
             ray_march: None,
+            poison_history: false,
         })
     }
 
@@ -251,6 +254,15 @@ impl FogPlugin {
         if let Some(h) = &mut self.res.history {
             h.frames = 0;
         }
+    }
+
+    /// Test hook for the stability suite: the next frame with temporal reprojection stores
+    /// NaN into every other texel of the history it writes, as corrupted memory would, so
+    /// a test can check that the frames after it stay finite and converge
+    /// (fog_temporal.cs drops non-finite history). Not for engines.
+    #[doc(hidden)]
+    pub fn poison_next_history(&mut self) {
+        self.poison_history = true;
     }
 
     /// What the plugin holds in device memory now, by what it is for (docs/memory.md).

@@ -57,6 +57,9 @@ pub struct RenderOptions {
     /// compiles a shaders_hlsl/ folder at start, so a shader edit is timed without a
     /// rebuild). Default: the built-in modules.
     pub shaders: brume_fog::ShaderSet,
+    /// Test hook (the stability suite): at this frame the temporal pass stores NaN into
+    /// half the history texels (`FogPlugin::poison_next_history`).
+    pub poison_history_at: Option<u32>,
 }
 
 impl Default for RenderOptions {
@@ -75,6 +78,7 @@ impl Default for RenderOptions {
             ray_march: None,
             async_compute: false,
             shaders: brume_fog::ShaderSet::default(),
+            poison_history_at: None,
         }
     }
 }
@@ -289,6 +293,9 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         if f == warm_frame {
             ProcessMemory::reset_peak();
             warm_memory = MemoryReading::take(f as u32, device, &fog);
+        }
+        if opts.poison_history_at == Some(f as u32) {
+            fog.poison_next_history();
         }
         // The scene's motion (still unless the file keys it): frame f's camera and lights.
         let frame_fog = scene.fog_at(f as u32);

@@ -55,6 +55,8 @@ struct Expect {
     sun_bound: bool,
     /// Frames to render (temporal rows); 0 or 1: one.
     frames: u32,
+    /// At this frame, NaN stored into half the temporal history's texels (test hook).
+    poison_history_at: Option<u32>,
 }
 
 enum Kind {
@@ -530,6 +532,7 @@ fn run_case(case: &Case) -> Row {
                 height: Some(size[1]),
                 frames: expect.frames.max(1),
                 validation: true,
+                poison_history_at: expect.poison_history_at,
                 ..Default::default()
             };
             let r = match render(&scene, &opts) {

@@ -274,6 +274,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
                 budgets: brume_cli::budget::budgets(budget.as_deref())?,
                 ray_march: march.map(|steps| brume_fog::RayMarchSettings { steps, jitter }),
                 async_compute,
+                poison_history_at: None,
                 shaders: match shaders {
                     None => brume_fog::ShaderSet::default(),
                     Some(dir) => match brume_demo::shader_reload::ShaderWatcher::new(&dir).compile_all() {

@@ -138,6 +138,9 @@ impl FogPlugin {
         let (visible_volumes, all_volumes, grid) = self.prepare_media(scene, &plan)?;
         constants.set_media(visible_volumes, all_volumes, grid.as_ref());
         let temporal = plan.runs(Pass::Temporal);
+        if temporal && std::mem::take(&mut self.poison_history) {
+            constants.set_flag(crate::constants::FLAG_POISON_HISTORY);
+        }
         if temporal {
             if self.res.history.is_none() {
                 self.res.history =
