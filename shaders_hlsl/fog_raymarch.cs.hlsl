@@ -47,12 +47,35 @@ void main(uint3 id : SV_DispatchThreadID)
     float a = 0.0, b = z_end;
     // Noise or fog volumes: the medium sampled at every step (fog_media.hlsli).
     bool het = fog.media.x != 0u || fog.media.y != 0u;
-    if (!het && (fog.screen.z & FLAG_BOUNDED) != 0u)
+    // The steps cover only where the medium can be: the global medium's bounds (the whole
+    // ray when it is unbounded), and with fog volumes the span from the first bounding
+    // sphere or global medium the ray enters to the last it leaves.
+    float lo = 0.0, hi = 1e30;
+    if ((fog.screen.z & FLAG_BOUNDED) != 0u)
     {
         float2 t = ray_box(fog.cam_pos.xyz, dir, fog.bounds_min.xyz, fog.bounds_max.xyz);
-        a = max(a, t.x);
-        b = min(b, t.y);
+        lo = t.x;
+        hi = t.y;
     }
+    if (het && !any(fog.extinction.rgb > 0.0))
+    {
+        lo = 1e30;  // fog volumes in a vacuum: only their spheres
+        hi = -1e30;
+    }
+    for (uint v = 0; v < fog.media.x; ++v)
+    {
+        // |dir z - c| = R in view depth z: (dir.dir) z^2 - 2 (dir.c) z + c.c - R^2 = 0.
+        float3 c = fog_volumes[v].center_shape.xyz;
+        float radius = fog_volumes[v].row2_radius.w;
+        float qa = dot(dir, dir), qb = dot(dir, c), qc = dot(c, c) - radius * radius;
+        float disc = qb * qb - qa * qc;
+        if (disc < 0.0) continue;
+        float root = sqrt(disc);
+        lo = min(lo, (qb - root) / qa);
+        hi = max(hi, (qb + root) / qa);
+    }
+    a = max(a, lo);
+    b = min(b, hi);
     float3 S = 0.0;
     float3 T = 1.0;
     float g = fog.scattering.w;

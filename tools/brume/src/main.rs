@@ -118,6 +118,14 @@ enum Command {
         /// Output height (default: the scene's).
         #[arg(long)]
         height: Option<u32>,
+        /// Check the per-pixel ray march of this many steps (its `ray_march` row) instead
+        /// of the froxel passes.
+        #[arg(long)]
+        march: Option<u32>,
+        /// Temporal reprojection with this history weight; 0 turns it off (as `brume
+        /// render --temporal`).
+        #[arg(long)]
+        temporal: Option<f32>,
     },
     /// Error against run time: sweep the froxel settings and the per-pixel ray march over
     /// the scenes, time each, measure it against the cached CPU reference; writes
@@ -358,14 +366,18 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             }
             Ok(ok(r.validation_errors == 0))
         }
-        Command::Budget { scene, budget, frames, width, height } => {
-            let scene = brume_scene::Scene::load(&scene)?;
+        Command::Budget { scene, budget, frames, width, height, march, temporal } => {
+            let mut scene = brume_scene::Scene::load(&scene)?;
+            if let Some(w) = temporal {
+                scene.fog.settings.temporal = (w != 0.0).then_some(w);
+            }
             let opts = RenderOptions {
                 width,
                 height,
                 frames: frames.max(2),
                 progress: true,
                 budgets: brume_cli::budget::budgets(budget.as_deref())?,
+                ray_march: march.map(|steps| brume_fog::RayMarchSettings { steps, jitter: false }),
                 ..Default::default()
             };
             let (r, report) = brume_cli::budget::check(&scene, &opts)?;
