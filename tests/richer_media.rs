@@ -43,6 +43,9 @@ fn richer_media_sky_sh_froxels_and_march_match_the_reference() {
         f.relative_rmse, f.mean_ratio, ft.relative_rmse, m.relative_rmse, m.mean_ratio
     );
     assert!(f.relative_rmse < 0.01 && (f.mean_ratio - 1.0).abs() < 0.005, "froxels: {f:?}");
+    // Measured 9.42e-3 (2026-12-17): the froxels' T across the screen, from the volume's
+    // filtered columns; a bound near it so a regression shows.
+    assert!(ft.relative_rmse < 0.012, "froxel T: {ft:?}");
     assert!(m.relative_rmse < 0.01 && (m.mean_ratio - 1.0).abs() < 0.005, "march: {m:?}");
     // The bands matter: without 1 and 2 the image is far off.
     let mut flat = s.clone();

@@ -16,6 +16,27 @@ fn every_default_scheme_row_of_the_stability_suite_passes() {
     let riemann_fails = rows.iter().any(|r| r.scheme == "riemann" && r.case.contains("= 1e0") && !r.pass);
     assert!(riemann_fails, "the Riemann sum should break at sigma_t*d = 1\n{text}");
     assert!(rows.len() > 60, "{} rows", rows.len());
+    // The heterogeneous and temporal rows are each there (a texture row whose file could
+    // not be written would otherwise just be missing).
+    for name in [
+        "noise after 1.3e5 s of wind",
+        "noise, camera at x = 1e6 m",
+        "noise, 8 octaves at 10 cells/m",
+        "camera inside a box volume of sigma_t 1e3",
+        "sphere volume 1 mm across",
+        "box volume 1e4 m across",
+        "64 overlapping spheres",
+        "emission only (absorbing 1e-2)",
+        "density texture 1x1x1",
+        "density texture 256x128x128",
+        "density texture of 1e6",
+        "density texture of denormals",
+        "temporal 16 frames, homogeneous",
+        "temporal 16 frames, NaN stored in the history at frame 8",
+        "temporal 16 frames, noise and a dense volume",
+    ] {
+        assert!(rows.iter().any(|r| r.case == name), "no row {name:?}\n{text}");
+    }
 }
 
 /// A small deterministic generator (xorshift), so the batch is the same in every run.
