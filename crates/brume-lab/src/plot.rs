@@ -61,8 +61,8 @@ where
             .configure_mesh()
             .x_desc("GPU ms per frame")
             .y_desc("S relative RMSE")
-            .x_label_formatter(&|v| decade_label(*v, |d| format!("{d}")))
-            .y_label_formatter(&|v| decade_label(*v, |d| format!("{}%", d * 100.0)))
+            .x_label_formatter(&|v| log_label(*v, t1 / t0, |d| format!("{d}")))
+            .y_label_formatter(&|v| log_label(*v, e1 / e0, |d| format!("{}%", d * 100.0)))
             .light_line_style(TRANSPARENT)
             .bold_line_style(BLACK.mix(0.12))
             .draw()
@@ -100,17 +100,24 @@ where
     Ok(())
 }
 
-/// `v`'s label when it is a power of ten (within float noise), else none: `fmt` gets the
-/// decade's exact value.
-fn decade_label(v: f64, fmt: impl Fn(f64) -> String) -> String {
+/// `v`'s label on a log axis whose data spans `span` (largest / smallest): at each power
+/// of ten, and on an axis spanning under 1.5 decades also at 2 and 5 times one (a panel
+/// such as height_fog's 0.3–8% would otherwise show one label or none). Within float
+/// noise; `fmt` gets the exact value.
+fn log_label(v: f64, span: f64, fmt: impl Fn(f64) -> String) -> String {
     if v <= 0.0 || !v.is_finite() {
         return String::new();
     }
-    let e = v.log10().round();
-    if (v.log10() - e).abs() > 1e-6 {
-        return String::new();
+    let decade = 10f64.powi(v.log10().floor() as i32);
+    let narrow = span < 10f64.powf(1.5);
+    for m in [1.0, 2.0, 5.0, 10.0] {
+        if (m == 1.0 || m == 10.0 || narrow) && (v / (m * decade) - 1.0).abs() < 1e-6 {
+            // m * decade rounded to the digits it has, so 0.02 prints as 0.02.
+            let exact: f64 = format!("{:e}", m * decade).parse().unwrap_or(m * decade);
+            return fmt(exact);
+        }
     }
-    fmt(10f64.powi(e as i32))
+    String::new()
 }
 
 /// Writes `dir/error_vs_time.svg` and `.png`.
@@ -134,12 +141,19 @@ mod tests {
     use super::*;
 
     #[test]
-    fn only_decades_are_labelled() {
-        let f = |v: f64| decade_label(v, |d| format!("{d}"));
-        assert_eq!(f(100.0), "100");
-        assert_eq!(f(0.01), "0.01");
-        assert_eq!(f(1000.0000001), "1000");
-        assert_eq!(f(300.0), "");
-        assert_eq!(f(0.0), "");
+    fn wide_axes_label_decades_only_and_narrow_ones_also_2_and_5() {
+        let wide = |v: f64| log_label(v, 1000.0, |d| format!("{d}"));
+        assert_eq!(wide(100.0), "100");
+        assert_eq!(wide(0.01), "0.01");
+        assert_eq!(wide(1000.0000001), "1000");
+        assert_eq!(wide(300.0), "");
+        assert_eq!(wide(200.0), "");
+        assert_eq!(wide(0.0), "");
+        let narrow = |v: f64| log_label(v, 25.0, |d| format!("{d}"));
+        assert_eq!(narrow(0.02), "0.02");
+        assert_eq!(narrow(0.05), "0.05");
+        assert_eq!(narrow(500.0), "500");
+        assert_eq!(narrow(0.03), "");
+        assert_eq!(narrow(0.1), "0.1");
     }
 }
