@@ -36,15 +36,23 @@ static const float LIGHT_W[3] = { 0.2777777778, 0.4444444444, 0.2777777778 };
 // This frame's node offset in [0, 1) for cell id under temporal reprojection: the frame's
 // Halton point (fog.temporal.z), rotated by a per-cell hash once the history has begun
 // (fog.temporal.y = 2), so neighbouring cells sample different depths while each cell's own
-// sequence over frames stays stratified.
+// sequence over frames stays stratified. A cell whose history moved by more than a tenth of
+// a cell since last frame keeps little of it (fog_temporal.cs weighs it by 1 / (1 + cells
+// moved)), so its one node goes to the segment's middle instead: a centred sample, like the
+// first frame's, where a jittered one showed as froxel-sized speckle in motion
+// (docs/temporal.md). Computed once per cell in main (CELL_OFFSET).
 float cell_offset(uint3 id)
 {
     if (fog.temporal.y < 1.5) return fog.temporal.z;
+    float3 p, c;
+    float z;
+    bool in_front = previous_coords(id, p, z, c);
+    if (cells_moved(id, c, in_front) > 0.1) return 0.5;
     uint h = (id.x * 73856093u) ^ (id.y * 19349663u) ^ (id.z * 83492791u);
     h ^= h >> 16; h *= 0x7feb352du; h ^= h >> 15; h *= 0x846ca68bu; h ^= h >> 16;
     return frac(fog.temporal.z + float(h >> 8) * (1.0 / 16777216.0));
 }
-
+static float CELL_OFFSET = 0.5;
 
 // Local lights over the cell's segment [a, b] of view depth, each in its equiangular angle.
 // Returns the sum over lights of I * factor * w * e^(-tau_camera(z)) averaged over the cell
@@ -55,7 +63,7 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
                            float3 ext_a, float k_rho, bool het, float3 strata_sigma[4], float strata_rho[4], uint mask)
 {
     bool strata = fog.temporal.y > 0.5;
-    float offset = strata ? cell_offset(id) : 0.5;
+    float offset = strata ? CELL_OFFSET : 0.5;
     float g = fog.scattering.w;
     float3 lights_rho = 0.0;
     // Local lights over [a, b] in ray distance t = z * sec. With t = tc + h tan(theta),
@@ -170,7 +178,7 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
     float3 sun_light = 0.0;
     // Strata: 4 quarters, or under temporal reprojection the whole segment as one.
     int n_strata = strata ? 1 : 4;
-    float frac_k = strata ? cell_offset(id) : 0.5;
+    float frac_k = strata ? CELL_OFFSET : 0.5;
     float part = 1.0 / float(n_strata);
     for (int k = 0; k < n_strata; ++k)
     {
@@ -224,6 +232,7 @@ void main(uint3 id : SV_DispatchThreadID)
         return;
     }
     float z1 = slice_boundary_depth(float(id.z) + 1.0);
+    if (fog.temporal.y > 0.5) CELL_OFFSET = cell_offset(id);
     if (HAS(V_NOISE) || HAS(V_VOLUMES))
     {
         // The volumes this cell's segment can touch: a sphere around it (its depth
@@ -295,7 +304,7 @@ void main(uint3 id : SV_DispatchThreadID)
         int sun_nodes = (lod || strata) ? 1 : 4;
         for (int k = 0; k < sun_nodes; ++k)
         {
-            float xk = strata ? cell_offset(id) : (lod ? 0.5 : SUN_X[k]);
+            float xk = strata ? CELL_OFFSET : (lod ? 0.5 : SUN_X[k]);
             float x;  // metres of z past a
             if (tau_cell > 1e-4)
             {
