@@ -232,6 +232,14 @@ enum Command {
     },
 }
 
+/// `--temporal W`: the scene's history weight replaced by W, or temporal reprojection
+/// turned off by 0; `None` leaves the scene's own setting.
+fn override_temporal(scene: &mut brume_scene::Scene, weight: Option<f32>) {
+    if let Some(w) = weight {
+        scene.fog.settings.temporal = (w != 0.0).then_some(w);
+    }
+}
+
 fn run(command: Command) -> Result<ExitCode, CliError> {
     let ok = |good: bool| if good { ExitCode::SUCCESS } else { ExitCode::FAILURE };
     match command {
@@ -260,9 +268,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
                     CliError::Usage(format!("--motion {m:?}: the paths are {:?}", brume_cli::motion::PATHS))
                 })?;
             }
-            if let Some(w) = temporal {
-                scene.fog.settings.temporal = (w != 0.0).then_some(w);
-            }
+            override_temporal(&mut scene, temporal);
             if let Some(f) = sun_shadow_filter {
                 scene.fog.settings.sun_shadow_filter = match f {
                     FilterArg::Pcf => brume_fog::SunShadowFilter::Pcf,
@@ -368,9 +374,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
         }
         Command::Budget { scene, budget, frames, width, height, march, temporal } => {
             let mut scene = brume_scene::Scene::load(&scene)?;
-            if let Some(w) = temporal {
-                scene.fog.settings.temporal = (w != 0.0).then_some(w);
-            }
+            override_temporal(&mut scene, temporal);
             let opts = RenderOptions {
                 width,
                 height,
