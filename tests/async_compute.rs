@@ -136,6 +136,7 @@ fn async_sync_validation_clean_over_many_frames_with_changing_plans() {
     let mut fog = FogPlugin::new(&FogPluginDesc {
         device: &device,
         settings: &base.fog.settings,
+        scene: None,
         output_size: size,
         frames_in_flight: 2,
         sun_atlas: Some(host.sun_atlas_desc()),
@@ -150,7 +151,7 @@ fn async_sync_validation_clean_over_many_frames_with_changing_plans() {
         let shadows = host
             .record_shadows(&mut Executor::new(&device, a.shadows, None, "graphics"), scene)
             .expect("shadows");
-        let inputs = host.frame_inputs(&shadows);
+        let inputs = host.frame_inputs(&shadows, frames.serials().expect("serial").into());
         fog.record_compute(&mut Executor::new(&device, a.compute, None, "compute"), scene, &inputs)
             .expect("compute");
         host.record_surfaces(&mut Executor::new(&device, a.surfaces, None, "graphics"), scene)
@@ -167,7 +168,7 @@ fn async_sync_validation_clean_over_many_frames_with_changing_plans() {
     let shadows = host
         .record_shadows(&mut Executor::new(&device, a.shadows, None, "graphics"), &scenes[0])
         .expect("shadows");
-    let inputs = host.frame_inputs(&shadows);
+    let inputs = host.frame_inputs(&shadows, frames.serials().expect("serial").into());
     let e = fog
         .record_apply(&mut Executor::new(&device, a.apply, None, "graphics"), &inputs)
         .expect_err("no compute phase");

@@ -3,7 +3,8 @@
 //! drop_in` runs them.
 use brume_fog::glam::{Mat4, Vec3};
 use brume_fog::{
-    Camera, DepthEncoding, Executor, FogPlugin, FogPluginDesc, FogScene, FogSettings, FrameShadows, HostImage,
+    Camera, DepthEncoding, Executor, FogPlugin, FogPluginDesc, FogScene, FogSettings, FrameSerial,
+    FrameShadows, HostImage,
 };
 use brume_foreign_host::{run, Options};
 use brume_host::{Host, HostDesc};
@@ -45,6 +46,7 @@ fn plugin(device: &Arc<Device>, scene: &FogScene, size: [u32; 2], host: &Host) -
     FogPlugin::new(&FogPluginDesc {
         device,
         settings: &scene.settings,
+        scene: None,
         output_size: size,
         frames_in_flight: 2,
         sun_atlas: Some(host.sun_atlas_desc()),
@@ -80,8 +82,8 @@ fn drop_in_mismatched_sizes_and_wrong_layouts_are_errors_before_anything_is_reco
     let cases: Vec<Edit> = vec![
         ("inputs.depth", Box::new(|_| {})), // the host's images are 32x18, the fog's output 64x36
     ];
-    for (field, edit) in &cases {
-        let mut inputs = host.frame_inputs(&shadows);
+    for (n, (field, edit)) in cases.iter().enumerate() {
+        let mut inputs = host.frame_inputs(&shadows, FrameSerial::after_wait(n as u64 + 1));
         edit(&mut inputs);
         let err = device
             .submit_and_wait(|cmd| {
@@ -102,7 +104,7 @@ fn drop_in_mismatched_sizes_and_wrong_layouts_are_errors_before_anything_is_reco
         ("inputs.sun_atlas", Box::new(|i| i.sun_atlas.as_mut().unwrap().extent = [100, 100])),
         ("inputs.depth", Box::new(|i| i.depth.view = vk::ImageView::null())),
     ];
-    for (field, edit) in &bad {
+    for (n, (field, edit)) in bad.iter().enumerate() {
         // Record once so the host's images hold something, then the broken inputs.
         let result = device
             .submit_and_wait(|cmd| {
@@ -111,7 +113,7 @@ fn drop_in_mismatched_sizes_and_wrong_layouts_are_errors_before_anything_is_reco
                     Ok(s) => s,
                     Err(e) => return Ok(Err(format!("host: {e}"))),
                 };
-                let mut inputs = host.frame_inputs(&shadows);
+                let mut inputs = host.frame_inputs(&shadows, FrameSerial::after_wait(n as u64 + 1));
                 edit(&mut inputs);
                 Ok(fog.record(&mut exec, &scene.fog, &inputs).map_err(|e| e.to_string()))
             })
@@ -142,7 +144,8 @@ fn drop_in_per_frame_calls_never_block_and_resize_keeps_working() {
         let cmd = ring.begin().expect("begin");
         let mut exec = Executor::new(&device, cmd, None, "graphics");
         let shadows = host.record(&mut exec, &scene.fog).expect("host");
-        fog.record(&mut exec, &scene.fog, &host.frame_inputs(&shadows)).expect("fog");
+        let serial = ring.serials().expect("serial").into();
+        fog.record(&mut exec, &scene.fog, &host.frame_inputs(&shadows, serial)).expect("fog");
         ring.submit(device.graphics_queue()).expect("submit");
     }
     fog.resize([48, 27]).expect("resize");

@@ -42,6 +42,7 @@ fn render(
     let mut fog = FogPlugin::new(&FogPluginDesc {
         device,
         settings: &first.0.settings,
+        scene: None,
         output_size: SIZE,
         frames_in_flight: 2,
         sun_atlas: Some(host.sun_atlas_desc()),
@@ -55,7 +56,7 @@ fn render(
         let cmd = ring.begin().expect("begin");
         let mut exec = Executor::new(device, cmd, None, "graphics");
         let shadows = host.record(&mut exec, &scene).expect("host");
-        let mut inputs = host.frame_inputs(&shadows);
+        let mut inputs = host.frame_inputs(&shadows, ring.serials().expect("serial").into());
         if let Some(r) = &ranges {
             inputs.light_changes = LightChanges::Ranges(r);
         }

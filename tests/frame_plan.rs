@@ -106,6 +106,7 @@ fn switching_plans_every_frame_creates_no_pipeline_after_warm_up() {
     let mut fog = FogPlugin::new(&FogPluginDesc {
         device: &device,
         settings: &base.fog.settings,
+        scene: None,
         output_size: [32, 18],
         frames_in_flight: 2,
         sun_atlas: Some(host.sun_atlas_desc()),
@@ -123,7 +124,8 @@ fn switching_plans_every_frame_creates_no_pipeline_after_warm_up() {
         let cmd = ring.begin().expect("begin");
         let mut exec = Executor::new(&device, cmd, None, "graphics");
         let shadows = host.record(&mut exec, s).expect("host");
-        fog.record(&mut exec, s, &host.frame_inputs(&shadows)).expect("fog");
+        let serial = ring.serials().expect("serial").into();
+        fog.record(&mut exec, s, &host.frame_inputs(&shadows, serial)).expect("fog");
         variants.insert(fog.last_plan().expect("plan").variant);
         ring.submit(device.graphics_queue()).expect("submit");
     }

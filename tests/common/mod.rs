@@ -103,6 +103,7 @@ impl HeadlessFog {
             &brume_fog::FogPluginDesc {
                 device: &device,
                 settings: &scene.fog.settings,
+                scene: Some(&scene.fog),
                 output_size: size,
                 frames_in_flight: in_flight as u32,
                 sun_atlas: Some(host.sun_atlas_desc()),
@@ -121,7 +122,8 @@ impl HeadlessFog {
         let cmd = self.ring.begin().expect("begin");
         let mut exec = brume_fog::Executor::new(&self.device, cmd, None, "graphics");
         let shadows = self.host.record(&mut exec, scene).expect("host");
-        self.fog.record(&mut exec, scene, &self.host.frame_inputs(&shadows)).expect("fog");
+        let serial = self.ring.serials().expect("serial").into();
+        self.fog.record(&mut exec, scene, &self.host.frame_inputs(&shadows, serial)).expect("fog");
         self.ring.submit(self.device.graphics_queue()).expect("submit");
     }
 

@@ -1,6 +1,7 @@
 //! The pass executor: every pass runs inside a debug label and a profiler scope, followed
 //! by a barrier that makes its writes visible to the next pass, so passes never instrument
-//! or synchronise themselves.
+//! or synchronise themselves. A scope the profiler cannot open leaves its pass recorded
+//! untimed (the frame is never cut short): [`Executor::take_scope_errors`] says why.
 use crate::Result;
 use brume_vk::{barrier, vk, ComputePipeline, DescriptorSet, Device};
 use std::sync::Arc;
@@ -34,6 +35,8 @@ pub struct Executor<'a> {
     cmd: vk::CommandBuffer,
     profiler: Option<&'a mut dyn PassScopes>,
     queue: &'a str,
+    /// Why scopes could not open (their passes were recorded untimed).
+    missed_scopes: Vec<crate::FogError>,
 }
 
 /// One compute pass being declared: `exec.pass(name).compute(&pipeline, &set).push(&pc).dispatch(groups)`.
@@ -59,7 +62,24 @@ impl<'a> Executor<'a> {
         profiler: Option<&'a mut dyn PassScopes>,
         queue: &'a str,
     ) -> Self {
-        Executor { device, cmd, profiler, queue }
+        Executor { device, cmd, profiler, queue, missed_scopes: Vec::new() }
+    }
+
+    /// The errors of the profiler scopes that could not open since the last call: their
+    /// passes were recorded all the same, untimed.
+    pub fn take_scope_errors(&mut self) -> Vec<crate::FogError> {
+        std::mem::take(&mut self.missed_scopes)
+    }
+
+    /// Opens a profiler scope, or notes why it could not.
+    fn begin_scope(&mut self, name: &str) -> Option<usize> {
+        match self.profiler.as_deref_mut()?.begin(self.cmd, name, self.queue) {
+            Ok(id) => Some(id),
+            Err(e) => {
+                self.missed_scopes.push(e);
+                None
+            }
+        }
     }
 
     /// Whether this executor records for a compute-only queue (`"compute"`): its barriers
@@ -113,17 +133,15 @@ impl<'a> Executor<'a> {
         self.device.end_label(self.cmd);
     }
 
-    /// Runs arbitrary recording (e.g. a host's raster pass) inside a label and a scope.
+    /// Runs arbitrary recording (e.g. a host's raster pass) inside a label and a scope;
+    /// its result is the closure's.
     pub fn scoped<R>(
         &mut self,
         name: &str,
         record: impl FnOnce(vk::CommandBuffer) -> Result<R>,
     ) -> Result<R> {
         self.device.begin_label(self.cmd, name);
-        let scope = match self.profiler.as_deref_mut() {
-            Some(p) => Some(p.begin(self.cmd, name, self.queue)?),
-            None => None,
-        };
+        let scope = self.begin_scope(name);
         let result = record(self.cmd);
         if let (Some(p), Some(id)) = (self.profiler.as_deref_mut(), scope) {
             p.end(self.cmd, id);
@@ -148,9 +166,20 @@ impl ComputePass<'_, '_> {
     }
 
     /// Records the dispatch of `groups` work groups, then a barrier that makes its
-    /// writes visible to later compute, fragment and copy work.
+    /// writes visible to later compute, fragment and copy work. Push constants of another
+    /// size than the pipeline declares are an error, and then nothing is recorded.
     pub fn dispatch(self, groups: [u32; 3]) -> Result<()> {
         let ComputePass { exec, name, pipeline, set, push } = self;
+        if push.len() as u32 != pipeline.push_bytes() {
+            return Err(crate::FogError::invalid(
+                name,
+                format!(
+                    "push constants of {} bytes, the pipeline declares {}",
+                    push.len(),
+                    pipeline.push_bytes()
+                ),
+            ));
+        }
         let device = exec.device.clone();
         exec.scoped(name, |cmd| {
             if !push.is_empty() {

@@ -1,7 +1,11 @@
 //! What the host hands the plugin each frame, and the checks run on it before anything is
-//! recorded: every image with its view, extent, format, layout and last use.
+//! recorded: every image with its view, extent, format, usage, layout and last use, and
+//! the frame's serial. What the plugin cannot see (an image really in another layout than
+//! declared) is listed with the validation message that catches it in
+//! docs/host-integration.md's rules.
 use crate::{
-    FogError, FogScene, FogSettings, FrameShadows, Result, SunAtlasDesc, MAX_LIGHTS, MAX_LIGHT_SHADOW_FACES,
+    FogError, FogScene, FogSettings, FrameSerial, FrameShadows, Result, SunAtlasDesc, MAX_LIGHTS,
+    MAX_LIGHT_SHADOW_FACES,
 };
 use brume_vk::vk;
 
@@ -14,12 +18,69 @@ pub struct HostImage {
     pub extent: [u32; 2],
     /// The view's format.
     pub format: vk::Format,
+    /// The usage the image was created with: STORAGE for the target, SAMPLED for the rest
+    /// (checked; [`HostImage::from_create_info`] fills it).
+    pub usage: vk::ImageUsageFlags,
     /// The layout the image is in while the fog uses it (the fog never changes it).
     pub layout: vk::ImageLayout,
     /// Stage and access of the host's last use before the fog: the source of the fog's
     /// leading barrier. E.g. (LATE_FRAGMENT_TESTS, DEPTH_STENCIL_ATTACHMENT_WRITE) for a
     /// depth buffer just rendered.
     pub last_use: (vk::PipelineStageFlags2, vk::AccessFlags2),
+}
+
+impl HostImage {
+    /// The image `info` created, seen through `view` (its whole first mip level and layer):
+    /// extent, format and usage come from the create info, so they are the image's own.
+    /// Rejects what the fog cannot bind as a 2D image: another image type, several
+    /// samples, several layers.
+    ///
+    /// ```
+    /// use brume_fog::{vk, HostImage};
+    /// let info = vk::ImageCreateInfo::default()
+    ///     .image_type(vk::ImageType::TYPE_2D)
+    ///     .format(vk::Format::D32_SFLOAT)
+    ///     .extent(vk::Extent3D { width: 1280, height: 720, depth: 1 })
+    ///     .mip_levels(1)
+    ///     .array_layers(1)
+    ///     .samples(vk::SampleCountFlags::TYPE_1)
+    ///     .usage(vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::SAMPLED);
+    /// let depth_write = (vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS, vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE);
+    /// let depth = HostImage::from_create_info("depth", vk::ImageView::null(), &info,
+    ///     vk::ImageLayout::DEPTH_READ_ONLY_OPTIMAL, depth_write).unwrap();
+    /// assert_eq!(depth.extent, [1280, 720]);
+    /// let msaa = info.samples(vk::SampleCountFlags::TYPE_4);
+    /// assert!(HostImage::from_create_info("depth", vk::ImageView::null(), &msaa,
+    ///     vk::ImageLayout::DEPTH_READ_ONLY_OPTIMAL, depth_write).is_err());
+    /// ```
+    pub fn from_create_info(
+        name: &str,
+        view: vk::ImageView,
+        info: &vk::ImageCreateInfo,
+        layout: vk::ImageLayout,
+        last_use: (vk::PipelineStageFlags2, vk::AccessFlags2),
+    ) -> Result<HostImage> {
+        if info.image_type != vk::ImageType::TYPE_2D || info.extent.depth != 1 {
+            return Err(FogError::invalid(
+                name,
+                format!("is a {:?} image; the fog binds 2D images", info.image_type),
+            ));
+        }
+        if info.samples != vk::SampleCountFlags::TYPE_1 {
+            return Err(FogError::invalid(
+                name,
+                format!("has {:?} samples; resolve it to one sample first", info.samples),
+            ));
+        }
+        Ok(HostImage {
+            view,
+            extent: [info.extent.width, info.extent.height],
+            format: info.format,
+            usage: info.usage,
+            layout,
+            last_use,
+        })
+    }
 }
 
 /// The image the fog writes its composite (surface·T + S) into.
@@ -51,6 +112,9 @@ pub struct FrameInputs<'a> {
     pub shadows: &'a FrameShadows,
     /// Which slots of `FogScene::lights` changed since the last frame recorded.
     pub light_changes: LightChanges<'a>,
+    /// This frame's serial and the newest one the GPU has finished: what the plugin may
+    /// free and reuse (see [`FrameSerial`]).
+    pub serial: FrameSerial,
 }
 
 /// Which slots of `FogScene::lights` changed since the last frame the plugin recorded.
@@ -105,7 +169,18 @@ fn check_image(name: &str, image: &HostImage, extent: Option<[u32; 2]>) -> Resul
     Ok(())
 }
 
+fn check_usage(name: &str, image: &HostImage, need: vk::ImageUsageFlags, what: &str) -> Result<()> {
+    if !image.usage.contains(need) {
+        return Err(FogError::invalid(
+            format!("{name}.usage"),
+            format!("{:?} lacks {need:?}: the fog {what} it (create the image with it)", image.usage),
+        ));
+    }
+    Ok(())
+}
+
 fn check_readable(name: &str, image: &HostImage) -> Result<()> {
+    check_usage(name, image, vk::ImageUsageFlags::SAMPLED, "samples")?;
     if !READ_LAYOUTS.contains(&image.layout) {
         return Err(FogError::invalid(
             name,
@@ -141,6 +216,7 @@ impl FrameInputs<'_> {
                 format!("layout {:?}: the fog writes it as a storage image, in GENERAL", t.layout),
             ));
         }
+        check_usage("inputs.target", t, vk::ImageUsageFlags::STORAGE, "writes a storage image into")?;
         if !storable(t.format) {
             return Err(FogError::invalid(
                 "inputs.target",

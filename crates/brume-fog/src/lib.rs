@@ -3,8 +3,9 @@
 //! Data flow: the host fills a plain-data [`FogScene`] (camera — a look-at or the engine's
 //! own matrices through [`Camera::from_matrices`] —, medium, sun, lights, [`FogSettings`])
 //! and, each frame, [`FrameInputs`] (its depth, colour, the target for the composite and
-//! its shadow atlases, each with extent, format, layout and last use, plus that frame's
-//! [`FrameShadows`]) → [`FogPlugin::record`] checks them, then records through the
+//! its shadow atlases, each with extent, format, usage, layout and last use, plus that
+//! frame's [`FrameShadows`] and [`FrameSerial`]) → [`FogPlugin::record`] checks them all
+//! before it records anything (a failed record records nothing), then records through the
 //! [`Executor`] (debug label + profiler scope per pass) into the host's command buffer:
 //! 0. the [`FramePlan`] (which passes, which shader variant, why the rest is left out),
 //!    a leading barrier from the host's declared last uses, the frame constants;
@@ -27,9 +28,9 @@
 //! `FogScene::lights` slot for slot; [`LightChanges`] says which slots to upload.
 //!
 //! The plain data (`FogScene`, `FogSettings`, shadow descriptions) lives in brume-data,
-//! which needs no Vulkan, and is re-exported here. Nothing here submits or waits;
-//! descriptor sets live in a ring of `frames_in_flight` slots, and so do the constants and
-//! the scatter volume. The scatter volume ([`FogPlugin::scatter_volume`]) is what forward-shaded
+//! which needs no Vulkan, and is re-exported here. Nothing here submits or waits; what a
+//! frame uses (descriptor sets, its slot of constants and scatter volume) is freed or
+//! reused once its [`FrameSerial`] has completed. The scatter volume ([`FogPlugin::scatter_volume`]) is what forward-shaded
 //! transparents read through `shaders_hlsl/include/fog_apply.hlsli`.
 //! [`FogPlugin::device_memory`] says what the plugin holds in device memory ([`FogMemory`]);
 //! nothing is allocated per frame (docs/memory.md).
@@ -48,12 +49,14 @@
 //! let mut fog = FogPlugin::new(&FogPluginDesc {
 //!     device: &device,
 //!     settings: &scene.settings,
+//!     scene: Some(&scene),        // its shader variant is built now, not on frame 1
 //!     output_size: [1280, 720],
 //!     frames_in_flight: 2,
 //!     sun_atlas: None,
 //!     debug_outputs: false,
 //! })?;
-//! // every frame, inside the host's command buffer, after its shadow and depth passes:
+//! // every frame, inside the host's command buffer, after its shadow and depth passes;
+//! // `inputs.serial` says which engine frame this is and which the GPU has finished:
 //! let mut exec = Executor::new(&device, cmd, Some(profiler), "graphics");
 //! fog.record(&mut exec, &scene, &inputs)?;
 //! let (q, tau) = fog.scatter_volume();          // for the host's transparents
@@ -73,6 +76,7 @@ mod memory;
 mod pass;
 mod plan;
 mod plugin;
+mod serial;
 
 pub use brume_data::glam;
 pub use brume_shaders::ShaderSet;
@@ -104,4 +108,6 @@ pub use brume_data::{
 pub use brume_data::{
     Cascade, FrameShadows, LightShadowFace, LightShadows, ShadowCascades, MAX_LIGHT_SHADOW_FACES,
 };
-pub use plugin::{FogPlugin, FogPluginDesc, RayMarchSettings, SunAtlasDesc, MAX_LIGHTS};
+pub use brume_vk::vk;
+pub use plugin::{FogPlugin, FogPluginDesc, Hitch, RayMarchSettings, SunAtlasDesc, MAX_LIGHTS};
+pub use serial::FrameSerial;

@@ -2,9 +2,11 @@
 //!
 //! Lifetime rules an engine relies on: nothing here submits to a queue or waits (layout
 //! transitions of the plugin's own images are recorded into the first frame's command
-//! buffer); per-frame descriptor sets live in a ring of `frames_in_flight` slots and are
-//! freed when their slot comes round again, so the host may hand different images every
-//! frame; anything `resize` replaces is kept until no frame in flight can use it.
+//! buffer); everything a `record` uses (its descriptor sets, its frame slot, what `resize`
+//! replaces) is tagged with the frame's [`crate::FrameSerial`] and freed or reused only
+//! once the engine says that frame has completed, so the host may hand different images
+//! every frame and record any number of times a frame (a slot is added when every slot
+//! is still in flight).
 //!
 //! Where things are: pipelines.rs declares every pass (shader, push constants, variant,
 //! dispatch); resources.rs allocates; record.rs builds the frame's plan and walks it;
@@ -18,8 +20,9 @@ mod uploads;
 
 pub use resources::MAX_LIGHTS;
 
-use crate::plan::FramePlan;
-use crate::{FogError, FogMemory, FogSettings, Pass, Result};
+use crate::plan::{FramePlan, PlanInputs};
+use crate::serial::InFlight;
+use crate::{FogError, FogMemory, FogScene, FogSettings, FrameSerial, Pass, Result};
 use brume_vk::{vk, DescriptorSet, Device, Image, Sampler};
 use pipelines::Pipelines;
 use resources::{debug_images, Resources, ResourcesDesc, Retired};
@@ -36,16 +39,35 @@ pub struct SunAtlasDesc {
     pub tiles: u32,
 }
 
+/// A pipeline a frame had to build while it was recorded: the stall
+/// [`FogPlugin::prepare_for`] (or a scene in [`FogPluginDesc`]) avoids.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Hitch {
+    /// The shader (`shaders_hlsl/<shader>.hlsl`).
+    pub shader: &'static str,
+    /// Its variant key (the plan's variant bits it is specialised by).
+    pub variant: u32,
+    /// How long the build took, milliseconds (CPU time of the `record` call).
+    pub ms: f64,
+    /// Which recorded frame (0-based count of frames the plugin recorded).
+    pub frame: u64,
+}
+
 /// How to create a [`FogPlugin`].
 pub struct FogPluginDesc<'a> {
     /// The device (Brume's own, or the engine's wrapped by `Device::from_raw`).
     pub device: &'a Arc<Device>,
     /// Volume settings (the resolution is fixed for the plugin's lifetime).
     pub settings: &'a FogSettings,
+    /// The scene the first frames will show, if known: its shader variant is built at
+    /// creation instead of on the first frame (see [`FogPlugin::prepare_for`] for every
+    /// variant a level can need). `None`: built on the first frame, a [`Hitch`].
+    pub scene: Option<&'a FogScene>,
     /// Output size in pixels ([`FogPlugin::resize`] changes it).
     pub output_size: [u32; 2],
-    /// How many frames the host keeps in flight (1 to 8): frame k is recorded only after
-    /// the GPU finished frame k − `frames_in_flight`.
+    /// How many engine frames the host keeps in flight (1 to 8): frame k is recorded only
+    /// after the GPU finished frame k − `frames_in_flight` (checked against
+    /// [`crate::FrameInputs::serial`]). Several `record` calls a frame count as one frame.
     pub frames_in_flight: u32,
     /// The sun cascades' atlas, if the host renders one.
     pub sun_atlas: Option<SunAtlasDesc>,
@@ -92,6 +114,8 @@ struct Pending {
     advance_history: Option<[[f32; 4]; 4]>,
     /// The ray march's settings when this frame marches instead of applying the froxels.
     march: Option<RayMarchSettings>,
+    /// The frame's serial.
+    serial: FrameSerial,
 }
 
 /// The fog plugin. Create it from the host's device, then call [`FogPlugin::record`]
@@ -110,8 +134,15 @@ pub struct FogPlugin {
     /// all of them before the first frame, the debug S/T after a resize.
     uninitialised: bool,
     debug_uninitialised: bool,
-    /// Per frame slot, the descriptor sets its last frame used.
-    ring: Vec<Vec<DescriptorSet>>,
+    /// The descriptor sets of frames the GPU may still be running, by serial.
+    sets_in_flight: InFlight<Vec<DescriptorSet>>,
+    /// Per frame slot, the serial of the last frame that used it (0: none).
+    slot_serials: Vec<u64>,
+    /// The slot of the last recorded frame.
+    last_slot: usize,
+    /// The serial of the last recorded frame.
+    last_serial: Option<FrameSerial>,
+    /// Frames recorded (the temporal node sequence's index).
     frame: u64,
     /// The plan of the last recorded frame.
     last_plan: Option<FramePlan>,
@@ -123,6 +154,8 @@ pub struct FogPlugin {
     ray_march: Option<RayMarchSettings>,
     /// Test hook: the next temporal frame stores NaN into half its history texels.
     poison_history: bool,
+    /// Pipelines built while recording.
+    hitches: Vec<Hitch>,
 }
 
 impl FogPlugin {
@@ -145,6 +178,7 @@ impl FogPlugin {
         if let Some(a) = &desc.sun_atlas {
             crate::inputs::check_sun_atlas(a)?;
         }
+        check_device_limits(desc.device, desc.output_size, desc.debug_outputs)?;
         let device = desc.device;
         let pipelines = Pipelines::new(device, shaders)?;
         let res = Resources::new(
@@ -158,7 +192,7 @@ impl FogPlugin {
                 debug_outputs: desc.debug_outputs,
             },
         )?;
-        Ok(FogPlugin {
+        let mut plugin = FogPlugin {
             device: device.clone(),
             settings: desc.settings.clone(),
             output_size: desc.output_size,
@@ -177,14 +211,29 @@ impl FogPlugin {
             pending: None,
             uninitialised: true,
             debug_uninitialised: true,
-            ring: (0..desc.frames_in_flight).map(|_| Vec::new()).collect(),
+            sets_in_flight: InFlight::default(),
+            slot_serials: vec![0; desc.frames_in_flight as usize],
+            last_slot: 0,
+            last_serial: None,
             frame: 0,
             last_plan: None,
             full_plan: false,
             storable: std::sync::Mutex::new(HashMap::new()),
             ray_march: None,
             poison_history: false,
-        })
+            hitches: Vec::new(),
+        };
+        if let Some(scene) = desc.scene {
+            // The plan of a first inline frame and of those after it (temporal).
+            let sun_cascades = scene.sun.as_ref().is_some_and(|s| s.shadows);
+            let light_shadow_faces = scene.lights.iter().any(|l| l.shadows);
+            for history_frames in [0, 1] {
+                let inputs =
+                    PlanInputs { sun_cascades, light_shadow_faces, history_frames, ..Default::default() };
+                plugin.prepare_variant(FramePlan::for_scene(scene, &scene.settings, &inputs).variant)?;
+            }
+        }
+        Ok(plugin)
     }
 
     /// Changes the output size: only the debug S and T images depend on it (the volumes
@@ -192,6 +241,7 @@ impl FogPlugin {
     /// no frame in flight can use them.
     pub fn resize(&mut self, output_size: [u32; 2]) -> Result<()> {
         crate::check_output_size(output_size)?;
+        self.check_device_limits(output_size, self.res.debug.is_some())?;
         if self.pending.is_some() {
             return Err(FogError::invalid(
                 "resize",
@@ -204,12 +254,20 @@ impl FogPlugin {
         if self.res.debug.is_some() {
             let new = debug_images(&self.device, output_size)?;
             if let Some((s, t)) = self.res.debug.replace(new) {
-                self.res.retired.push(Retired { frame: self.frame, images: vec![s, t], buffers: Vec::new() });
+                let serial = self.last_serial.map_or(0, |l| l.frame);
+                self.res.retired.push(serial, Retired { images: vec![s, t], buffers: Vec::new() });
             }
             self.debug_uninitialised = true;
         }
         self.output_size = output_size;
         Ok(())
+    }
+
+    /// Refuses an output the device cannot hold: wider or taller than maxImageDimension2D,
+    /// or (with debug outputs) S and T images larger than one allocation or half the
+    /// largest device-local heap may be. Checked when asked, not at the next record.
+    fn check_device_limits(&self, [w, h]: [u32; 2], debug_outputs: bool) -> Result<()> {
+        check_device_limits(&self.device, [w, h], debug_outputs)
     }
 
     /// Whether the device can store to `format` (asked once per format).
@@ -230,10 +288,62 @@ impl FogPlugin {
     }
 
     /// Builds the density + lighting and apply pipelines of plan variant `variant` now
-    /// (they are otherwise built on the first frame that needs them): a host that makes a
-    /// plugin again (live shader reload) learns of a failure before it drops the old one.
+    /// (they are otherwise built on the first frame that needs them, a [`Hitch`]): a host
+    /// that makes a plugin again (live shader reload) learns of a failure before it drops
+    /// the old one.
     pub fn prepare_variant(&mut self, variant: u32) -> Result<()> {
-        self.pipelines.prepare_variant(variant)
+        self.pipelines.prepare_variant(variant).map(|_| ())
+    }
+
+    /// Builds now every shader variant `scene` can need, so no frame of it stalls on a
+    /// pipeline build: with and without the sun's cascades and the lights' shadow faces
+    /// (a frame may come without them), inline and async compute, a fresh and a running
+    /// temporal history. Call it when a level loads; what it would build on lavapipe
+    /// takes 65–185 ms a variant. Returns the variants it built.
+    ///
+    /// Frames that still build one record it as a [`Hitch`] ([`FogPlugin::hitches`]).
+    pub fn prepare_for(&mut self, scene: &FogScene) -> Result<Vec<u32>> {
+        let sun_shadows = scene.sun.as_ref().is_some_and(|s| s.shadows);
+        let light_shadows = scene.lights.iter().any(|l| l.shadows);
+        let mut variants = Vec::new();
+        for bits in 0..16u32 {
+            let inputs = PlanInputs {
+                sun_cascades: bits & 1 != 0,
+                light_shadow_faces: bits & 2 != 0,
+                async_compute: bits & 4 != 0,
+                history_frames: (bits >> 3) & 1,
+                ray_march: false,
+                full: self.full_plan,
+            };
+            if (inputs.sun_cascades && !sun_shadows) || (inputs.light_shadow_faces && !light_shadows) {
+                continue;
+            }
+            let v = FramePlan::for_scene(scene, &scene.settings, &inputs).variant;
+            if !variants.contains(&v) {
+                variants.push(v);
+            }
+        }
+        let mut built = Vec::new();
+        for &v in &variants {
+            if !self.pipelines.prepare_variant(v)?.is_empty() {
+                built.push(v);
+            }
+        }
+        Ok(built)
+    }
+
+    /// The pipelines built while recording frames (none once warm): what the frame
+    /// waited for and how long.
+    pub fn hitches(&self) -> &[Hitch] {
+        &self.hitches
+    }
+
+    /// Builds `variant`'s pipelines if a frame being recorded needs them, as hitches.
+    fn prepare_during_record(&mut self, variant: u32) -> Result<()> {
+        for (shader, key, ms) in self.pipelines.prepare_variant(variant)? {
+            self.hitches.push(Hitch { shader, variant: key, ms, frame: self.frame });
+        }
+        Ok(())
     }
 
     /// Switches to the per-pixel ray march (`Some`) or back to the froxel passes.
@@ -267,7 +377,7 @@ impl FogPlugin {
 
     /// What the plugin holds in device memory now, by what it is for (docs/memory.md).
     pub fn device_memory(&self) -> FogMemory {
-        self.res.memory(self.ring.iter().map(|r| r.len() as u64).sum())
+        self.res.memory(self.sets_in_flight.iter().map(|r| r.len() as u64).sum())
     }
 
     /// The plan of the last recorded frame: passes, variant, omissions with reasons.
@@ -300,7 +410,7 @@ impl FogPlugin {
     fn last_slot(&self) -> usize {
         match &self.pending {
             Some(p) => p.slot,
-            None => ((self.frame + self.res.slots.len() as u64 - 1) % self.res.slots.len() as u64) as usize,
+            None => self.last_slot,
         }
     }
 
@@ -324,4 +434,45 @@ impl FogPlugin {
     pub fn output_size(&self) -> [u32; 2] {
         self.output_size
     }
+}
+
+/// See [`FogPlugin::check_device_limits`].
+fn check_device_limits(device: &Device, [w, h]: [u32; 2], debug_outputs: bool) -> Result<()> {
+    let max = device.limits().max_image_dimension2_d;
+    if w > max || h > max {
+        return Err(FogError::invalid(
+            "output_size",
+            format!("{w}x{h}: the device's maxImageDimension2D is {max}"),
+        ));
+    }
+    if debug_outputs {
+        let instance = device.instance().raw();
+        let mut m3 = vk::PhysicalDeviceMaintenance3Properties::default();
+        let mut props = vk::PhysicalDeviceProperties2::default().push_next(&mut m3);
+        // SAFETY: valid physical device; the chained struct outlives the call.
+        unsafe { instance.get_physical_device_properties2(device.physical(), &mut props) };
+        let per_allocation = m3.max_memory_allocation_size;
+        // SAFETY: valid physical device.
+        let memory = unsafe { instance.get_physical_device_memory_properties(device.physical()) };
+        let heap = memory.memory_heaps[..memory.memory_heap_count as usize]
+            .iter()
+            .filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
+            .map(|h| h.size)
+            .max()
+            .unwrap_or(0);
+        let image = w as u64 * h as u64 * 16;
+        if image > per_allocation || 2 * image > heap / 2 {
+            return Err(FogError::invalid(
+                "output_size",
+                format!(
+                    "{w}x{h} with debug outputs: S and T are {} MiB each; the device allows {} MiB an \
+                     allocation and has a {} MiB device-local heap (at most half of it for them)",
+                    image >> 20,
+                    per_allocation >> 20,
+                    heap >> 20
+                ),
+            ));
+        }
+    }
+    Ok(())
 }

@@ -62,6 +62,12 @@ impl AsyncFrames {
         })
     }
 
+    /// The frame being recorded as a serial (the `frame_done` value it signals, from 1)
+    /// and the newest serial the GPU has finished (`brume_fog::FrameSerial`).
+    pub fn serials(&self) -> Result<[u64; 2]> {
+        Ok([self.frame + 1, self.frame_done.value()?])
+    }
+
     /// Waits for the slot's previous frame, then begins its four command buffers.
     pub fn begin(&mut self) -> Result<AsyncFrame> {
         let n = self.slots.len() as u64;

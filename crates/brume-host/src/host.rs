@@ -1,7 +1,7 @@
 //! The host renderer's resources and frame.
 use brume_fog::{
-    Executor, FogConstants, FogError, FogScene, FrameInputs, FrameShadows, HostImage, HostTarget,
-    ShadowCascades, SunAtlasDesc,
+    Executor, FogConstants, FogError, FogScene, FrameInputs, FrameSerial, FrameShadows, HostImage,
+    HostTarget, ShadowCascades, SunAtlasDesc,
 };
 use brume_scene::Geometry;
 use brume_vk::{
@@ -228,11 +228,20 @@ impl Host {
         SunAtlasDesc { size: [aw, ah], tiles: crate::cascades::COUNT as u32 }
     }
 
-    /// What the fog reads and writes this frame, after [`Host::record`] returned `shadows`.
-    pub fn frame_inputs<'a>(&self, shadows: &'a FrameShadows) -> FrameInputs<'a> {
+    /// What the fog reads and writes this frame, after [`Host::record`] returned `shadows`;
+    /// `serial` is the frame's (e.g. `FrameSerial::after_wait(n)` for a tool that waits for
+    /// each frame, or its ring's serials).
+    pub fn frame_inputs<'a>(&self, shadows: &'a FrameShadows, serial: FrameSerial) -> FrameInputs<'a> {
         let image = |i: &Image, layout, last_use| {
             let [w, h, _] = i.extent();
-            HostImage { view: i.view(), extent: [w, h], format: i.format(), layout, last_use }
+            HostImage {
+                view: i.view(),
+                extent: [w, h],
+                format: i.format(),
+                usage: i.usage(),
+                layout,
+                last_use,
+            }
         };
         let depth_write = (
             vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
@@ -260,6 +269,7 @@ impl Host {
                 .then(|| image(&self.shadow_atlas, DEPTH_READ, depth_write)),
             light_atlas: self.light_atlas.as_ref().map(|(a, _)| image(a, DEPTH_READ, depth_write)),
             shadows,
+            serial,
         }
     }
 

@@ -232,6 +232,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         &FogPluginDesc {
             device,
             settings: &scene.fog.settings,
+            scene: Some(&scene.fog),
             output_size: size,
             frames_in_flight: IN_FLIGHT as u32,
             sun_atlas: Some(host.sun_atlas_desc()),
@@ -319,7 +320,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
                 exec.close_scope(submit);
                 shadows
             };
-            let inputs = host.frame_inputs(&shadows);
+            let inputs = host.frame_inputs(&shadows, ring.serial()?);
             {
                 let mut exec = Executor::new(device, a.compute, Some(&mut profiler), "compute");
                 let submit = exec.open_scope(COMPUTE_SUBMIT_SCOPE)?;
@@ -358,7 +359,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
             let mut exec = Executor::new(device, cmd, Some(&mut profiler), "graphics");
             let submit = exec.open_scope(SUBMIT_SCOPE)?;
             let shadows = host.record(&mut exec, &frame_fog)?;
-            let inputs = host.frame_inputs(&shadows);
+            let inputs = host.frame_inputs(&shadows, ring.serial()?);
             let t0 = std::time::Instant::now();
             let fog_scope = exec.open_scope(FOG_SCOPE)?;
             fog.record(&mut exec, &frame_fog, &inputs)?;
@@ -461,6 +462,15 @@ impl Ring {
                 (a.apply, Some(a))
             }
         })
+    }
+
+    /// The frame being recorded and the newest one the GPU finished, as the fog's serial.
+    pub(crate) fn serial(&self) -> Result<brume_fog::FrameSerial> {
+        let [frame, completed] = match self {
+            Ring::Inline(r) => r.serials()?,
+            Ring::Async(r) => r.serials()?,
+        };
+        Ok(brume_fog::FrameSerial::new(frame, completed))
     }
 
     pub(crate) fn submit(&mut self, device: &Device) -> Result<()> {

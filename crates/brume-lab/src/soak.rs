@@ -192,6 +192,7 @@ pub fn run_on(device: &Arc<Device>, case: &SoakCase) -> Result<SoakResult> {
     let mut fog = FogPlugin::new(&FogPluginDesc {
         device,
         settings: &scene.fog.settings,
+        scene: Some(&scene.fog),
         output_size: size,
         frames_in_flight: case.in_flight as u32,
         sun_atlas: Some(host.sun_atlas_desc()),
@@ -222,14 +223,14 @@ pub fn run_on(device: &Arc<Device>, case: &SoakCase) -> Result<SoakResult> {
         if let Some(a) = cmds.1 {
             let shadows =
                 host.record_shadows(&mut Executor::new(device, a.shadows, None, "graphics"), &fog_scene)?;
-            let inputs = host.frame_inputs(&shadows);
+            let inputs = host.frame_inputs(&shadows, ring.serial()?);
             fog.record_compute(&mut Executor::new(device, a.compute, None, "compute"), &fog_scene, &inputs)?;
             host.record_surfaces(&mut Executor::new(device, a.surfaces, None, "graphics"), &fog_scene)?;
             fog.record_apply(&mut Executor::new(device, a.apply, None, "graphics"), &inputs)?;
         } else {
             let mut exec = Executor::new(device, cmds.0, None, "graphics");
             let shadows = host.record(&mut exec, &fog_scene)?;
-            fog.record(&mut exec, &fog_scene, &host.frame_inputs(&shadows))?;
+            fog.record(&mut exec, &fog_scene, &host.frame_inputs(&shadows, ring.serial()?))?;
         }
         ring.submit(device)?;
     }

@@ -58,6 +58,7 @@ pub struct Image {
     allocation: Option<Allocation>,
     extent: [u32; 3],
     format: vk::Format,
+    usage: vk::ImageUsageFlags,
 }
 
 impl Image {
@@ -106,6 +107,7 @@ impl Image {
             allocation: None,
             extent: desc.extent,
             format: desc.format,
+            usage: desc.usage,
         };
         image.allocation = Some(allocation?);
         let alloc = image.allocation.as_ref().ok_or_else(|| Error::Invalid("allocation missing".into()))?;
@@ -141,6 +143,11 @@ impl Image {
     /// Extent in texels.
     pub fn extent(&self) -> [u32; 3] {
         self.extent
+    }
+
+    /// The usage it was created with.
+    pub fn usage(&self) -> vk::ImageUsageFlags {
+        self.usage
     }
 
     /// Format.

@@ -114,6 +114,10 @@ macro_rules! pipeline_common {
                 };
                 Ok(())
             }
+            /// The push-constant bytes the layout declares.
+            pub fn push_bytes(&self) -> u32 {
+                self.layout.push_bytes
+            }
             /// The debug name.
             pub fn name(&self) -> &str {
                 &self.name

@@ -123,6 +123,13 @@ impl FramesInFlight {
         (self.frame, (self.frame % self.slots.len() as u64) as usize)
     }
 
+    /// The frame being recorded as a serial (the timeline value its submission signals,
+    /// from 1) and the newest serial the GPU has finished: what a plugin that frees by
+    /// frame serial needs (`brume_fog::FrameSerial`).
+    pub fn serials(&self) -> Result<[u64; 2]> {
+        Ok([self.frame + 1, self.timeline.value()?])
+    }
+
     /// Waits for the slot's previous frame, then begins recording frame `self.frame()`.
     pub fn begin(&mut self) -> Result<vk::CommandBuffer> {
         let n = self.slots.len() as u64;

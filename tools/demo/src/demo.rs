@@ -294,7 +294,8 @@ impl Demo {
         {
             let mut exec = Executor::new(&device, cmd, Some(&mut gpu.profiler), "graphics");
             let shadows = gpu.host.record(&mut exec, &scene)?;
-            gpu.fog.record(&mut exec, &scene, &gpu.host.frame_inputs(&shadows))?;
+            let serial = gpu.ring.serials()?.into();
+            gpu.fog.record(&mut exec, &scene, &gpu.host.frame_inputs(&shadows, serial))?;
             // Every 16th frame: the calibration's cost is one streamed volume, not nothing.
             if gpu.recorded % CALIBRATION_EVERY == 0 {
                 let calibration = &mut gpu.calibration;
@@ -422,6 +423,7 @@ fn fog_plugin(
         &FogPluginDesc {
             device,
             settings: &scene.settings,
+            scene: Some(scene),
             output_size: size,
             frames_in_flight: IN_FLIGHT as u32,
             sun_atlas: Some(host.sun_atlas_desc()),

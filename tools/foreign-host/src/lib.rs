@@ -6,12 +6,18 @@
 //! (different images each slot), clears them, hands them to `FogPlugin::record` with
 //! their layouts and last uses, copies the target out every frame (a cross-frame read),
 //! resizes mid-run, and checks the composite against the closed form of a homogeneous
-//! medium. Nothing from brume-host or brume-scene: only `brume_vk::Device::from_raw`.
+//! medium. It can record twice a frame (`records_per_frame`) and commit one [`Misuse`]
+//! (misuse.rs) to show what the plugin refuses. Nothing from brume-host or brume-scene:
+//! only `brume_vk::Device::from_raw`.
+mod misuse;
+
+pub use misuse::{CountingScopes, Misuse, MISUSE_FRAME};
+
 use ash::vk;
 use brume_fog::{
     glam::{Mat4, Vec3},
-    Camera, Executor, FogPlugin, FogPluginDesc, FogScene, FogSettings, FrameInputs, FrameShadows, HostImage,
-    HostTarget, Medium, Sun,
+    Camera, Executor, FogPlugin, FogPluginDesc, FogScene, FogSettings, FrameInputs, FrameSerial,
+    FrameShadows, HostImage, HostTarget, Medium, Sun,
 };
 use std::ffi::c_void;
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -33,6 +39,10 @@ pub struct Options {
     pub forward_depth: bool,
     /// A sub-pixel TAA-style jitter of the projection, in pixels.
     pub jitter_px: [f32; 2],
+    /// `record` calls per frame into the same target (a second view, a blit-then-record).
+    pub records_per_frame: u32,
+    /// A misuse to commit at frame [`MISUSE_FRAME`].
+    pub misuse: Option<Misuse>,
 }
 
 impl Default for Options {
@@ -43,6 +53,8 @@ impl Default for Options {
             frames_in_flight: 2,
             forward_depth: false,
             jitter_px: [0.0, 0.0],
+            records_per_frame: 1,
+            misuse: None,
         }
     }
 }
@@ -66,6 +78,12 @@ pub struct Report {
     pub expected: [f32; 3],
     /// Largest relative difference of the two.
     pub relative_error: f32,
+    /// The errors `record` returned (the engine went on after each).
+    pub fog_errors: Vec<String>,
+    /// Scopes the plugin opened inside the `record` calls that failed (0: they recorded nothing).
+    pub scopes_in_failed_records: u32,
+    /// Profiler scopes that could not open (`Executor::take_scope_errors`).
+    pub scope_errors: Vec<String>,
 }
 
 impl Report {
@@ -186,13 +204,12 @@ impl Gpu {
     }
 }
 
-/// An image with its memory and a view.
+/// An image with its memory, a view and the create info it was made from.
 struct OwnImage {
     image: vk::Image,
     memory: vk::DeviceMemory,
     view: vk::ImageView,
-    format: vk::Format,
-    extent: [u32; 2],
+    info: vk::ImageCreateInfo<'static>,
 }
 
 impl OwnImage {
@@ -230,7 +247,7 @@ impl OwnImage {
                     .subresource_range(range(format)),
                 None,
             )?;
-            Ok(OwnImage { image, memory, view, format, extent: [w, h] })
+            Ok(OwnImage { image, memory, view, info })
         }
     }
 
@@ -245,10 +262,19 @@ impl OwnImage {
 
     fn host_image(
         &self,
+        name: &str,
         layout: vk::ImageLayout,
         last_use: (vk::PipelineStageFlags2, vk::AccessFlags2),
-    ) -> HostImage {
-        HostImage { view: self.view, extent: self.extent, format: self.format, layout, last_use }
+    ) -> Result<HostImage, Error> {
+        Ok(HostImage::from_create_info(name, self.view, &self.info, layout, last_use)?)
+    }
+
+    fn format(&self) -> vk::Format {
+        self.info.format
+    }
+
+    fn extent(&self) -> [u32; 2] {
+        [self.info.extent.width, self.info.extent.height]
     }
 }
 
@@ -279,18 +305,21 @@ fn transition(
         .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
         .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
         .image(image.image)
-        .subresource_range(range(image.format))];
+        .subresource_range(range(image.format()))];
     // SAFETY: cmd is recording.
     unsafe {
         gpu.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&barrier))
     };
 }
 
-/// One frame slot's images and the buffer its target is copied into.
+/// One frame slot's images and the buffer its target is copied into, and two images
+/// only a misuse hands in: a target without STORAGE usage, a depth of another size.
 struct Slot {
     depth: OwnImage,
     color: OwnImage,
     target: OwnImage,
+    plain_target: OwnImage,
+    big_depth: OwnImage,
     readback: vk::Buffer,
     readback_memory: vk::DeviceMemory,
 }
@@ -311,6 +340,8 @@ impl Slot {
             TARGET_FORMAT,
             vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC,
         )?;
+        let plain_target = OwnImage::new(gpu, size, TARGET_FORMAT, vk::ImageUsageFlags::SAMPLED)?;
+        let big_depth = OwnImage::new(gpu, [2 * size[0], 2 * size[1]], vk::Format::D32_SFLOAT, sampled)?;
         let bytes = size[0] as u64 * size[1] as u64 * 8;
         let d = &gpu.device;
         // SAFETY: valid device; destroyed in `destroy`.
@@ -326,7 +357,7 @@ impl Slot {
                 .memory_type_index(gpu.memory_type(req.memory_type_bits, flags)?);
             let readback_memory = d.allocate_memory(&alloc, None)?;
             d.bind_buffer_memory(readback, readback_memory, 0)?;
-            Ok(Slot { depth, color, target, readback, readback_memory })
+            Ok(Slot { depth, color, target, plain_target, big_depth, readback, readback_memory })
         }
     }
 
@@ -334,6 +365,8 @@ impl Slot {
         self.depth.destroy(gpu);
         self.color.destroy(gpu);
         self.target.destroy(gpu);
+        self.plain_target.destroy(gpu);
+        self.big_depth.destroy(gpu);
         // SAFETY: no frame in flight uses it.
         unsafe {
             gpu.device.destroy_buffer(self.readback, None);
@@ -343,8 +376,8 @@ impl Slot {
 
     /// Clears depth to a wall at view depth `WALL` and colour to `CLEAR_COLOR`, moves the
     /// target to GENERAL; the previous frame in this slot used them in the fog (sampled
-    /// reads, storage writes) and in the copy.
-    fn prepare(&self, gpu: &Gpu, cmd: vk::CommandBuffer, wall_depth: f32) {
+    /// reads, storage writes) and in the copy. `misuse` changes the last transitions.
+    fn prepare(&self, gpu: &Gpu, cmd: vk::CommandBuffer, wall_depth: f32, misuse: Option<Misuse>) {
         let d = &gpu.device;
         let fog_reads = (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_SAMPLED_READ);
         let clear = (vk::PipelineStageFlags2::CLEAR, vk::AccessFlags2::TRANSFER_WRITE);
@@ -370,42 +403,79 @@ impl Slot {
                 self.depth.image,
                 dst,
                 &vk::ClearDepthStencilValue { depth: wall_depth, stencil: 0 },
-                &[range(self.depth.format)],
+                &[range(self.depth.format())],
             );
             d.cmd_clear_color_image(
                 cmd,
                 self.color.image,
                 dst,
                 &vk::ClearColorValue { float32: CLEAR_COLOR },
-                &[range(self.color.format)],
+                &[range(self.color.format())],
             );
         }
         // The host owns these transitions; it tells the fog the layouts and last uses.
-        transition(gpu, cmd, &self.depth, (dst, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL), clear, fog_reads);
-        transition(gpu, cmd, &self.color, (dst, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL), clear, fog_reads);
+        let none = (vk::PipelineStageFlags2::NONE, vk::AccessFlags2::NONE);
+        let to = match misuse {
+            Some(Misuse::TransitionEndsInNone) => none,
+            Some(Misuse::TransitionEndsInAllCommands) => {
+                (vk::PipelineStageFlags2::ALL_COMMANDS, vk::AccessFlags2::NONE)
+            }
+            _ => fog_reads,
+        };
+        let read = vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL;
+        if misuse != Some(Misuse::DepthInAnotherLayout) {
+            transition(gpu, cmd, &self.depth, (dst, read), clear, to);
+        }
+        transition(gpu, cmd, &self.color, (dst, read), clear, to);
     }
 
-    fn inputs<'a>(&self, shadows: &'a FrameShadows) -> FrameInputs<'a> {
-        let cleared = (vk::PipelineStageFlags2::CLEAR, vk::AccessFlags2::TRANSFER_WRITE);
-        FrameInputs {
+    /// The fog's inputs for this slot's images: `repeat` for a second record into the same
+    /// target (its last use is then the fog's own write), `misuse` as committed.
+    fn inputs<'a>(
+        &self,
+        shadows: &'a FrameShadows,
+        serial: FrameSerial,
+        repeat: bool,
+        misuse: Option<Misuse>,
+    ) -> Result<FrameInputs<'a>, Error> {
+        let cleared = match misuse {
+            // docs/host-integration.md's rule for a transition that ends in NONE.
+            Some(Misuse::TransitionEndsInAllCommands) => {
+                (vk::PipelineStageFlags2::ALL_COMMANDS, vk::AccessFlags2::NONE)
+            }
+            _ => (vk::PipelineStageFlags2::CLEAR, vk::AccessFlags2::TRANSFER_WRITE),
+        };
+        let read = vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL;
+        let depth = match misuse {
+            Some(Misuse::DepthOfAnotherSize) => &self.big_depth,
+            _ => &self.depth,
+        };
+        let target = match misuse {
+            Some(Misuse::TargetWithoutStorage) => &self.plain_target,
+            _ => &self.target,
+        };
+        let target_last = if repeat {
+            (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE)
+        } else {
+            (vk::PipelineStageFlags2::NONE, vk::AccessFlags2::NONE)
+        };
+        Ok(FrameInputs {
             light_changes: brume_fog::LightChanges::All,
-            depth: self.depth.host_image(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL, cleared),
-            color: self.color.host_image(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL, cleared),
+            depth: depth.host_image("inputs.depth", read, cleared)?,
+            color: self.color.host_image("inputs.color", read, cleared)?,
             target: HostTarget {
-                image: self.target.host_image(
-                    vk::ImageLayout::GENERAL,
-                    (vk::PipelineStageFlags2::NONE, vk::AccessFlags2::NONE),
-                ),
+                image: target.host_image("inputs.target", vk::ImageLayout::GENERAL, target_last)?,
                 next_use: (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_READ),
             },
             sun_atlas: None,
             light_atlas: None,
             shadows,
-        }
+            serial,
+        })
     }
 
     fn copy_out(&self, gpu: &Gpu, cmd: vk::CommandBuffer) {
-        let [w, h] = self.target.extent;
+        let [w, h] = self.target.extent();
         let region = vk::BufferImageCopy::default()
             .image_subresource(
                 vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1),
@@ -434,7 +504,7 @@ impl Slot {
 
     /// Pixel (i, j) of the last copy, RGB.
     fn pixel(&self, gpu: &Gpu, i: u32, j: u32) -> Result<[f32; 3], Error> {
-        let offset = (j as u64 * self.target.extent[0] as u64 + i as u64) * 8;
+        let offset = (j as u64 * self.target.extent()[0] as u64 + i as u64) * 8;
         // SAFETY: host-coherent memory; the frame that wrote it has finished (fence waited).
         unsafe {
             let p = gpu.device.map_memory(self.readback_memory, offset, 8, vk::MemoryMapFlags::empty())?
@@ -506,8 +576,14 @@ fn closed_form(scene: &FogScene, i: u32, j: u32, [w, h]: [u32; 2]) -> [f32; 3] {
     })
 }
 
-/// Runs the whole example.
+/// Runs the whole example. One run at a time in a process: the validation messages are
+/// counted in statics (concurrent calls wait for each other).
 pub fn run(opts: &Options) -> Result<Report, Error> {
+    static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    if let Ok(mut m) = MESSAGES.lock() {
+        m.clear();
+    }
     ERRORS.store(0, Ordering::Relaxed);
     let gpu = Gpu::new()?;
     let result = drive(&gpu, opts);
@@ -583,11 +659,13 @@ fn frames(
     let n = cmds.len();
     let mut size = opts.sizes[0];
     let mut scene = scene(size, opts)?;
+    let undercounted = opts.misuse == Some(Misuse::FramesInFlightUndercounted);
     let mut fog = FogPlugin::new(&FogPluginDesc {
         device,
         settings: &scene.settings,
+        scene: Some(&scene),
         output_size: size,
-        frames_in_flight: n as u32,
+        frames_in_flight: if undercounted { 1 } else { n as u32 },
         sun_atlas: None,
         debug_outputs: false,
     })?;
@@ -595,6 +673,12 @@ fn frames(
     let shadows = FrameShadows::default();
     let total = opts.frames_per_size * 2;
     let mut last = 0;
+    let (mut fog_errors, mut scope_errors, mut scopes_in_failed_records) = (Vec::new(), Vec::new(), 0);
+    // The newest frame serial whose fence the engine has waited for; after an error the
+    // undercounting engine waits for every frame before recording.
+    let mut completed = 0u64;
+    let mut wait_all = false;
+    let mut scopes = CountingScopes::default();
     let run = (|| -> Result<(), Error> {
         for f in 0..total {
             if f == opts.frames_per_size {
@@ -602,6 +686,7 @@ fn frames(
                 // images; the plugin only reallocates what depends on the output size.
                 // SAFETY: valid fences.
                 unsafe { d.wait_for_fences(fences, true, u64::MAX) }?;
+                completed = f as u64;
                 size = opts.sizes[1];
                 for s in &slots {
                     s.destroy(gpu);
@@ -612,20 +697,49 @@ fn frames(
             }
             let k = f as usize % n;
             let (cmd, fence, slot) = (cmds[k], fences[k], &slots[k]);
-            // SAFETY: the fence guards this slot's command buffer and images.
+            let misuse = opts.misuse.filter(|_| f == MISUSE_FRAME);
+            // SAFETY: the fences guard this slot's command buffer and images.
             unsafe {
-                d.wait_for_fences(&[fence], true, u64::MAX)?;
+                if wait_all {
+                    d.wait_for_fences(fences, true, u64::MAX)?;
+                    completed = f as u64;
+                } else {
+                    d.wait_for_fences(&[fence], true, u64::MAX)?;
+                    completed = completed.max((f as u64 + 1).saturating_sub(n as u64));
+                }
                 d.reset_fences(&[fence])?;
                 d.begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default())?;
             }
             // The wall's depth value in the engine's own encoding: d = a + b / z.
             let e = scene.camera.depth_encoding();
-            slot.prepare(gpu, cmd, e.a + e.b / WALL);
-            {
-                let mut exec = Executor::new(device, cmd, None, "graphics");
-                fog.record(&mut exec, &scene, &slot.inputs(&shadows))?;
+            slot.prepare(gpu, cmd, e.a + e.b / WALL, misuse);
+            let serial = FrameSerial::new(f as u64 + 1, completed);
+            let records = match misuse {
+                Some(Misuse::SeventeenRecordsInAFrame) => 17,
+                _ => opts.records_per_frame.max(1),
+            };
+            let mut failed = false;
+            for r in 0..records {
+                let inputs = slot.inputs(&shadows, serial, r > 0, misuse)?;
+                let before = scopes.begun;
+                if misuse == Some(Misuse::ProfilerRefuses) && r == 0 {
+                    scopes.refuse = Some(before + 3);
+                }
+                let mut exec = Executor::new(device, cmd, Some(&mut scopes), "graphics");
+                let recorded = fog.record(&mut exec, &scene, &inputs);
+                scope_errors.extend(exec.take_scope_errors().iter().map(|e| e.to_string()));
+                if let Err(e) = recorded {
+                    // An engine's reaction: note it, submit what it recorded itself, go on.
+                    fog_errors.push(e.to_string());
+                    scopes_in_failed_records += scopes.begun - before;
+                    wait_all |= undercounted;
+                    failed = true;
+                }
             }
-            slot.copy_out(gpu, cmd);
+            if !failed {
+                slot.copy_out(gpu, cmd);
+                last = k;
+            }
             let infos = [vk::CommandBufferSubmitInfo::default().command_buffer(cmd)];
             // SAFETY: recorded above; the fence is signalled when it finishes.
             unsafe {
@@ -636,7 +750,6 @@ fn frames(
                     fence,
                 )?;
             }
-            last = k;
         }
         // SAFETY: valid fences.
         unsafe { d.wait_for_fences(fences, true, u64::MAX) }?;
@@ -668,5 +781,8 @@ fn frames(
         centre,
         expected,
         relative_error,
+        fog_errors,
+        scopes_in_failed_records,
+        scope_errors,
     })
 }

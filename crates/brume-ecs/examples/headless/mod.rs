@@ -132,6 +132,7 @@ pub fn run(out: &std::path::Path, app: &mut impl App) -> Result<(), Box<dyn std:
             None => fog.insert(FogPlugin::new(&FogPluginDesc {
                 device: &device,
                 settings: &scene.settings,
+                scene: Some(scene),
                 output_size: SIZE,
                 frames_in_flight: 2,
                 sun_atlas: Some(host.sun_atlas_desc()),
@@ -141,7 +142,7 @@ pub fn run(out: &std::path::Path, app: &mut impl App) -> Result<(), Box<dyn std:
         let cmd = ring.begin()?;
         let mut exec = Executor::new(&device, cmd, None, "graphics");
         let shadows = host.record(&mut exec, scene)?;
-        let mut inputs = host.frame_inputs(&shadows);
+        let mut inputs = host.frame_inputs(&shadows, ring.serials()?.into());
         inputs.light_changes = LightChanges::Ranges(ranges);
         fog.record(&mut exec, scene, &inputs)?;
         ring.submit(device.graphics_queue())?;

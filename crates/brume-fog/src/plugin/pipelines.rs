@@ -181,23 +181,28 @@ impl Pipelines {
         (d.shader, variant & d.variant_bits)
     }
 
-    /// Builds `pass`'s pipeline for plan variant `variant` if it is not there yet.
-    pub(crate) fn prepare(&mut self, pass: Pass, variant: u32) -> Result<()> {
+    /// Builds `pass`'s pipeline for plan variant `variant` if it is not there yet; returns
+    /// what it built: (shader, variant key, milliseconds).
+    pub(crate) fn prepare(&mut self, pass: Pass, variant: u32) -> Result<Option<(&'static str, u32, f64)>> {
         let d = declaration(pass)?;
         let key = Self::key(d, variant);
-        if !self.built.contains_key(&key) {
-            let p = FogPipeline::new(&self.device, &self.shaders, d, key.1)?;
-            self.built.insert(key, p);
+        if self.built.contains_key(&key) {
+            return Ok(None);
         }
-        Ok(())
+        let t0 = std::time::Instant::now();
+        let p = FogPipeline::new(&self.device, &self.shaders, d, key.1)?;
+        self.built.insert(key, p);
+        Ok(Some((key.0, key.1, t0.elapsed().as_secs_f64() * 1e3)))
     }
 
-    /// The variant-specialised pipelines of `variant` (density + lighting, apply).
-    pub(crate) fn prepare_variant(&mut self, variant: u32) -> Result<()> {
+    /// The variant-specialised pipelines of `variant` (density + lighting, apply); returns
+    /// what it built, as [`Pipelines::prepare`].
+    pub(crate) fn prepare_variant(&mut self, variant: u32) -> Result<Vec<(&'static str, u32, f64)>> {
+        let mut built = Vec::new();
         for d in PASSES.iter().filter(|d| d.variant_bits != 0) {
-            self.prepare(d.pass, variant)?;
+            built.extend(self.prepare(d.pass, variant)?);
         }
-        Ok(())
+        Ok(built)
     }
 
     /// `pass`'s pipeline for `variant`, if built.

@@ -8,6 +8,10 @@ use crate::constants::FLAG_DEBUG_OUTPUTS;
 use crate::inputs::check_scene;
 use crate::plan::{FramePlan, PlanInputs};
 use crate::{Executor, FogConstants, FogError, FogScene, FrameInputs, Pass, Result, ShadowCascades};
+
+/// Most frame slots (constants + scatter volume) a plugin makes: enough for 8 frames in
+/// flight of 2 records each.
+pub(crate) const MAX_FRAME_SLOTS: usize = 16;
 use brume_vk::{barrier, vk, DescriptorSet, Resource};
 
 /// Little-endian bytes of 32-bit push constants.
@@ -53,6 +57,12 @@ impl FogPlugin {
         let Some(p) = self.pending.as_ref() else {
             return Err(FogError::invalid("record_apply", "no compute phase was recorded for this frame"));
         };
+        if inputs.serial != p.serial {
+            return Err(FogError::invalid(
+                "inputs.serial",
+                format!("{:?} is not the serial of the compute phase, {:?}", inputs.serial, p.serial),
+            ));
+        }
         inputs.check(self.output_size, |f| self.storable(f))?;
         let last = if p.march.is_some() { Pass::RayMarch } else { Pass::Apply };
         self.pipelines.get(last, p.plan.variant)?;
@@ -63,14 +73,19 @@ impl FogPlugin {
         let Some(p) = self.pending.take() else {
             return Err(FogError::invalid("record_apply", "no compute phase was recorded for this frame"));
         };
-        let recorded = self.record_last_pass(exec, inputs, &p, march_set.as_ref());
-        let Pending { slot, plan, sets, advance_history, .. } = p;
-        self.ring[slot].extend([sets.inject, sets.apply, sets.tiles]);
-        self.ring[slot].extend(sets.downsample);
-        self.ring[slot].extend(march_set);
-        recorded?;
+        self.record_last_pass(exec, inputs, &p, march_set.as_ref());
+        let Pending { slot, plan, sets, advance_history, serial, .. } = p;
+        let mut used = vec![sets.inject, sets.apply, sets.tiles];
+        used.extend(sets.downsample);
+        used.extend(march_set);
+        self.sets_in_flight.push(serial.frame, used);
         // The frame is recorded: what it uploads and initialises is now the GPU's.
         self.uninitialised = false;
+        for s in &mut self.res.slots {
+            s.uninitialised = false;
+        }
+        self.last_slot = slot;
+        self.last_serial = Some(serial);
         self.debug_uninitialised = false;
         self.lights.current = true;
         self.res.media.textures_current = true;
@@ -116,9 +131,14 @@ impl FogPlugin {
                 "the previous frame's record_apply was not called",
             ));
         }
+        let serial = inputs.serial;
+        serial.check(self.last_serial, self.frames_in_flight)?;
         check_scene(scene, &self.settings)?;
         inputs.check(self.output_size, |f| self.storable(f))?;
         inputs.check_shadows(scene, self.res.esm.as_ref().map(|e| e.desc))?;
+        // What the frames the GPU has finished held is free again.
+        self.sets_in_flight.release(serial.completed);
+        self.res.retired.release(serial.completed);
         let shadows = inputs.shadows;
         self.pack_light_changes(scene, &shadows.lights, inputs.light_changes);
         let plan_inputs = self.plan_inputs(scene, inputs, async_phase);
@@ -164,22 +184,83 @@ impl FogPlugin {
             h.frames = 0; // off: the next frame that turns it on starts afresh
         }
 
-        // This frame's slot: its sets from frames_in_flight frames ago are done with.
-        let slot = (self.frame % self.frames_in_flight as u64) as usize;
-        self.ring[slot].clear();
-        let done = self.frame.saturating_sub(self.frames_in_flight as u64);
-        self.res.retired.retain(|r| r.frame > done);
-        self.pipelines.prepare_variant(plan.variant)?;
+        let slot = self.free_slot(serial)?;
+        self.prepare_during_record(plan.variant)?;
+        // Everything that can fail is made before the first command: a failed record
+        // records nothing.
         let sets = self.frame_sets(inputs, plan.runs(Pass::ShadowDownsample), plan.variant, slot)?;
+        let own = self.own_sets(&plan, slot)?;
+        for &pass in plan.passes.iter().filter(|p| **p != Pass::FogConstants) {
+            self.pipelines.get(pass, plan.variant)?;
+        }
 
-        let mut made = Vec::new();
-        let walked = self.walk_compute_passes(exec, inputs, &plan, &sets, &constants, slot, &mut made);
-        // Sets a failed walk made may already be in the command buffer: kept a ring round.
-        self.ring[slot].extend(made);
-        walked?;
+        self.walk_compute_passes(exec, inputs, &plan, &sets, &own, &constants, slot);
+        self.slot_serials[slot] = serial.frame;
+        self.sets_in_flight.push(serial.frame, own.into_iter().flatten().collect());
         let advance_history = temporal.then(|| constants.camera_rows());
-        self.pending = Some(Pending { slot, plan, sets, advance_history, march: self.ray_march });
+        self.pending = Some(Pending { slot, plan, sets, advance_history, march: self.ray_march, serial });
         Ok(())
+    }
+
+    /// A frame slot no frame the GPU may still be running uses; one more when every slot
+    /// is in flight (several records a frame), up to [`MAX_FRAME_SLOTS`].
+    fn free_slot(&mut self, serial: crate::FrameSerial) -> Result<usize> {
+        let free = (0..self.slot_serials.len()).filter(|&i| self.slot_serials[i] <= serial.completed);
+        if let Some(i) = free.min_by_key(|&i| self.slot_serials[i]) {
+            return Ok(i);
+        }
+        if self.res.slots.len() >= MAX_FRAME_SLOTS {
+            return Err(FogError::invalid(
+                "inputs.serial",
+                format!(
+                    "all {MAX_FRAME_SLOTS} frame slots are held by frames the GPU has not finished \
+                     (frame {}, completed {}): at most {MAX_FRAME_SLOTS} records among the frames in flight",
+                    serial.frame, serial.completed
+                ),
+            ));
+        }
+        self.res.add_slot(&self.device, &self.pipelines)?;
+        self.slot_serials.push(0);
+        Ok(self.res.slots.len() - 1)
+    }
+
+    /// The sets of the passes that bind only the plugin's own resources and change per
+    /// frame: (extinction volume, temporal).
+    fn own_sets(&self, plan: &FramePlan, slot: usize) -> Result<[Option<DescriptorSet>; 2]> {
+        let s = &self.res.slots[slot];
+        let media = if plan.runs(Pass::ExtinctionVolume) {
+            let m = &self.res.media;
+            Some(self.pipelines.get(Pass::ExtinctionVolume, 0)?.set(&[
+                ("fog_constants", Resource::Buffer(&s.constants)),
+                ("fog_volumes", Resource::Buffer(&m.volumes)),
+                ("density_texels", Resource::Buffer(&m.texels)),
+                ("out_sigma", Resource::Image(&m.grid.0, GENERAL)),
+                ("out_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
+            ])?)
+        } else {
+            None
+        };
+        let temporal = if plan.runs(Pass::Temporal) {
+            let Some(h) = &self.res.history else {
+                return Err(FogError::invalid("plan", "temporal without a history"));
+            };
+            let (read, write) = (&h.volumes[h.read], &h.volumes[1 - h.read]);
+            let v = &self.res.volumes;
+            Some(self.pipelines.get(Pass::Temporal, 0)?.set(&[
+                ("fog_constants", Resource::Buffer(&s.constants)),
+                ("io_source", Resource::Image(&v.source, GENERAL)),
+                ("io_extinction", Resource::Image(&v.extinction, GENERAL)),
+                ("history_source", Resource::Image(&read.0, GENERAL)),
+                ("history_extinction", Resource::Image(&read.1, GENERAL)),
+                ("linear_clamp", Resource::Sampler(&self.res.sampler)),
+                ("next_source", Resource::Image(&write.0, GENERAL)),
+                ("next_extinction", Resource::Image(&write.1, GENERAL)),
+                ("changed_lights", Resource::Buffer(&self.res.changed_lights)),
+            ])?)
+        } else {
+            None
+        };
+        Ok([media, temporal])
     }
 
     /// Where this frame's dispatch sizes come from.
@@ -196,7 +277,8 @@ impl FogPlugin {
     }
 
     /// One dispatch of `pass` (its pipeline for `variant`, its declared work groups) in
-    /// the profiler scope `scope`.
+    /// the profiler scope `scope`. The pipeline was looked up before the frame's first
+    /// command (`compute_phase`, `record_apply`); were it missing, the pass is skipped.
     fn dispatch(
         &self,
         exec: &mut Executor,
@@ -205,13 +287,17 @@ impl FogPlugin {
         variant: u32,
         set: &DescriptorSet,
         push: &[u8],
-    ) -> Result<()> {
-        let groups = declaration(pass)?.groups.count(&self.extents());
-        let pipeline = &self.pipelines.get(pass, variant)?.pipeline;
-        exec.pass(scope).compute(pipeline, set).push(push).dispatch(groups)
+    ) {
+        let (Ok(d), Ok(p)) = (declaration(pass), self.pipelines.get(pass, variant)) else { return };
+        let groups = d.groups.count(&self.extents());
+        // Only a push of another size than PASSES declares fails, before recording
+        // anything; every pass runs in the tests, so that is a bug caught there.
+        let pushed = exec.pass(scope).compute(&p.pipeline, set).push(push).dispatch(groups);
+        debug_assert!(pushed.is_ok(), "{pushed:?}");
     }
 
-    /// The compute phase's passes in the plan's order. Sets made here go into `made`.
+    /// The compute phase's passes in the plan's order. Every pipeline and set it binds was
+    /// made before (compute_phase), so nothing here fails half-way through the frame.
     #[allow(clippy::too_many_arguments)]
     fn walk_compute_passes(
         &self,
@@ -219,79 +305,43 @@ impl FogPlugin {
         inputs: &FrameInputs,
         plan: &FramePlan,
         sets: &super::sets::FrameSets,
+        own: &[Option<DescriptorSet>; 2],
         constants: &FogConstants,
         slot: usize,
-        made: &mut Vec<DescriptorSet>,
-    ) -> Result<()> {
+    ) {
         let s = &self.res.slots[slot];
-        let no_esm = || FogError::invalid("plan", "an ESM pass without the plugin's ESM atlas");
         for &pass in &plan.passes {
             let name = pass.name();
+            let mut run = |scope: &str, variant: u32, set: Option<&DescriptorSet>, push: &[u8]| {
+                if let Some(set) = set {
+                    self.dispatch(exec, pass, scope, variant, set, push);
+                }
+            };
             match pass {
-                Pass::FogConstants => self.record_uploads(exec, inputs, constants, slot)?,
-                Pass::ShadowDownsample => {
-                    let set = sets.downsample.as_ref().ok_or_else(no_esm)?;
-                    self.dispatch(exec, pass, name, 0, set, &[])?;
-                }
+                Pass::FogConstants => self.record_uploads(exec, inputs, constants, slot),
+                Pass::ShadowDownsample => run(name, 0, sets.downsample.as_ref(), &[]),
                 Pass::ShadowBlurX | Pass::ShadowBlurY => {
-                    let (e, (x, y)) = self.res.esm.as_ref().zip(s.blur.as_ref()).ok_or_else(no_esm)?;
-                    let tile_width = e.a.extent()[0] / e.desc.tiles;
-                    let (dx, dy, set) = if pass == Pass::ShadowBlurX { (1, 0, x) } else { (0, 1, y) };
-                    self.dispatch(exec, pass, name, 0, set, &push_words([dx, dy, tile_width, 0]))?;
+                    if let (Some(e), Some((x, y))) = (self.res.esm.as_ref(), s.blur.as_ref()) {
+                        let tile_width = e.a.extent()[0] / e.desc.tiles;
+                        let (dx, dy, set) = if pass == Pass::ShadowBlurX { (1, 0, x) } else { (0, 1, y) };
+                        run(name, 0, Some(set), &push_words([dx, dy, tile_width, 0]));
+                    }
                 }
-                Pass::ExtinctionVolume => {
-                    let (m, c) = (&self.res.media, &s.constants);
-                    let set = self.pipelines.get(pass, 0)?.set(&[
-                        ("fog_constants", Resource::Buffer(c)),
-                        ("fog_volumes", Resource::Buffer(&m.volumes)),
-                        ("density_texels", Resource::Buffer(&m.texels)),
-                        ("out_sigma", Resource::Image(&m.grid.0, GENERAL)),
-                        ("out_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
-                    ])?;
-                    self.dispatch(exec, pass, name, 0, &set, &[])?;
-                    made.push(set);
-                }
+                Pass::ExtinctionVolume => run(name, 0, own[0].as_ref(), &[]),
                 Pass::DepthTiles => {
                     // Mode 0 reduces each column's depth, mode 1 takes its 3×3 maximum.
                     for (mode, scope) in pass.scopes().iter().enumerate() {
-                        self.dispatch(
-                            exec,
-                            pass,
-                            scope,
-                            0,
-                            &sets.tiles,
-                            &push_words([mode as u32, 0, 0, 0]),
-                        )?;
+                        run(scope, 0, Some(&sets.tiles), &push_words([mode as u32, 0, 0, 0]));
                     }
                 }
-                Pass::LightBins => self.dispatch(exec, pass, name, 0, &s.bins_set, &[])?,
-                Pass::DensityLighting => self.dispatch(exec, pass, name, plan.variant, &sets.inject, &[])?,
-                Pass::Temporal => {
-                    let Some(h) = &self.res.history else {
-                        return Err(FogError::invalid("plan", "temporal without a history"));
-                    };
-                    let (read, write) = (&h.volumes[h.read], &h.volumes[1 - h.read]);
-                    let v = &self.res.volumes;
-                    let set = self.pipelines.get(pass, 0)?.set(&[
-                        ("fog_constants", Resource::Buffer(&s.constants)),
-                        ("io_source", Resource::Image(&v.source, GENERAL)),
-                        ("io_extinction", Resource::Image(&v.extinction, GENERAL)),
-                        ("history_source", Resource::Image(&read.0, GENERAL)),
-                        ("history_extinction", Resource::Image(&read.1, GENERAL)),
-                        ("linear_clamp", Resource::Sampler(&self.res.sampler)),
-                        ("next_source", Resource::Image(&write.0, GENERAL)),
-                        ("next_extinction", Resource::Image(&write.1, GENERAL)),
-                        ("changed_lights", Resource::Buffer(&self.res.changed_lights)),
-                    ])?;
-                    self.dispatch(exec, pass, name, 0, &set, &[])?;
-                    made.push(set);
-                }
-                Pass::Scatter => self.dispatch(exec, pass, name, 0, &s.scatter_set, &[])?,
+                Pass::LightBins => run(name, 0, Some(&s.bins_set), &[]),
+                Pass::DensityLighting => run(name, plan.variant, Some(&sets.inject), &[]),
+                Pass::Temporal => run(name, 0, own[1].as_ref(), &[]),
+                Pass::Scatter => run(name, 0, Some(&s.scatter_set), &[]),
                 // The apply phase: record_apply.
                 Pass::Apply | Pass::RayMarch => {}
             }
         }
-        Ok(())
     }
 
     /// The apply's barriers and its dispatch, or the ray march's.
@@ -301,7 +351,7 @@ impl FogPlugin {
         inputs: &FrameInputs,
         p: &Pending,
         march_set: Option<&DescriptorSet>,
-    ) -> Result<()> {
+    ) {
         let device = self.device.clone();
         let (host_stage, host_access) = inputs.last_uses();
         // The host's depth, colour and target were last used by its own work, possibly in
@@ -322,9 +372,9 @@ impl FogPlugin {
         match (p.march, march_set) {
             (Some(m), Some(set)) => {
                 let push = push_words([m.steps, m.jitter as u32, 0, 0]);
-                self.dispatch(exec, Pass::RayMarch, Pass::RayMarch.name(), 0, set, &push)?;
+                self.dispatch(exec, Pass::RayMarch, Pass::RayMarch.name(), 0, set, &push);
             }
-            _ => self.dispatch(exec, Pass::Apply, Pass::Apply.name(), p.plan.variant, &p.sets.apply, &[])?,
+            _ => self.dispatch(exec, Pass::Apply, Pass::Apply.name(), p.plan.variant, &p.sets.apply, &[]),
         }
         let next = inputs.target.next_use;
         barrier::memory(
@@ -333,7 +383,6 @@ impl FogPlugin {
             (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE),
             (next.0 | vk::PipelineStageFlags2::COPY, next.1 | vk::AccessFlags2::TRANSFER_READ),
         );
-        Ok(())
     }
 }
 

@@ -6,6 +6,7 @@
 use super::pipelines::Pipelines;
 use super::SunAtlasDesc;
 use crate::media::GpuVolume;
+use crate::serial::InFlight;
 use crate::{FogConstants, FogMemory, FogSettings, GpuLight, Pass, Result, MAX_LIGHT_SHADOW_FACES};
 use brume_vk::{
     vk, Buffer, BufferDesc, DescriptorSet, Device, Image, ImageDesc, MemoryLocation, Resource, Sampler,
@@ -60,6 +61,8 @@ pub(crate) struct FrameSlot {
     pub bins_set: DescriptorSet,
     /// The ESM blur's (x, y) sets.
     pub blur: Option<(DescriptorSet, DescriptorSet)>,
+    /// q and tau are still in UNDEFINED (until the first frame that uses the slot).
+    pub uninitialised: bool,
 }
 
 /// Temporal reprojection's state: two (J, σt) volume pairs read and written in turn.
@@ -98,7 +101,6 @@ pub(crate) struct Esm {
 /// Something replaced by `resize` or a larger upload, kept until no frame in flight can
 /// use it.
 pub(crate) struct Retired {
-    pub frame: u64,
     pub images: Vec<Image>,
     pub buffers: Vec<Buffer>,
 }
@@ -128,7 +130,7 @@ pub(crate) struct Resources {
     /// 1×1 stand-in bound where an optional image is absent.
     pub stand_in: Image,
     /// Replaced resources waiting for the frames in flight that may use them.
-    pub retired: Vec<Retired>,
+    pub retired: InFlight<Retired>,
 }
 
 pub(crate) fn storage_image(
@@ -241,54 +243,14 @@ impl Resources {
         let clusters = cluster_count(r) as u64;
         let bin_counts = storage_buffer(device, "fog light bin counts", (clusters * 4) as usize)?;
         let bin_lights = storage_buffer(device, "fog light bins", (clusters * BIN_CAPACITY * 4) as usize)?;
-        let (bins, scatter, blur) = (
-            pipelines.get(Pass::LightBins, 0)?,
-            pipelines.get(Pass::Scatter, 0)?,
-            pipelines.get(Pass::ShadowBlurX, 0)?,
-        );
-        let mut slots = Vec::new();
-        for i in 0..desc.frames_in_flight {
-            let constants = FogConstants::create_buffer(device, &format!("fog constants {i}"))?;
-            let q = volume(device, &format!("fog scatter q {i}"), r)?;
-            let tau = volume(device, &format!("fog scatter tau {i}"), r)?;
-            let bins_set = bins.set(&[
-                ("fog_constants", Resource::Buffer(&constants)),
-                ("lights", Resource::Buffer(&lights)),
-                ("bin_counts", Resource::Buffer(&bin_counts)),
-                ("bin_lights", Resource::Buffer(&bin_lights)),
-            ])?;
-            let scatter_set = scatter.set(&[
-                ("fog_constants", Resource::Buffer(&constants)),
-                ("in_source", Resource::Image(&volumes.source, GENERAL)),
-                ("in_extinction", Resource::Image(&volumes.extinction, GENERAL)),
-                ("out_q", Resource::Image(&q, GENERAL)),
-                ("out_tau", Resource::Image(&tau, GENERAL)),
-            ])?;
-            let blur = match &esm {
-                Some(e) => Some((
-                    blur.set(&[
-                        ("fog_constants", Resource::Buffer(&constants)),
-                        ("src_esm", Resource::Image(&e.a, GENERAL)),
-                        ("dst_esm", Resource::Image(&e.b, GENERAL)),
-                    ])?,
-                    blur.set(&[
-                        ("fog_constants", Resource::Buffer(&constants)),
-                        ("src_esm", Resource::Image(&e.b, GENERAL)),
-                        ("dst_esm", Resource::Image(&e.a, GENERAL)),
-                    ])?,
-                )),
-                None => None,
-            };
-            slots.push(FrameSlot { constants, q, tau, scatter_set, bins_set, blur });
-        }
         let tile_depth = (
             storage_image(device, "fog column depth", [r[0], r[1], 1], vk::Format::R32_SFLOAT)?,
             storage_image(device, "fog tile depth", [r[0], r[1], 1], vk::Format::R32_SFLOAT)?,
         );
         let debug = if desc.debug_outputs { Some(debug_images(device, desc.output_size)?) } else { None };
         let stand_in = storage_image(device, "fog stand-in", [1, 1, 1], vk::Format::R32_SFLOAT)?;
-        Ok(Resources {
-            slots,
+        let mut res = Resources {
+            slots: Vec::new(),
             history: None,
             lights,
             changed_lights,
@@ -301,12 +263,61 @@ impl Resources {
             tile_depth,
             debug,
             stand_in,
-            retired: Vec::new(),
-        })
+            retired: InFlight::default(),
+        };
+        for _ in 0..desc.frames_in_flight {
+            res.add_slot(device, pipelines)?;
+        }
+        Ok(res)
     }
 
-    /// The images a first frame moves out of UNDEFINED (the debug S/T and the history
-    /// come and go on their own, see `FogPlugin::new_images`).
+    /// One more frame slot: its constants, scatter volume (in UNDEFINED until the next
+    /// recorded frame moves it to GENERAL) and the fixed sets that bind them.
+    pub(crate) fn add_slot(&mut self, device: &Arc<Device>, pipelines: &Pipelines) -> Result<()> {
+        let i = self.slots.len();
+        let r = self.volumes.source.extent();
+        let (bins, scatter, blur) = (
+            pipelines.get(Pass::LightBins, 0)?,
+            pipelines.get(Pass::Scatter, 0)?,
+            pipelines.get(Pass::ShadowBlurX, 0)?,
+        );
+        let constants = FogConstants::create_buffer(device, &format!("fog constants {i}"))?;
+        let q = volume(device, &format!("fog scatter q {i}"), r)?;
+        let tau = volume(device, &format!("fog scatter tau {i}"), r)?;
+        let bins_set = bins.set(&[
+            ("fog_constants", Resource::Buffer(&constants)),
+            ("lights", Resource::Buffer(&self.lights)),
+            ("bin_counts", Resource::Buffer(&self.bins.0)),
+            ("bin_lights", Resource::Buffer(&self.bins.1)),
+        ])?;
+        let scatter_set = scatter.set(&[
+            ("fog_constants", Resource::Buffer(&constants)),
+            ("in_source", Resource::Image(&self.volumes.source, GENERAL)),
+            ("in_extinction", Resource::Image(&self.volumes.extinction, GENERAL)),
+            ("out_q", Resource::Image(&q, GENERAL)),
+            ("out_tau", Resource::Image(&tau, GENERAL)),
+        ])?;
+        let blur = match &self.esm {
+            Some(e) => Some((
+                blur.set(&[
+                    ("fog_constants", Resource::Buffer(&constants)),
+                    ("src_esm", Resource::Image(&e.a, GENERAL)),
+                    ("dst_esm", Resource::Image(&e.b, GENERAL)),
+                ])?,
+                blur.set(&[
+                    ("fog_constants", Resource::Buffer(&constants)),
+                    ("src_esm", Resource::Image(&e.b, GENERAL)),
+                    ("dst_esm", Resource::Image(&e.a, GENERAL)),
+                ])?,
+            )),
+            None => None,
+        };
+        self.slots.push(FrameSlot { constants, q, tau, scatter_set, bins_set, blur, uninitialised: true });
+        Ok(())
+    }
+
+    /// The images a first frame moves out of UNDEFINED (the debug S/T, the frame slots and
+    /// the history come and go on their own, see `FogPlugin::new_images`).
     pub(crate) fn fixed_images(&self) -> Vec<&Image> {
         let mut v = vec![
             &self.tile_depth.0,
@@ -317,7 +328,6 @@ impl Resources {
             &self.media.grid.0,
             &self.media.grid.1,
         ];
-        v.extend(self.slots.iter().flat_map(|s| [&s.q, &s.tau]));
         v.extend(self.esm.iter().flat_map(|e| [&e.a, &e.b]));
         v
     }

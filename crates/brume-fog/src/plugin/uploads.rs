@@ -90,6 +90,8 @@ impl FogPlugin {
         scene: &FogScene,
         plan: &FramePlan,
     ) -> Result<(u32, u32, Option<ExtinctionGrid>)> {
+        // What this replaces, the frames recorded so far may still read.
+        let serial = self.last_serial.map_or(0, |l| l.frame);
         let media = &mut self.res.media;
         media.volume_bytes.clear();
         media.texel_bytes.clear();
@@ -143,7 +145,7 @@ impl FogPlugin {
                 let capacity = total.next_power_of_two();
                 let texels = storage_buffer(&self.device, "fog density texels", capacity * 4)?;
                 let old = std::mem::replace(&mut media.texels, texels);
-                self.res.retired.push(Retired { frame: self.frame, images: Vec::new(), buffers: vec![old] });
+                self.res.retired.push(serial, Retired { images: Vec::new(), buffers: vec![old] });
                 media.texel_capacity = capacity;
             }
             for t in &textures {
@@ -168,6 +170,7 @@ impl FogPlugin {
         if self.uninitialised || self.debug_uninitialised {
             images.extend(r.debug.iter().flat_map(|(s, t)| [s, t]));
         }
+        images.extend(r.slots.iter().filter(|s| s.uninitialised).flat_map(|s| [&s.q, &s.tau]));
         if let Some(h) = r.history.as_ref().filter(|h| h.uninitialised) {
             images.extend(h.volumes.iter().flat_map(|(j, e)| [j, e]));
         }
@@ -182,7 +185,7 @@ impl FogPlugin {
         inputs: &FrameInputs,
         constants: &FogConstants,
         slot: usize,
-    ) -> Result<()> {
+    ) {
         let device = self.device.clone();
         let faces: Vec<u8> = inputs
             .shadows
@@ -224,7 +227,8 @@ impl FogPlugin {
                 | vk::AccessFlags2::TRANSFER_READ,
         );
         let bytes = constants.bytes();
-        exec.scoped(Pass::FogConstants.name(), |cmd| {
+        // The closure cannot fail (scoped's result is its own).
+        let _ = exec.scoped(Pass::FogConstants.name(), |cmd| {
             // Leading barrier: the host's last uses of what it hands in, and the previous
             // frame's fog work (and the host's reads of its debug outputs), before this
             // frame's compute and constant writes.
@@ -278,6 +282,6 @@ impl FogPlugin {
                 (later, vk::AccessFlags2::UNIFORM_READ | vk::AccessFlags2::SHADER_STORAGE_READ),
             );
             Ok(())
-        })
+        });
     }
 }
