@@ -23,10 +23,12 @@ fn drop_in_foreign_host_two_frames_in_flight_resize_and_copies_run_clean() {
             Options { forward_depth: true, jitter_px: [0.37, -0.21], ..Default::default() },
         ),
         ("three frames in flight", Options { frames_in_flight: 3, frames_per_size: 5, ..Default::default() }),
+        ("two records a frame", Options { records_per_frame: 2, ..Default::default() }),
     ] {
         let r = run(&opts).expect("the foreign host runs");
         eprintln!("{name}: {r:?}");
         assert_eq!(r.validation_errors, 0, "{name}: {:#?}", r.validation_messages);
+        assert!(r.fog_errors.is_empty(), "{name}: {:?}", r.fog_errors);
         assert_eq!(r.blocking_submits, 0, "{name}: Brume blocked the engine's queue");
         assert!(r.relative_error < 0.01, "{name}: composite {:?} vs closed form {:?}", r.centre, r.expected);
         assert_eq!(r.frames, 2 * opts.frames_per_size);

@@ -395,9 +395,15 @@ fn profiler_overlay_draws_bars_labels_timeline_and_plan_headless() {
         passes: vec!["density_lighting".into(), "scatter".into(), "apply".into()],
         omitted: vec![("shadow_downsample".into(), "PCF reads the raw cascades".into())],
     };
-    let size = [420, 520];
-    let overlay =
-        ProfilerOverlay { stats: &stats, budget: Some((table, 1.0)), plan: Some(&plan), enabled: true };
+    let hitches = vec![("fog_inject.cs variant 0x1a5".to_string(), 120.0)];
+    let size = [420, 560];
+    let overlay = ProfilerOverlay {
+        stats: &stats,
+        budget: Some((table, 1.0)),
+        plan: Some(&plan),
+        hitches: &hitches,
+        enabled: true,
+    };
     let (pixels, texts) = run_overlay(&overlay, size);
     if let Some(path) = std::env::var_os("BRUME_OVERLAY_PNG") {
         // For looking at it: the rasterised overlay.
@@ -417,6 +423,10 @@ fn profiler_overlay_draws_bars_labels_timeline_and_plan_headless() {
         assert!(texts.iter().any(|t| t.contains(label)), "no label {label:?} in {texts:?}");
     }
     assert!(texts.iter().any(|t| t.contains("left out shadow_downsample")), "{texts:?}");
+    assert!(
+        texts.iter().any(|t| t.contains("Hitches: 1 pipelines built inside frames, 120 ms")),
+        "{texts:?}"
+    );
     // Text is drawn: light pixels in the label column.
     let light = (0..size[1])
         .flat_map(|y| (0..120).map(move |x| (x, y)))
@@ -425,8 +435,13 @@ fn profiler_overlay_draws_bars_labels_timeline_and_plan_headless() {
     assert!(light > 200, "label glyphs rasterised: {light} px");
 
     // Disabled: the overlay adds nothing to the frame.
-    let off =
-        ProfilerOverlay { stats: &stats, budget: Some((table, 1.0)), plan: Some(&plan), enabled: false };
+    let off = ProfilerOverlay {
+        stats: &stats,
+        budget: Some((table, 1.0)),
+        plan: Some(&plan),
+        hitches: &hitches,
+        enabled: false,
+    };
     let (pixels_off, texts_off) = run_overlay(&off, size);
     assert!(texts_off.is_empty(), "{texts_off:?}");
     assert_eq!(pixels_off.iter().filter(|p| p[0] > 180 && p[1] < 90 && p[2] < 90).count(), 0);

@@ -19,6 +19,9 @@ pub fn timings_json(r: &RenderResult, resolution: [u32; 3], size: [u32; 2]) -> s
         "validation_errors": r.validation_errors,
         "plan": r.plan,
         "pipelines_created_after_warm_up": r.pipelines_created_after_warm_up,
+        "hitches": r.hitches.iter().map(|h| serde_json::json!({
+            "shader": h.shader, "variant": h.variant, "ms": h.ms, "frame": h.frame,
+        })).collect::<Vec<_>>(),
         "record_cpu_us": r.record_cpu_us,
         "calibration_ms": r.calibration_ms,
         "budget": r.budget,

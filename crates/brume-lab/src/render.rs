@@ -126,6 +126,9 @@ pub struct RenderResult {
     pub plan: PlanReport,
     /// Pipelines created during the timed frames (after the first): 0 once warm.
     pub pipelines_created_after_warm_up: u64,
+    /// Pipelines the plugin built inside a `record` (none: the scene was named at
+    /// creation): shader, variant, ms, frame.
+    pub hitches: Vec<brume_fog::Hitch>,
     /// CPU time of `FogPlugin::record` (plan, checks, descriptor sets, recording), µs,
     /// median over the timed frames.
     pub record_cpu_us: f64,
@@ -442,6 +445,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         budget,
         trace,
         memory: warm_memory.zip(end_memory),
+        hitches: fog.hitches().to_vec(),
     })
 }
 

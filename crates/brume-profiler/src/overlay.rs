@@ -28,6 +28,8 @@ pub struct ProfilerOverlay<'a> {
     pub budget: Option<(&'a DeviceBudget, f64)>,
     /// The last frame's plan.
     pub plan: Option<&'a PlanView>,
+    /// Pipelines built inside frames (brume-fog's `FogPlugin::hitches`): (what, ms).
+    pub hitches: &'a [(String, f64)],
     /// The profiler is on; off: nothing is drawn.
     pub enabled: bool,
 }
@@ -55,6 +57,16 @@ impl ProfilerOverlay<'_> {
             ui.label(plan.passes.join(" > "));
             for (what, why) in &plan.omitted {
                 ui.label(format!("left out {what}: {why}"));
+            }
+        }
+        if !self.hitches.is_empty() {
+            ui.separator();
+            let total: f64 = self.hitches.iter().map(|(_, ms)| ms).sum();
+            let title =
+                format!("Hitches: {} pipelines built inside frames, {total:.0} ms", self.hitches.len());
+            ui.colored_label(OVER, egui::RichText::new(title).strong());
+            for (what, ms) in self.hitches.iter().rev().take(4) {
+                ui.colored_label(OVER, format!("{what}: {ms:.0} ms"));
             }
         }
     }

@@ -280,6 +280,12 @@ impl Demo {
             if let Some(timings) = gpu.profiler.try_resolve(gpu.resolved)? {
                 gpu.ui.add_frame(&timings, gpu.fog.last_plan());
                 gpu.ui.memory = Some((gpu.fog.device_memory(), gpu.device.memory_usage()?));
+                gpu.ui.hitches = gpu
+                    .fog
+                    .hitches()
+                    .iter()
+                    .map(|h| (format!("{} variant {:#x}, frame {}", h.shader, h.variant, h.frame), h.ms))
+                    .collect();
             }
             gpu.resolved += 1;
         }

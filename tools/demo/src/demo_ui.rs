@@ -49,6 +49,8 @@ pub struct DemoUi {
     pub shader_status: Option<(bool, String)>,
     /// The fog's device memory and the device allocator's, as of the last resolved frame.
     pub memory: Option<(brume_fog::FogMemory, brume_vk::MemoryUsage)>,
+    /// The plugin's hitches (pipelines built inside frames): (shader and variant, ms).
+    pub hitches: Vec<(String, f64)>,
 }
 
 fn err(e: impl std::fmt::Display) -> LabError {
@@ -111,6 +113,7 @@ impl DemoUi {
             last_vertices: 0,
             shader_status: None,
             memory: None,
+            hitches: Vec::new(),
         })
     }
 
@@ -181,6 +184,7 @@ impl DemoUi {
         let (stats, budgets, plan, status) = (&self.stats, &self.budgets, &self.plan, &self.shader_status);
         let calibration_ms = self.calibration_ms;
         let memory = self.memory;
+        let hitches = &self.hitches;
         let device_name = self.device.name().to_string();
         let mut output = self.ctx.run_ui(raw, |ui| {
             if !visible {
@@ -204,6 +208,7 @@ impl DemoUi {
                             .for_device(&device_name)
                             .and_then(|b| b.scale(calibration_ms).map(|s| (b, s))),
                         plan: Some(plan),
+                        hitches,
                         enabled: true,
                     };
                     overlay.show(ui);
