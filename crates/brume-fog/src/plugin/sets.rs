@@ -1,6 +1,6 @@
 //! The descriptor sets that bind this frame's host images (depth, colour, target, shadow
-//! atlases) beside the plugin's own resources. They live in the frame slot's ring until
-//! that slot comes round again (`FogPlugin::ring`). A name here is the shader's variable
+//! atlases) beside the plugin's own resources. They are kept until the engine says their
+//! frame has completed (`FogPlugin::sets_in_flight`, by frame serial). A name here is the shader's variable
 //! name; a name the shader does not declare is an error, not a silent gap.
 use super::resources::GENERAL;
 use super::FogPlugin;
