@@ -692,12 +692,13 @@ pub fn config_of(
 }
 
 /// Whether calibrated `c` is the same configuration as `want` (both as rendered; the
-/// march ignores the froxel settings).
+/// march ignores the froxel settings), whatever the temporal frames: both temporal or
+/// both not (`error_estimate` picks the frame count).
 fn same(c: &Config, want: &Config) -> bool {
     c.method == want.method
         && c.steps == want.steps
         && c.shadow_resolution == want.shadow_resolution
-        && c.temporal_frames == want.temporal_frames
+        && c.temporal_frames.is_some() == want.temporal_frames.is_some()
         && c.motion == want.motion
         && (c.steps.is_some()
             || (c.resolution == want.resolution
@@ -707,9 +708,18 @@ fn same(c: &Config, want: &Config) -> bool {
 }
 
 /// timings.json's `error_estimate`: the largest S error `want` had over the calibration's
-/// scenes, with each scene's, or `None` when the table does not have these settings.
+/// scenes, with each scene's, or `None` when the table does not have these settings. A
+/// temporal render of N frames takes the rows of the most frames calibrated that are not
+/// more than N (a still history only converges with more frames, so that is an upper
+/// estimate); none below N: no estimate.
 pub fn error_estimate(table: &Calibration, want: &Config) -> Option<serde_json::Value> {
-    let hits: Vec<&CalibrationRow> = table.rows.iter().filter(|r| same(&r.config, want)).collect();
+    let alike: Vec<&CalibrationRow> = table.rows.iter().filter(|r| same(&r.config, want)).collect();
+    let frames = match want.temporal_frames {
+        Some(n) => alike.iter().filter_map(|r| r.config.temporal_frames).filter(|&f| f <= n).max(),
+        None => None,
+    };
+    let hits: Vec<&CalibrationRow> =
+        alike.into_iter().filter(|r| r.config.temporal_frames == frames).collect();
     let worst = hits.iter().map(|r| r.s_relative_rmse).fold(f64::NAN, f64::max);
     if hits.is_empty() {
         return None;
@@ -774,5 +784,29 @@ mod tests {
         assert!(error_estimate(&table, &config_of(&settings, DEFAULT_SHADOW, None, 10)).is_some());
         settings.temporal = Some(0.9);
         assert!(error_estimate(&table, &config_of(&settings, DEFAULT_SHADOW, None, 10)).is_none());
+    }
+
+    #[test]
+    fn a_temporal_render_takes_the_rows_of_the_most_frames_not_above_its_own() {
+        let settings = brume_fog::FogSettings { temporal: Some(0.9), ..Default::default() };
+        let row = |frames, s| CalibrationRow {
+            scene: format!("s{frames}"),
+            config: config_of(&settings, DEFAULT_SHADOW, None, frames),
+            s_relative_rmse: s,
+            t_relative_rmse: 0.0,
+        };
+        let table = Calibration {
+            provenance: None,
+            error_size: [1, 1],
+            rows: vec![row(1, 0.05), row(8, 0.02), row(16, 0.015)],
+        };
+        let at = |n| {
+            error_estimate(&table, &config_of(&settings, DEFAULT_SHADOW, None, n))
+                .map(|e| e["s_relative_rmse"].as_f64().unwrap_or(f64::NAN))
+        };
+        assert_eq!(at(1), Some(0.05));
+        assert_eq!(at(10), Some(0.02));
+        assert_eq!(at(16), Some(0.015));
+        assert_eq!(at(100), Some(0.015));
     }
 }
