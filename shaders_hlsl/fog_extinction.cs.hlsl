@@ -1,9 +1,10 @@
 // The extinction volume: a world-space grid aligned with the sun (axis 2 points toward it)
 // over the froxel frustum. One thread per column along the sun axis walks it from the sun
-// side and stores, per texel, what density noise and fog volumes add to sigma_t (at the
-// texel centre) and that extra sigma_t's optical depth from the centre to the grid's sun
-// face (midpoint rule). Density + lighting reads the second for the sun, the first for
-// each dimmed light; the noise-free global medium keeps its closed forms.
+// side and stores, per texel, what density noise adds to sigma_t (at the texel centre) and
+// that extra sigma_t's optical depth from the centre to the grid's sun face (midpoint
+// rule). Density + lighting reads the second for the sun, the first for each dimmed light;
+// the noise-free global medium and the fog volumes keep their closed forms
+// (volumes_depth_along).
 #define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_media.hlsli"
 
@@ -24,7 +25,7 @@ void main(uint3 id : SV_DispatchThreadID)
     for (int k = int(n.z) - 1; k >= 0; --k)
     {
         float3 r = base + fog.grid_step[2].xyz * (float(k) + 0.5);
-        float3 extra = extra_sigma_t(r, fog.cam_pos.xyz + r, fog.media.w);
+        float3 extra = extra_sigma_t(r, fog.cam_pos.xyz + r, 0u);
         out_sigma[uint3(id.xy, k)] = float4(extra, 0.0);
         out_sun_depth[uint3(id.xy, k)] = float4(depth + extra * (0.5 * dw), 0.0);
         depth += extra * dw;

@@ -23,7 +23,21 @@ const CASES: &[(&str, f64, (f64, f64), f64)] = &[
     ("dense_layer.toml", 0.06, (0.98, 1.02), 0.0419), // 1.0006
     ("default.toml", 0.035, (0.98, 1.02), 0.0239),   // 1.0015
     ("height_fog.toml", 0.008, (0.99, 1.01), 0.0050), // 0.998
+    // "Truth in the hard places": a lamp inside sharp dense smoke, a spot-lit volume, the
+    // sun through a third volume (the volumes' chords in closed form).
+    ("lamp_in_smoke.toml", 0.05, (0.98, 1.02), 0.0406), // 1.0016
 ];
+/// The reference's own half-node change (all pixels) that a scene's ruler may have:
+/// 1e-3, except where a lamp sits inside dense smoke; there the default reference moves by
+/// 0.32% outside the cores when every node count is doubled, against the froxels' 4%
+/// (`cargo run --release -p brume-cli --example reference_convergence`).
+fn ruler_bound(name: &str) -> f64 {
+    if name == "lamp_in_smoke.toml" {
+        0.03
+    } else {
+        1e-3
+    }
+}
 /// Still frames temporal reprojection accumulates before it is compared.
 const TEMPORAL_FRAMES: u32 = 8;
 /// Transmittance relative RMSE outside silhouettes, every scene (measured ≤ 1.7e-3).
@@ -46,7 +60,7 @@ fn gpu_agrees_with_the_reference_on_every_asset_scene() {
         let r = reference(&scene, w, h, &opts, None);
         // The ruler first: its own half-node change stays below 1e-3 relative RMS.
         let est = brume_reference::estimate(&r, &reference(&scene, w, h, &opts.halved(), None));
-        if est.inscatter_relative_rms >= 1e-3 {
+        if est.inscatter_relative_rms >= ruler_bound(name) {
             failures.push(format!("{name}: reference half-node change {est:?}"));
         }
         let c = comparison(

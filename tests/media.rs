@@ -46,16 +46,17 @@ fn media_asset_scenes_match_the_reference() {
     }
 }
 
-/// The extinction volume is what dims the sun through the volumes: without it (the sun's
-/// closed form through the global medium alone) the error against the reference is far
-/// larger, so the test above sees it.
+/// The volumes' chords in closed form (volume_paths) are what dims the sun and the lamp
+/// through the volumes, with no extinction volume (that is for density noise): without
+/// them (the sun's closed form through the global medium alone) the error against the
+/// reference is far larger, so the test above sees it.
 #[test]
-fn media_the_extinction_volume_carries_the_volumes_shadows() {
+fn media_volume_paths_carry_the_volumes_shadows() {
     let (w, h) = (160, 90);
     let s = asset("fog_volumes.toml", w, h);
     let gpu = render_validated(&s, w, h, 1);
-    assert!(gpu.plan.variants.iter().any(|v| v == "media_grid"), "{:?}", gpu.plan.variants);
-    assert!(gpu.passes.iter().any(|p| p.name == "extinction_volume"));
+    assert!(gpu.plan.variants.iter().any(|v| v == "volume_paths"), "{:?}", gpu.plan.variants);
+    assert!(!gpu.passes.iter().any(|p| p.name == "extinction_volume"), "no noise: no extinction volume");
     // The same volumes without any extinction: a scene whose volumes only scatter light they
     // do not absorb or block is not physical, so compare instead against the reference of
     // the scene with the sun undimmed: the froxels must be far from it.
@@ -215,7 +216,7 @@ fn media_volumes_outside_the_view_are_culled_unless_they_shade_it() {
     let mut caster = base.clone();
     caster.fog.volumes.push(FogVolume { half_extents: Vec3::new(20.0, 8.0, 6.0), ..volume(24.0, 22.0) });
     let b = render_validated(&caster, 64, 36, 1);
-    assert!(b.plan.variants.iter().any(|v| v == "media_grid"), "{:?}", b.plan.variants);
+    assert!(b.plan.variants.iter().any(|v| v == "volume_paths"), "{:?}", b.plan.variants);
     let mean = |img: &brume_cli::image_io::RgbImage| img.pixels.iter().map(|p| p[0] as f64).sum::<f64>();
     assert!(mean(&b.inscatter) < 0.9 * mean(&plain.inscatter), "no shadow from the volume toward the sun");
     let (e, _, _) = against_reference(&caster, 64, 36);

@@ -80,6 +80,7 @@ struct LocalLight
 #define V_SPOT_LIGHTS   32768u
 #define V_CHROMATIC     131072u
 #define V_APPLY_FOG     65536u
+#define V_VOLUME_PATHS  262144u
 #define HAS(bit) ((VARIANT & (bit)) != 0u)
 
 // Light clusters (fog_light_bins.cs.hlsl): BIN_SIZE froxels (8 x 8 columns, 4 slices)

@@ -7,8 +7,8 @@
 #include "fog_media.hlsli"
 
 // Radiance-per-intensity factor of light `light` at p without 1/r^2: range window, spot
-// cone, shadow, and the medium's extinction between the light and p (noise and volumes
-// through the extinction volume), per channel.
+// cone, shadow, and the medium's extinction between the light and p (noise through the
+// extinction volume, fog volumes in closed form), per channel.
 float3 light_factor(LocalLight light, float3 p)
 {
     float3 to_light = light.pos_range.xyz - p;
@@ -29,9 +29,10 @@ float3 light_factor(LocalLight light, float3 p)
     if (HAS(V_LIGHT_DIMMING) && light.spot_extra.z > 0.5)
     {
         float3 tau = optical_depth_between(light.pos_range.xyz, p);
-        // What noise and volumes add, from the extinction volume.
-        if (HAS(V_MEDIA_GRID))
-            tau = max(tau + grid_depth_between(light.pos_range.xyz - fog.cam_pos.xyz, p - fog.cam_pos.xyz), 0.0);
+        float3 a = light.pos_range.xyz - fog.cam_pos.xyz;
+        // What noise adds, from the extinction volume; the fog volumes' chords in closed form.
+        if (HAS(V_MEDIA_GRID)) tau = max(tau + grid_depth_between(a, p - fog.cam_pos.xyz), 0.0);
+        if (HAS(V_VOLUME_PATHS)) tau += volumes_depth_along(a, p - light.pos_range.xyz, 1.0);
         transmittance = exp_depth(-tau);
     }
     return att * transmittance;

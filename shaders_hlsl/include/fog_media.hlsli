@@ -1,5 +1,6 @@
-// The heterogeneous medium: density noise on the global medium, local fog volumes, and the
-// extinction volume that dims the sun and the lights through them. Positions here are
+// The heterogeneous medium: density noise on the global medium, local fog volumes, the
+// extinction volume that dims the sun and the lights through the noise, and the volumes'
+// chords in closed form that dim them through the volumes. Positions here are
 // camera-relative (r = p - camera), so a camera 1e5 m from the origin loses no digits:
 // the noise lattice origin and the volume centres are offset on the CPU in f64. The
 // function is the one docs/richer-media.md defines; brume-reference evaluates it in f64.
@@ -22,7 +23,7 @@ struct FogVolume
 
 [[vk::binding(17, 0)]] StructuredBuffer<FogVolume> fog_volumes;   // visible ones, this frame
 [[vk::binding(18, 0)]] StructuredBuffer<float> density_texels;    // every volume's texture
-[[vk::binding(19, 0)]] Texture3D<float4> grid_sigma;        // rgb: sigma_t noise and volumes add (1/m)
+[[vk::binding(19, 0)]] Texture3D<float4> grid_sigma;        // rgb: sigma_t density noise adds (1/m)
 [[vk::binding(20, 0)]] Texture3D<float4> grid_sun_depth;    // rgb: that sigma_t's optical depth toward the sun
 
 // lowbias32 of a wrapped lattice corner (each coordinate in 0..255).
@@ -256,14 +257,14 @@ float3 grid_coord(float3 r)
                   dot(fog.grid_rows[2].xyz, r) + fog.grid_rows[2].w);
 }
 
-// Optical depth toward the sun that noise and volumes add at camera-relative r.
+// Optical depth toward the sun that density noise adds at camera-relative r.
 float3 grid_sun_tau(float3 r)
 {
     if (!HAS(V_MEDIA_GRID) || fog.media.z == 0u) return 0.0;
     return grid_sun_depth.SampleLevel(linear_clamp, grid_coord(r), 0.0).rgb;
 }
 
-// Optical depth that noise and volumes add between camera-relative points a and b, from the
+// Optical depth that density noise adds between camera-relative points a and b, from the
 // extinction volume at 4 points (0 outside it).
 float3 grid_depth_between(float3 a, float3 b)
 {
@@ -276,12 +277,110 @@ float3 grid_depth_between(float3 a, float3 b)
     }
     return sum * 0.25 * length(b - a);
 }
+// The stretch [t0, t1] of a + t d (camera-relative a), t in [0, tmax], inside volume v's
+// shape; false when the line misses it. In the volume's local coordinates u the shape is
+// the unit cube (box) or the unit ball (ellipsoid), and u is affine in t.
+bool volume_chord(FogVolume v, float3 a, float3 d, float tmax, out float t0, out float t1)
+{
+    t0 = 0.0;
+    t1 = tmax;
+    float3 o = a - v.center_shape.xyz;
+    float3 ua = float3(dot(v.row0_fade.xyz, o), dot(v.row1_g.xyz, o), dot(v.row2_radius.xyz, o));
+    float3 ud = float3(dot(v.row0_fade.xyz, d), dot(v.row1_g.xyz, d), dot(v.row2_radius.xyz, d));
+    if (v.center_shape.w < 0.5)
+    {
+        // Slabs |u_k| <= 1; an axis the line runs parallel to is inside or out throughout.
+        [unroll] for (int k = 0; k < 3; ++k)
+        {
+            if (abs(ud[k]) < 1e-20)
+            {
+                if (abs(ua[k]) >= 1.0) return false;
+                continue;
+            }
+            float inv = 1.0 / ud[k];
+            float ta = (-1.0 - ua[k]) * inv, tb = (1.0 - ua[k]) * inv;
+            t0 = max(t0, min(ta, tb));
+            t1 = min(t1, max(ta, tb));
+        }
+    }
+    else
+    {
+        // |ua + t ud|^2 = 1, in the cancellation-free form of the quadratic's roots.
+        float A = dot(ud, ud), B = dot(ua, ud), C = dot(ua, ua) - 1.0;
+        float disc = B * B - A * C;
+        if (A < 1e-30 || disc <= 0.0) return false;
+        float q = -(B + (B >= 0.0 ? 1.0 : -1.0) * sqrt(disc));
+        float ra = q / A, rb = C / q;
+        t0 = max(t0, min(ra, rb));
+        t1 = min(t1, max(ra, rb));
+    }
+    return t1 > t0;
+}
+
+// Optical depth that the uploaded fog volumes (in view and shading it from the sun) add
+// along a + t d, t in [0, tmax] (camera-relative a; |d| the metres per unit t): each
+// volume's chord in closed form (sigma_t times its length) when it has neither an edge
+// fade nor a texture, else 4 Gauss-Legendre nodes over the chord alone. Exact for sharp
+// untextured volumes, however dense and wherever they sit on the path.
+float3 volumes_depth_along(float3 a, float3 d, float tmax)
+{
+    float3 tau = 0.0;
+    if (!HAS(V_VOLUME_PATHS)) return tau;
+    float len = length(d);
+    for (uint i = 0; i < fog.media.w; ++i)
+    {
+        FogVolume v = fog_volumes[i];
+        // Bounding sphere against the segment first: most volumes are nowhere near it.
+        float3 o = v.center_shape.xyz - a;
+        float t = clamp(dot(o, d) / max(len * len, 1e-30), 0.0, tmax);
+        float3 m = o - d * t;
+        if (dot(m, m) >= v.row2_radius.w * v.row2_radius.w) continue;
+        float t0, t1;
+        if (!volume_chord(v, a, d, tmax, t0, t1)) continue;
+        float chord = (t1 - t0) * len;
+        if (v.row0_fade.w <= 0.0 && v.sigma_s_tex.w < 0.0)
+        {
+            tau += v.sigma_t_nx.rgb * chord;
+            continue;
+        }
+        // Gauss-Legendre on [t0, t1] (nodes 1/2 -+ 0.4305682 and 1/2 -+ 0.1699905), in
+        // panels of about 4 texels where a density texture varies along the chord.
+        const float4 x = float4(0.0694318, 0.3300095, 0.6699905, 0.9305682);
+        const float4 w = float4(0.1739274, 0.3260726, 0.3260726, 0.1739274);
+        uint panels = 1u;
+        if (v.sigma_s_tex.w >= 0.0)
+        {
+            float3 o0 = a + d * t0 - v.center_shape.xyz, o1 = a + d * t1 - v.center_shape.xyz;
+            float3 du = float3(dot(v.row0_fade.xyz, o1 - o0), dot(v.row1_g.xyz, o1 - o0), dot(v.row2_radius.xyz, o1 - o0));
+            float3 texels = abs(du) * 0.5 * float3(v.sigma_t_nx.w, v.emission_ny.w, v.nz.x);
+            panels = clamp(uint(ceil(max(texels.x, max(texels.y, texels.z)) * 0.25)), 1u, 8u);
+        }
+        float sum = 0.0;
+        float h = (t1 - t0) / float(panels);
+        for (uint j = 0u; j < panels; ++j)
+        {
+            float p0 = t0 + h * float(j);
+            [unroll] for (int k = 0; k < 4; ++k)
+                sum += w[k] * volume_density(v, a + d * (p0 + h * x[k]));
+        }
+        tau += v.sigma_t_nx.rgb * (sum * chord / float(panels));
+    }
+    return tau;
+}
+
 // Transmittance toward the sun from p (camera-relative r) through any medium: the closed
-// form of the global medium times what the extinction volume adds.
+// form of the global medium, the fog volumes' chords toward the sun, and what the
+// extinction volume adds for density noise.
 float3 sun_transmittance_any(float3 r, float3 p)
 {
     float3 t = sun_transmittance(p);
-    if (HAS(V_MEDIA_GRID) && (fog.screen.z & FLAG_SUN_DIMMED) != 0u) t = min(t * exp(-grid_sun_tau(r)), 1.0);
+    if ((fog.screen.z & FLAG_SUN_DIMMED) != 0u)
+    {
+        float3 extra = 0.0;
+        if (HAS(V_MEDIA_GRID)) extra += grid_sun_tau(r);
+        if (HAS(V_VOLUME_PATHS)) extra += volumes_depth_along(r, fog.sun_dir.xyz, 1e7);
+        if (HAS(V_MEDIA_GRID) || HAS(V_VOLUME_PATHS)) t = min(t * exp(-extra), 1.0);
+    }
     return t;
 }
 #endif

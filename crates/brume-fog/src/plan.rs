@@ -35,8 +35,11 @@ pub const V_SKY_SH: u32 = 1 << 11;
 pub const V_NOISE: u32 = 1 << 12;
 /// Local fog volumes (the loop over this frame's visible ones).
 pub const V_VOLUMES: u32 = 1 << 13;
-/// The extinction volume: the sun and the dimmed lights see noise and volumes through it.
+/// The extinction volume: the sun and the dimmed lights see density noise through it.
 pub const V_MEDIA_GRID: u32 = 1 << 14;
+/// The sun and the dimmed lights see the fog volumes through their chords in closed form
+/// (`volumes_depth_along` in fog_media.hlsli).
+pub const V_VOLUME_PATHS: u32 = 1 << 18;
 /// The spot cone: some light slot is a spot (without it every light is a point light,
 /// and the cone's test and its buffer loads are compiled out).
 pub const V_SPOT_LIGHTS: u32 = 1 << 15;
@@ -71,6 +74,7 @@ pub const VARIANT_NAMES: &[(u32, &str)] = &[
     (V_SPOT_LIGHTS, "spot_lights"),
     (V_CHROMATIC, "chromatic_extinction"),
     (V_APPLY_FOG, "apply_fog"),
+    (V_VOLUME_PATHS, "volume_paths"),
 ];
 
 /// Something the plan leaves out, and why.
@@ -265,12 +269,19 @@ impl FramePlan {
             omit("chromatic_extinction", "grey extinction and no noise or volume: one exp per transmittance");
         }
         let dimmed = v & (V_SUN_DIMMED | V_LIGHT_DIMMING) != 0;
-        if shading && dimmed {
+        if noise_on && dimmed {
             v |= V_MEDIA_GRID;
-        } else if !shading {
-            omit("extinction_volume", "no noise or fog volumes to dim the sun or lights through");
+        } else if !noise_on {
+            omit("extinction_volume", "no density noise to dim the sun or lights through");
         } else {
             omit("extinction_volume", "neither the sun nor a light is dimmed by the medium");
+        }
+        if !selection.indices.is_empty() && dimmed {
+            v |= V_VOLUME_PATHS;
+        } else if selection.indices.is_empty() {
+            omit("volume_paths", "no fog volume in view or between it and the sun");
+        } else {
+            omit("volume_paths", "neither the sun nor a light is dimmed by the medium");
         }
         if scene.ambient.max_element() > 0.0 && scatters {
             v |= V_AMBIENT;
@@ -459,6 +470,7 @@ mod tests {
             ("V_LIGHT_BINS", V_LIGHT_BINS),
             ("V_EARLY_OUT", V_EARLY_OUT),
             ("V_APPLY_FOG", V_APPLY_FOG),
+            ("V_VOLUME_PATHS", V_VOLUME_PATHS),
         ] {
             assert_eq!(bit(name), value, "{name}");
         }

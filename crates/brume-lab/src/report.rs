@@ -620,12 +620,19 @@ impl Provenance {
                 .filter(|o| o.status.success())
                 .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
         };
-        let commit =
-            match (git(&["rev-parse", "HEAD"]), git(&["status", "--porcelain", "--untracked-files=no"])) {
-                (Some(c), Some(changes)) if !changes.is_empty() => format!("{c}+changes"),
-                (Some(c), _) => c,
-                (None, _) => "unknown".into(),
-            };
+        // tools/calibrate.sh names the commit it built (the tree may move on while the
+        // report runs); otherwise the checkout's HEAD now.
+        let built = std::env::var("BRUME_BUILT_COMMIT").ok().filter(|c| !c.is_empty());
+        let commit = match built {
+            Some(c) => c,
+            None => {
+                match (git(&["rev-parse", "HEAD"]), git(&["status", "--porcelain", "--untracked-files=no"])) {
+                    (Some(c), Some(changes)) if !changes.is_empty() => format!("{c}+changes"),
+                    (Some(c), _) => c,
+                    (None, _) => "unknown".into(),
+                }
+            }
+        };
         let days = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_secs() / 86_400)

@@ -229,11 +229,10 @@ impl FogPlugin {
     fn own_sets(&self, plan: &FramePlan, slot: usize) -> Result<[Option<DescriptorSet>; 2]> {
         let s = &self.res.slots[slot];
         let media = if plan.runs(Pass::ExtinctionVolume) {
+            // Density noise only: the fog volumes' paths are closed forms (volume_paths).
             let m = &self.res.media;
             Some(self.pipelines.get(Pass::ExtinctionVolume, 0)?.set(&[
                 ("fog_constants", Resource::Buffer(&s.constants)),
-                ("fog_volumes", Resource::Buffer(&m.volumes)),
-                ("density_texels", Resource::Buffer(&m.texels)),
                 ("out_sigma", Resource::Image(&m.grid.0, GENERAL)),
                 ("out_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
             ])?)

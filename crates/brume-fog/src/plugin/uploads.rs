@@ -5,7 +5,7 @@
 use super::resources::{storage_buffer, Retired, GENERAL};
 use super::FogPlugin;
 use crate::media::{ExtinctionGrid, GpuVolume};
-use crate::plan::{FramePlan, V_MEDIA_GRID, V_VOLUMES};
+use crate::plan::{FramePlan, V_MEDIA_GRID, V_VOLUMES, V_VOLUME_PATHS};
 use crate::{
     Executor, FogConstants, FogError, FogScene, FrameInputs, GpuLight, LightChanges, LightShadows, Pass,
     Result,
@@ -96,11 +96,13 @@ impl FogPlugin {
         media.volume_bytes.clear();
         media.texel_bytes.clear();
         let need_grid = plan.variant & V_MEDIA_GRID != 0 || plan.full;
-        if plan.variant & (V_VOLUMES | V_MEDIA_GRID) == 0 || scene.volumes.is_empty() {
+        if plan.variant & (V_VOLUMES | V_VOLUME_PATHS) == 0 || scene.volumes.is_empty() {
             let grid = need_grid.then(|| crate::media::select(scene, true).1).flatten();
             return Ok((0, 0, grid));
         }
-        let (sel, grid) = crate::media::select(scene, need_grid);
+        // The volumes that shade the view from the sun come with the grid's placement.
+        let (sel, grid) = crate::media::select(scene, true);
+        let grid = if need_grid { grid } else { None };
         if sel.indices.len() > brume_data::MAX_FOG_VOLUMES {
             return Err(FogError::invalid(
                 "volumes",
