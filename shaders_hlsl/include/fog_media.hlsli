@@ -277,16 +277,28 @@ float3 grid_depth_between(float3 a, float3 b)
     }
     return sum * 0.25 * length(b - a);
 }
-// The stretch [t0, t1] of a + t d (camera-relative a), t in [0, tmax], inside volume v's
-// shape; false when the line misses it. In the volume's local coordinates u the shape is
-// the unit cube (box) or the unit ball (ellipsoid), and u is affine in t.
-bool volume_chord(FogVolume v, float3 a, float3 d, float tmax, out float t0, out float t1)
+// Volume v's local coordinates u of a + t d, as u = ua + t ud (the shape is |u| <= 1: the
+// unit cube for a box, the unit ball for an ellipsoid).
+void volume_line(FogVolume v, float3 a, float3 d, out float3 ua, out float3 ud)
+{
+    float3 o = a - v.center_shape.xyz;
+    ua = float3(dot(v.row0_fade.xyz, o), dot(v.row1_g.xyz, o), dot(v.row2_radius.xyz, o));
+    ud = float3(dot(v.row0_fade.xyz, d), dot(v.row1_g.xyz, d), dot(v.row2_radius.xyz, d));
+}
+
+// The shape's own norm of u: max |u_k| for a box, |u| for an ellipsoid (1 on its surface).
+float volume_norm(FogVolume v, float3 u)
+{
+    float3 m = abs(u);
+    return v.center_shape.w < 0.5 ? max(m.x, max(m.y, m.z)) : length(u);
+}
+
+// The stretch [t0, t1] of ua + t ud, t in [0, tmax], inside volume v's shape; false when
+// the line misses it.
+bool volume_chord(FogVolume v, float3 ua, float3 ud, float tmax, out float t0, out float t1)
 {
     t0 = 0.0;
     t1 = tmax;
-    float3 o = a - v.center_shape.xyz;
-    float3 ua = float3(dot(v.row0_fade.xyz, o), dot(v.row1_g.xyz, o), dot(v.row2_radius.xyz, o));
-    float3 ud = float3(dot(v.row0_fade.xyz, d), dot(v.row1_g.xyz, d), dot(v.row2_radius.xyz, d));
     if (v.center_shape.w < 0.5)
     {
         // Slabs |u_k| <= 1; an axis the line runs parallel to is inside or out throughout.
@@ -318,10 +330,13 @@ bool volume_chord(FogVolume v, float3 a, float3 d, float tmax, out float t0, out
 }
 
 // Optical depth that the uploaded fog volumes (in view and shading it from the sun) add
-// along a + t d, t in [0, tmax] (camera-relative a; |d| the metres per unit t): each
-// volume's chord in closed form (sigma_t times its length) when it has neither an edge
-// fade nor a texture, else 4 Gauss-Legendre nodes over the chord alone. Exact for sharp
-// untextured volumes, however dense and wherever they sit on the path.
+// along a + t d, t in [0, tmax] (camera-relative a; |d| the metres per unit t). Per volume:
+// its bounding sphere against the path, then its chord; sigma_t times the chord's length
+// where the density is 1 all along it (no texture, and no edge fade or both chord ends
+// inside the fade's inner core, which is convex: a lamp inside its smoke), else 4
+// Gauss-Legendre nodes over the chord alone, in panels of about 4 texels where a density
+// texture varies along it. Exact for sharp untextured volumes, however dense and wherever
+// they sit on the path.
 float3 volumes_depth_along(float3 a, float3 d, float tmax)
 {
     float3 tau = 0.0;
@@ -329,30 +344,47 @@ float3 volumes_depth_along(float3 a, float3 d, float tmax)
     float len = length(d);
     for (uint i = 0; i < fog.media.w; ++i)
     {
-        FogVolume v = fog_volumes[i];
-        // Bounding sphere against the segment first: most volumes are nowhere near it.
+        // The bounding sphere first, from two of the record's eight float4s: storage loads
+        // are per-lane gathers on lavapipe, and most volumes are nowhere near the path.
+        FogVolume v;
+        v.center_shape = fog_volumes[i].center_shape;
+        v.row2_radius = fog_volumes[i].row2_radius;
         float3 o = v.center_shape.xyz - a;
         float t = clamp(dot(o, d) / max(len * len, 1e-30), 0.0, tmax);
         float3 m = o - d * t;
         if (dot(m, m) >= v.row2_radius.w * v.row2_radius.w) continue;
+        // Then what the chord needs; a texture's sizes only for a textured volume.
+        v.row0_fade = fog_volumes[i].row0_fade;
+        v.row1_g = fog_volumes[i].row1_g;
+        v.sigma_t_nx = fog_volumes[i].sigma_t_nx;
+        v.sigma_s_tex = fog_volumes[i].sigma_s_tex;
+        v.emission_ny = 0.0;
+        v.nz = 0.0;
+        if (v.sigma_s_tex.w >= 0.0)
+        {
+            v.emission_ny = fog_volumes[i].emission_ny;
+            v.nz = fog_volumes[i].nz;
+        }
+        float3 ua, ud;
+        volume_line(v, a, d, ua, ud);
         float t0, t1;
-        if (!volume_chord(v, a, d, tmax, t0, t1)) continue;
+        if (!volume_chord(v, ua, ud, tmax, t0, t1)) continue;
         float chord = (t1 - t0) * len;
-        if (v.row0_fade.w <= 0.0 && v.sigma_s_tex.w < 0.0)
+        float fade = v.row0_fade.w;
+        bool textured = v.sigma_s_tex.w >= 0.0;
+        if (!textured && (fade <= 0.0
+            || max(volume_norm(v, ua + ud * t0), volume_norm(v, ua + ud * t1)) <= 1.0 - fade))
         {
             tau += v.sigma_t_nx.rgb * chord;
             continue;
         }
-        // Gauss-Legendre on [t0, t1] (nodes 1/2 -+ 0.4305682 and 1/2 -+ 0.1699905), in
-        // panels of about 4 texels where a density texture varies along the chord.
+        // Gauss-Legendre nodes 1/2 -+ 0.4305682 and 1/2 -+ 0.1699905 per panel.
         const float4 x = float4(0.0694318, 0.3300095, 0.6699905, 0.9305682);
         const float4 w = float4(0.1739274, 0.3260726, 0.3260726, 0.1739274);
         uint panels = 1u;
-        if (v.sigma_s_tex.w >= 0.0)
+        if (textured)
         {
-            float3 o0 = a + d * t0 - v.center_shape.xyz, o1 = a + d * t1 - v.center_shape.xyz;
-            float3 du = float3(dot(v.row0_fade.xyz, o1 - o0), dot(v.row1_g.xyz, o1 - o0), dot(v.row2_radius.xyz, o1 - o0));
-            float3 texels = abs(du) * 0.5 * float3(v.sigma_t_nx.w, v.emission_ny.w, v.nz.x);
+            float3 texels = abs(ud * (t1 - t0)) * 0.5 * float3(v.sigma_t_nx.w, v.emission_ny.w, v.nz.x);
             panels = clamp(uint(ceil(max(texels.x, max(texels.y, texels.z)) * 0.25)), 1u, 8u);
         }
         float sum = 0.0;

@@ -600,8 +600,9 @@ impl Calibration {
 /// Where a calibration table came from.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Provenance {
-    /// The commit of the working directory `brume report` ran in (`git rev-parse HEAD`;
-    /// "unknown" outside a checkout), with "+changes" when it had uncommitted changes.
+    /// The commit the numbers come from: what tools/calibrate.sh built (`BRUME_BUILT_COMMIT`),
+    /// else the HEAD of the working directory `brume report` ran in ("unknown" outside a
+    /// checkout), with "+changes" when it had uncommitted changes.
     pub commit: String,
     /// The day it was written, UTC, YYYY-MM-DD.
     pub date: String,
@@ -763,15 +764,20 @@ mod tests {
             );
             assert!(r.s_relative_rmse.is_finite() && r.s_relative_rmse >= 0.0);
         }
-        // The default scene's exact frame is in it: `brume render --temporal 0` of it gets an
-        // estimate. (Temporal renders, the default since "Pay per cell once", match only
-        // temporal rows of as many frames; the committed table predates them until
-        // tools/calibrate.sh is rerun.)
+        // It says where it came from (tools/calibrate.sh writes the commit it built).
+        let p = table.provenance.as_ref().expect("the table records its provenance");
+        assert!(p.commit.len() >= 40 && !p.device.is_empty() && p.date.len() == 10, "{p:?}");
+        // The default scene's exact frame is in it (`brume render --temporal 0`), and so is
+        // the default render: temporal on, 10 frames (it takes the 8-frame rows).
         let scene = Scene::load(&assets.join("scenes/default.toml")).expect("scene");
         let mut exact = scene.fog.settings.clone();
         exact.temporal = None;
         let want = config_of(&exact, DEFAULT_SHADOW, None, 10);
         assert!(error_estimate(&table, &want).is_some(), "{want:?}");
+        assert!(scene.fog.settings.temporal.is_some());
+        let want = config_of(&scene.fog.settings, DEFAULT_SHADOW, None, 10);
+        assert!(error_estimate(&table, &want).is_some(), "no temporal rows: {want:?}");
+        assert!(table.rows.iter().any(|r| r.config.motion.is_some()), "no rows in motion");
     }
 
     #[test]
