@@ -11,8 +11,9 @@
 //!    a leading barrier from the host's declared last uses, the frame constants;
 //!    `depth_tiles` (early out) and `light_bins` (per-cluster light lists) when planned;
 //! 1. `shadow_downsample` + `shadow_blur` (ESM filter only): cascades → exponential shadow map;
-//!    `extinction_volume` (density noise or fog volumes, something dimmed): what they add to
-//!    σt on a sun-aligned world grid and its optical depth toward the sun ([`media`]);
+//!    `extinction_volume` (density noise, something dimmed): what the noise adds to σt on a
+//!    sun-aligned world grid and its optical depth toward the sun ([`media`]); fog volumes
+//!    dim the sun and the lights through their chords in closed form instead;
 //! 2. `density_lighting`: per froxel, extinction σt and in-scattered source J averaged over
 //!    the froxel's depth segment (sun, sky SH and lights shadowed and dimmed by the medium;
 //!    with noise or volumes, the medium sampled at four nodes of the segment);
