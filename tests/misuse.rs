@@ -112,6 +112,19 @@ fn small_scene(sun_shadows: bool) -> brume_scene::Scene {
     ))
 }
 
+/// brume-host at the small scenes' 64x36, for `scene`'s geometry.
+fn small_host(device: &std::sync::Arc<Device>, scene: &brume_scene::Scene) -> Host {
+    Host::new(&HostDesc {
+        device,
+        geometry: &scene.geometry,
+        size: [64, 36],
+        shadow_resolution: 256,
+        light_shadow_faces: 0,
+        light_shadow_resolution: 64,
+    })
+    .expect("host")
+}
+
 /// Renders `scenes`, one a frame, with `fog`, waiting for them at the end.
 fn frames_with(
     device: &std::sync::Arc<Device>,
@@ -136,15 +149,7 @@ fn misuse_no_first_frame_hitch_when_the_scene_is_known_and_prepare_for_warms_a_l
     let device = Device::new_validated().expect("device");
     let log = device.validation_log();
     let (shadowed, open) = (small_scene(true), small_scene(false));
-    let host = Host::new(&HostDesc {
-        device: &device,
-        geometry: &shadowed.geometry,
-        size: [64, 36],
-        shadow_resolution: 256,
-        light_shadow_faces: 0,
-        light_shadow_resolution: 64,
-    })
-    .expect("host");
+    let host = small_host(&device, &shadowed);
     let plugin = |scene: Option<&brume_fog::FogScene>| {
         FogPlugin::new(&FogPluginDesc {
             device: &device,
@@ -188,15 +193,7 @@ fn misuse_resize_beyond_the_devices_limits_is_refused_at_the_call() {
     let device = Device::new_validated().expect("device");
     let log = device.validation_log();
     let scene = small_scene(true);
-    let host = Host::new(&HostDesc {
-        device: &device,
-        geometry: &scene.geometry,
-        size: [64, 36],
-        shadow_resolution: 256,
-        light_shadow_faces: 0,
-        light_shadow_resolution: 64,
-    })
-    .expect("host");
+    let host = small_host(&device, &scene);
     let mut fog = FogPlugin::new(&FogPluginDesc {
         device: &device,
         settings: &scene.fog.settings,

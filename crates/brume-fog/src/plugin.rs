@@ -241,7 +241,7 @@ impl FogPlugin {
     /// no frame in flight can use them.
     pub fn resize(&mut self, output_size: [u32; 2]) -> Result<()> {
         crate::check_output_size(output_size)?;
-        self.check_device_limits(output_size, self.res.debug.is_some())?;
+        check_device_limits(&self.device, output_size, self.res.debug.is_some())?;
         if self.pending.is_some() {
             return Err(FogError::invalid(
                 "resize",
@@ -261,13 +261,6 @@ impl FogPlugin {
         }
         self.output_size = output_size;
         Ok(())
-    }
-
-    /// Refuses an output the device cannot hold: wider or taller than maxImageDimension2D,
-    /// or (with debug outputs) S and T images larger than one allocation or half the
-    /// largest device-local heap may be. Checked when asked, not at the next record.
-    fn check_device_limits(&self, [w, h]: [u32; 2], debug_outputs: bool) -> Result<()> {
-        check_device_limits(&self.device, [w, h], debug_outputs)
     }
 
     /// Whether the device can store to `format` (asked once per format).
@@ -436,7 +429,9 @@ impl FogPlugin {
     }
 }
 
-/// See [`FogPlugin::check_device_limits`].
+/// Refuses an output the device cannot hold: wider or taller than maxImageDimension2D,
+/// or (with debug outputs) S and T images larger than one allocation or half the
+/// largest device-local heap may be. Checked when asked, not at the next record.
 fn check_device_limits(device: &Device, [w, h]: [u32; 2], debug_outputs: bool) -> Result<()> {
     let max = device.limits().max_image_dimension2_d;
     if w > max || h > max {
