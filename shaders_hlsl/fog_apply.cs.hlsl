@@ -1,23 +1,26 @@
 // Apply: each pixel reads the scatter volume at its own depth; out = surface * T + S.
+// With V_NEAR_LIGHTS S also takes the near field of every light the pixel's ray passes
+// close to, along that ray (fog_near_lights.hlsli); the froxels hold the far field.
 // The composite goes into the host's target (any float colour format it can store:
 // the pipeline's storage images are declared without a format). With FLAG_DEBUG_OUTPUTS
 // it also writes S and T themselves (for tools and tests).
 #define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_apply.hlsli"
+#include "fog_near_lights.hlsli"
 
-[[vk::binding(1, 0)]] Texture3D<float4> q_volume;
-[[vk::binding(2, 0)]] Texture3D<float4> tau_volume;
-[[vk::binding(3, 0)]] SamplerState linear_clamp;
-[[vk::binding(4, 0)]] Texture2D<float> scene_depth;   // d = a + b / z (view_depth_of)
-[[vk::binding(5, 0)]] Texture2D<float4> scene_color;  // the host's shaded surfaces
-[[vk::binding(6, 0)]] RWTexture2D<float4> out_final;
-[[vk::binding(7, 0)]] RWTexture2D<float4> out_inscatter;
-[[vk::binding(8, 0)]] RWTexture2D<float4> out_transmittance;
+[[vk::binding(9, 0)]] Texture3D<float4> q_volume;
+[[vk::binding(10, 0)]] Texture3D<float4> tau_volume;
+[[vk::binding(12, 0)]] Texture2D<float> scene_depth;   // d = a + b / z (view_depth_of)
+[[vk::binding(13, 0)]] Texture2D<float4> scene_color;  // the host's shaded surfaces
+[[vk::binding(14, 0)]] RWTexture2D<float4> out_final;
+[[vk::binding(15, 0)]] RWTexture2D<float4> out_inscatter;
+[[vk::binding(16, 0)]] RWTexture2D<float4> out_transmittance;
 
 [numthreads(8, 8, 1)]
-void main(uint3 id : SV_DispatchThreadID)
+void main(uint3 id : SV_DispatchThreadID, uint3 group : SV_GroupID, uint thread : SV_GroupIndex)
 {
     FOG_LOAD_CONSTANTS();
+    if (HAS(V_NEAR_LIGHTS)) near_tile_lights(group.xy, thread);  // the whole group, first
     if (any(id.xy >= fog.screen.xy)) return;
     float2 uv = (float2(id.xy) + 0.5) / float2(fog.screen.xy);
     float3 surface = scene_color.Load(int3(id.xy, 0)).rgb;
@@ -26,8 +29,10 @@ void main(uint3 id : SV_DispatchThreadID)
     f.transmittance = 1.0;
     if (HAS(V_APPLY_FOG))  // without it (no medium) the surface is copied through
     {
-        float d = scene_depth.Load(int3(id.xy, 0));
-        f = fog_lookup(q_volume, tau_volume, linear_clamp, uv, view_depth_of(d));
+        float z = view_depth_of(scene_depth.Load(int3(id.xy, 0)));
+        f = fog_lookup(q_volume, tau_volume, linear_clamp, uv, z);
+        if (HAS(V_NEAR_LIGHTS) && near_count != 0u)
+            f.inscatter += near_lights_inscatter(uv, z, tau_volume, linear_clamp);
     }
     out_final[id.xy] = float4(surface * f.transmittance + f.inscatter, 1.0);
     if ((fog.screen.z & FLAG_DEBUG_OUTPUTS) != 0u)

@@ -97,7 +97,11 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
             continue;
         float h_geo = length(fog.cam_pos.xyz + view * tc - lp);
         float s = 0.5 * max(abs(tc), 1e-3) * length(fog.cam_right.xyz) / float(fog.volume.x);
-        float h = sqrt(h_geo * h_geo + s * s);
+        // With a near field (near_lights) the cell takes only the far field, whose core is
+        // R wide ((1 - w) / r^2 is about 1 / (R^2 / 2 + r^2)): the nodes are spread to match,
+        // and each node's true (1 - w) / r^2 replaces the softened 1 / (h^2 + x^2) below.
+        float R = near_radius(light);
+        float h = sqrt(h_geo * h_geo + max(s * s, 0.5 * R * R));
         // The segment's angle, as one atan2 so a far segment keeps its digits.
         float th_a = atan((ta - tc) / h);
         float width = atan2((tb - ta) * h, h * h + (ta - tc) * (tb - tc));
@@ -121,6 +125,7 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
             float3 p = fog.cam_pos.xyz + view * t;
             float3 to_light = lp - p;
             float3 l = to_light / max(length(to_light), 1e-20);  // a node on the light: no NaN
+            if (R > 0.0) wk *= far_over_r2(dot(to_light, to_light), R) * (h * h + (t - tc) * (t - tc));
             float x = clamp(t / sec, a, b) - a;
             if (het)
             {

@@ -29,16 +29,27 @@ fn async_and_inline_paths_give_identical_images() {
         // float roundoff, so the two paths differ in the last bits there.
         let mut s = asset(name);
         s.fog.settings.temporal = None;
+        // The async plan has no near lights (docs/async-compute.md): the inline path is
+        // compared with them switched off.
         let opts = |async_compute| RenderOptions {
             width: Some(96),
             height: Some(54),
             frames: 3,
             validation: true,
             async_compute,
+            no_near_lights: !async_compute,
             ..Default::default()
         };
         let a = render(&s, &opts(true)).expect("async");
         let i = render(&s, &opts(false)).expect("inline");
+        assert!(!a.plan.variants.iter().any(|v| v == "near_lights"), "{name}: {:?}", a.plan.variants);
+        if name != "god_rays.toml" {
+            assert!(
+                a.plan.omitted.iter().any(|(w, why)| w == "near_lights" && why.contains("async")),
+                "{name}: {:?}",
+                a.plan.omitted
+            );
+        }
         assert_eq!(a.validation_errors + i.validation_errors, 0, "{name}");
         assert_eq!(a.inscatter.pixels, i.inscatter.pixels, "{name}: S");
         assert_eq!(a.transmittance.pixels, i.transmittance.pixels, "{name}: T");

@@ -14,8 +14,9 @@ struct FogSample
     float3 transmittance;
 };
 
-FogSample fog_lookup(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, SamplerState s,
-                     float2 uv, float view_depth)
+// Where view depth z reads the scatter volumes: the texture coordinate, and the factor on
+// tau for the first slice (whose near boundary, the camera, is not stored).
+float4 fog_coord(float2 uv, float view_depth)
 {
     float z = clamp(view_depth, 0.0, fog.cam_fwd.w);
     float sl = slice_of_depth(z);
@@ -27,14 +28,27 @@ FogSample fog_lookup(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, Sampler
     // slices b0 - 1 and b0 at weight f is exactly lerp(boundary b0, boundary b0 + 1, f):
     // one sample per volume. Boundary 0 is the camera (tau = 0, q = boundary 1's).
     float zc = b0 == 0 ? 0.5 : float(b0 - 1) + f + 0.5;
-    float3 coord = float3(uv, zc / float(fog.volume.z));
-    float3 q = q_vol.SampleLevel(s, coord, 0).rgb;
-    float3 tau_z = tau_vol.SampleLevel(s, coord, 0).rgb * (b0 == 0 ? f : 1.0);
+    return float4(uv, zc / float(fog.volume.z), b0 == 0 ? f : 1.0);
+}
+
+FogSample fog_lookup(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, SamplerState s,
+                     float2 uv, float view_depth)
+{
+    float4 c = fog_coord(uv, view_depth);
+    float3 q = q_vol.SampleLevel(s, c.xyz, 0).rgb;
+    float3 tau_z = tau_vol.SampleLevel(s, c.xyz, 0).rgb * c.w;
     float sec = length(ray_dir(uv));
     float3 tau = tau_z * sec;
     FogSample r;
     r.transmittance = exp_depth(-tau);
     r.inscatter = q * one_minus_exp(tau);
     return r;
+}
+
+// The camera's optical depth to view depth z along the ray through uv (secant sec).
+float3 fog_depth_to(Texture3D<float4> tau_vol, SamplerState s, float2 uv, float view_depth, float sec)
+{
+    float4 c = fog_coord(uv, view_depth);
+    return tau_vol.SampleLevel(s, c.xyz, 0).rgb * (c.w * sec);
 }
 #endif

@@ -37,4 +37,35 @@ float3 light_factor(LocalLight light, float3 p)
     }
     return att * transmittance;
 }
+
+// Each light's in-scatter is split by the distance r from it into a near field, weight
+// w(r) = (1 - r^2 / R^2)^2 inside the radius R, and a far field, weight 1 - w. The froxels
+// integrate the far field, which is smooth at their scale (its 1/r^2 times 1 - w stays
+// below 2 / R^2); the near_lights pass integrates the near field along each pixel's own
+// ray, where the peak a froxel column cannot resolve is (docs/light-cores.md). The two
+// weights sum to 1 at every point, so nothing is counted twice or left out.
+// R is NEAR_COLUMNS froxel column widths at the light's view depth (the near plane's for
+// a light behind it); 0 without V_NEAR_LIGHTS, where the froxels take the whole light.
+#define NEAR_COLUMNS 5.0
+float near_radius(LocalLight light)
+{
+    if (!HAS(V_NEAR_LIGHTS)) return 0.0;
+    float z = max(dot(light.pos_range.xyz - fog.cam_pos.xyz, fog.cam_fwd.xyz), fog.cam_pos.w);
+    return NEAR_COLUMNS * 2.0 * z * length(fog.cam_right.xyz) / float(fog.volume.x);
+}
+
+// The near field's weight w at squared distance r2 from a light of near radius R.
+float near_weight(float r2, float R)
+{
+    float u = r2 / max(R * R, 1e-30);
+    return u < 1.0 ? (1.0 - u) * (1.0 - u) : 0.0;
+}
+
+// The far field's (1 - w) / r^2 at squared distance r2, without a division by r2: inside R
+// 1 - w = u (2 - u) with u = r2 / R^2, so (1 - w) / r^2 = (2 - u) / R^2, finite on the light.
+float far_over_r2(float r2, float R)
+{
+    float u = r2 / max(R * R, 1e-30);
+    return u < 1.0 ? (2.0 - u) / (R * R) : 1.0 / r2;
+}
 #endif

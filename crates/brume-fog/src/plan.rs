@@ -40,6 +40,12 @@ pub const V_MEDIA_GRID: u32 = 1 << 14;
 /// The sun and the dimmed lights see the fog volumes through their chords in closed form
 /// (`volumes_depth_along` in fog_media.hlsli).
 pub const V_VOLUME_PATHS: u32 = 1 << 18;
+/// Each light's near field per pixel, along the pixel's own ray, in the apply pass; the
+/// froxels take only the far field (`near_radius` in fog_light.hlsli, docs/light-cores.md).
+pub const V_NEAR_LIGHTS: u32 = 1 << 19;
+/// The near field's radius in froxel column widths at the light's view depth
+/// (`NEAR_COLUMNS` in fog_light.hlsli).
+pub const NEAR_COLUMNS: f32 = 5.0;
 /// The spot cone: some light slot is a spot (without it every light is a point light,
 /// and the cone's test and its buffer loads are compiled out).
 pub const V_SPOT_LIGHTS: u32 = 1 << 15;
@@ -75,6 +81,7 @@ pub const VARIANT_NAMES: &[(u32, &str)] = &[
     (V_CHROMATIC, "chromatic_extinction"),
     (V_APPLY_FOG, "apply_fog"),
     (V_VOLUME_PATHS, "volume_paths"),
+    (V_NEAR_LIGHTS, "near_lights"),
 ];
 
 /// Something the plan leaves out, and why.
@@ -103,6 +110,8 @@ pub struct PlanInputs {
     pub ray_march: bool,
     /// Every pass and path whatever the scene needs (`FogPlugin::force_full_plan`).
     pub full: bool,
+    /// The lights' near field switched off (`FogPlugin::set_near_lights`).
+    pub no_near_lights: bool,
     /// Frames accumulated in the temporal history (0: none yet, or just reset).
     pub history_frames: u32,
 }
@@ -158,6 +167,10 @@ impl FramePlan {
         } else {
             FramePlan::reduced(scene, settings, inputs)
         };
+        if plan.full && (inputs.async_compute || inputs.no_near_lights) {
+            // The full plan's apply reads the lights too: not under async, not when off.
+            plan.variant &= !V_NEAR_LIGHTS;
+        }
         if plan.runs(Pass::Temporal) && inputs.history_frames == 0 {
             plan.omitted.push(Omission {
                 what: "reprojection",
@@ -258,6 +271,18 @@ impl FramePlan {
                 v |= V_LIGHT_SHADOWS;
             } else {
                 omit("light_shadows", "no light has a shadow map");
+            }
+            let near = lights.iter().any(|l| volume.near_field_touches(l, settings.resolution[0]));
+            if inputs.async_compute {
+                // The apply would read the light table, the shadow faces and the fog
+                // volumes while the next frame's compute phase may be rewriting them.
+                omit("near_lights", "async compute: the apply cannot read the light table");
+            } else if inputs.no_near_lights {
+                omit("near_lights", "switched off (FogPlugin::set_near_lights)");
+            } else if near {
+                v |= V_NEAR_LIGHTS;
+            } else {
+                omit("near_lights", "no light's near field is in view");
             }
         }
         // Noise or volumes anywhere that can shade the view (those toward the sun too).
@@ -364,6 +389,9 @@ pub struct ViewVolume {
     fwd: glam::Vec3,
     sides: [glam::Vec3; 4],
     far: f32,
+    /// The near plane (m) and tan(fov_x / 2), for the lights' near fields.
+    near: f32,
+    tan_x: f32,
 }
 
 impl ViewVolume {
@@ -392,7 +420,22 @@ impl ViewVolume {
                 side(up, right, ty, oy, -1.0),
             ],
             far: settings.far,
+            near: c.near,
+            tan_x: tx,
         }
+    }
+
+    /// Whether a light lights the fog and its near field (the sphere of [`NEAR_COLUMNS`]
+    /// froxel column widths at its view depth, of `columns` across) reaches this volume.
+    pub fn near_field_touches(&self, l: &crate::LocalLight, columns: u32) -> bool {
+        if !l.lights_fog() {
+            return false;
+        }
+        let p = l.position - self.eye;
+        let z = p.dot(self.fwd).max(self.near);
+        let radius = NEAR_COLUMNS * 2.0 * z * self.tan_x / columns.max(1) as f32;
+        let z = p.dot(self.fwd);
+        z > -radius && z < self.far + radius && self.sides.iter().all(|n| p.dot(*n) > -radius)
     }
 
     /// Whether a light lights the fog and its range sphere reaches this volume (lights
@@ -471,9 +514,35 @@ mod tests {
             ("V_EARLY_OUT", V_EARLY_OUT),
             ("V_APPLY_FOG", V_APPLY_FOG),
             ("V_VOLUME_PATHS", V_VOLUME_PATHS),
+            ("V_NEAR_LIGHTS", V_NEAR_LIGHTS),
         ] {
             assert_eq!(bit(name), value, "{name}");
         }
+        let light = include_str!("../../../shaders_hlsl/include/fog_light.hlsli");
+        let columns = light
+            .lines()
+            .find_map(|l| l.strip_prefix("#define NEAR_COLUMNS "))
+            .and_then(|v| v.trim().parse::<f32>().ok());
+        assert_eq!(columns, Some(NEAR_COLUMNS), "NEAR_COLUMNS in fog_light.hlsli");
+    }
+
+    #[test]
+    fn a_light_gets_its_near_field_only_where_it_is_in_view_and_not_under_async() {
+        let mut s = fog();
+        s.camera.look_at = Vec3::new(0.0, 0.0, -1.0);
+        s.lights.push(LocalLight { position: Vec3::new(0.0, 0.0, -5.0), range: Some(30.0), ..Default::default() });
+        assert_ne!(plan(&s, false).variant & V_NEAR_LIGHTS, 0);
+        // Behind the camera: its range still reaches the view, its near field does not.
+        s.lights[0].position = Vec3::new(0.0, 0.0, 5.0);
+        let behind = plan(&s, false);
+        assert_ne!(behind.variant & V_LIGHTS, 0);
+        assert_eq!(behind.variant & V_NEAR_LIGHTS, 0);
+        assert!(behind.omitted.iter().any(|o| o.what == "near_lights" && o.why.contains("in view")));
+        s.lights[0].position = Vec3::new(0.0, 0.0, -5.0);
+        let inputs = PlanInputs { async_compute: true, history_frames: 1, ..Default::default() };
+        let a = FramePlan::for_scene(&s, &s.settings, &inputs);
+        assert_eq!(a.variant & V_NEAR_LIGHTS, 0);
+        assert!(a.omitted.iter().any(|o| o.what == "near_lights" && o.why.contains("async")));
     }
 
     #[test]
@@ -524,7 +593,7 @@ mod tests {
             ..Default::default()
         });
         let p = plan(&s, false);
-        assert_eq!(p.variant_names(), ["lights", "light_dimming", "early_out", "apply_fog"]);
+        assert_eq!(p.variant_names(), ["lights", "light_dimming", "early_out", "apply_fog", "near_lights"]);
         // A light behind the camera, out of its range of the frustum, is culled.
         s.lights[0].position = Vec3::new(0.0, 0.0, 10.0);
         assert_eq!(plan(&s, false).variant & V_LIGHTS, 0);

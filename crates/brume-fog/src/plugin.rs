@@ -148,6 +148,8 @@ pub struct FogPlugin {
     last_plan: Option<FramePlan>,
     /// Record every pass and path whatever the scene needs (tests, comparisons).
     full_plan: bool,
+    /// The lights' near field per pixel (on unless [`FogPlugin::set_near_lights`] said off).
+    near_lights: bool,
     /// Whether the device can store to a format, asked once per format.
     storable: std::sync::Mutex<HashMap<vk::Format, bool>>,
     /// The per-pixel ray march instead of the froxel passes (`brume report`'s peer).
@@ -218,6 +220,7 @@ impl FogPlugin {
             frame: 0,
             last_plan: None,
             full_plan: false,
+            near_lights: true,
             storable: std::sync::Mutex::new(HashMap::new()),
             ray_march: None,
             poison_history: false,
@@ -307,6 +310,7 @@ impl FogPlugin {
                 history_frames: (bits >> 3) & 1,
                 ray_march: false,
                 full: self.full_plan,
+                no_near_lights: !self.near_lights,
             };
             if (inputs.sun_cascades && !sun_shadows) || (inputs.light_shadow_faces && !light_shadows) {
                 continue;
@@ -382,6 +386,14 @@ impl FogPlugin {
     /// reference the reduced plans are tested against).
     pub fn force_full_plan(&mut self, on: bool) {
         self.full_plan = on;
+    }
+
+    /// The lights' near field per pixel (on by default): the in-scatter within a few froxel
+    /// widths of each light along each pixel's own ray, where the froxels alone are up to
+    /// 12% dark (docs/light-cores.md). Off, the froxels take every light whole and the
+    /// apply is a plain composite; the async path is always without it.
+    pub fn set_near_lights(&mut self, on: bool) {
+        self.near_lights = on;
     }
 
     /// The scatter volume for the host's transparents: (q, tau), both RGBA32F 3D in

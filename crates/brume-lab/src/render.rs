@@ -41,6 +41,9 @@ pub struct RenderOptions {
     pub light_shadow_resolution: u32,
     /// Record every pass and shader path whatever the scene needs (the frame plan off).
     pub full_plan: bool,
+    /// The lights' near field off (`FogPlugin::set_near_lights`): the froxels take every
+    /// light whole, as the async path does.
+    pub no_near_lights: bool,
     /// Measure apply as an engine runs it (no S and T images, which are then not read
     /// back) against a plain copy of the host's colour image of the same size, timed as
     /// `reference_copy`.
@@ -73,6 +76,7 @@ impl Default for RenderOptions {
             shadow_resolution: 1024,
             light_shadow_resolution: 512,
             full_plan: false,
+            no_near_lights: false,
             apply_benchmark: false,
             budgets: Budgets::default(),
             ray_march: None,
@@ -244,6 +248,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
         opts.shaders.clone(),
     )?;
     fog.force_full_plan(opts.full_plan);
+    fog.set_near_lights(!opts.no_near_lights);
     fog.set_ray_march(opts.ray_march)?;
     let scratch = if opts.apply_benchmark {
         // (Sampled only because every brume-vk image gets a view.)

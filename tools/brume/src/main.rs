@@ -61,6 +61,10 @@ enum Command {
         /// Record every pass and shader path (the frame plan off), for comparison.
         #[arg(long)]
         full_plan: bool,
+        /// The lights' near field off: the froxels take every light whole (as the async
+        /// path does), for comparison.
+        #[arg(long)]
+        no_near_lights: bool,
         /// Time apply as an engine runs it (no S and T outputs) against a plain copy of
         /// the same size (`reference_copy`).
         #[arg(long)]
@@ -251,6 +255,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             light_shadow_resolution,
             sun_shadow_filter,
             full_plan,
+            no_near_lights,
             apply_benchmark,
             trace,
             budget,
@@ -284,6 +289,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
                 shadow_resolution,
                 light_shadow_resolution,
                 full_plan,
+                no_near_lights,
                 apply_benchmark,
                 budgets: brume_cli::budget::budgets(budget.as_deref())?,
                 ray_march: march.map(|steps| brume_fog::RayMarchSettings { steps, jitter }),

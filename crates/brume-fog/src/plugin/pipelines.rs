@@ -6,7 +6,7 @@
 //! To add a pass: a [`Pass`] id, a line in [`PASSES`], a place in `FramePlan::for_scene`,
 //! and its arm in the recorder (record.rs), which says what it binds. A pass reads and
 //! writes only what its descriptor set names; the executor adds the barrier after it.
-use crate::plan::{V_APPLY_FOG, V_CHROMATIC};
+use crate::plan::{V_APPLY_FOG, V_CHROMATIC, V_NEAR_LIGHTS};
 use crate::{FogError, Pass, Result};
 use brume_shaders::ShaderSet;
 use brume_vk::spirv::ReflectedBinding;
@@ -67,13 +67,16 @@ pub(crate) struct PassDecl {
     /// The bits of the plan's variant this shader is specialised by (one pipeline per
     /// key, specialization constant 0, `VARIANT` in fog_common.hlsli); 0: none.
     pub variant_bits: u32,
+    /// With this bit of the variant on, the shader is specialised by every bit (apply:
+    /// the near lights read the lights, shadows and media); 0: none.
+    pub whole_variant_with: u32,
     /// Writes its storage images in whatever format the host's view has.
     pub any_storage_format: bool,
     pub groups: Groups,
 }
 
 const fn decl(pass: Pass, shader: &'static str, groups: Groups) -> PassDecl {
-    PassDecl { pass, shader, push_bytes: 0, variant_bits: 0, any_storage_format: false, groups }
+    PassDecl { pass, shader, push_bytes: 0, variant_bits: 0, whole_variant_with: 0, any_storage_format: false, groups }
 }
 
 impl PassDecl {
@@ -84,6 +87,18 @@ impl PassDecl {
     const fn variant(mut self, bits: u32) -> Self {
         self.variant_bits = bits;
         self
+    }
+    const fn whole_variant_with(mut self, bit: u32) -> Self {
+        self.whole_variant_with = bit;
+        self
+    }
+    /// The bits of `variant` that pick this shader's pipeline.
+    pub(crate) const fn key_bits(&self, variant: u32) -> u32 {
+        if variant & self.whole_variant_with != 0 {
+            variant
+        } else {
+            variant & self.variant_bits
+        }
     }
     const fn any_storage_format(mut self) -> Self {
         self.any_storage_format = true;
@@ -102,7 +117,10 @@ pub(crate) const PASSES: &[PassDecl] = &[
     decl(Pass::DensityLighting, "fog_inject.cs", Groups::Froxels).variant(!V_APPLY_FOG),
     decl(Pass::Temporal, "fog_temporal.cs", Groups::Froxels),
     decl(Pass::Scatter, "fog_scatter.cs", Groups::Columns),
-    decl(Pass::Apply, "fog_apply.cs", Groups::Pixels).variant(V_APPLY_FOG | V_CHROMATIC).any_storage_format(),
+    decl(Pass::Apply, "fog_apply.cs", Groups::Pixels)
+        .variant(V_APPLY_FOG | V_CHROMATIC | V_NEAR_LIGHTS)
+        .whole_variant_with(V_NEAR_LIGHTS)
+        .any_storage_format(),
     decl(Pass::RayMarch, "fog_raymarch.cs", Groups::Pixels).push(16).any_storage_format(),
 ];
 
@@ -178,7 +196,7 @@ impl Pipelines {
     }
 
     fn key(d: &PassDecl, variant: u32) -> (&'static str, u32) {
-        (d.shader, variant & d.variant_bits)
+        (d.shader, d.key_bits(variant))
     }
 
     /// Builds `pass`'s pipeline for plan variant `variant` if it is not there yet; returns

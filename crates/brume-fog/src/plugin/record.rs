@@ -114,6 +114,7 @@ impl FogPlugin {
             async_compute: async_phase,
             ray_march: self.ray_march.is_some(),
             full: self.full_plan,
+            no_near_lights: !self.near_lights,
             history_frames: self.res.history.as_ref().map_or(0, |h| h.frames),
         }
     }

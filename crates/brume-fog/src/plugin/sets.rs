@@ -79,6 +79,14 @@ impl FogPlugin {
             ("out_final", view(&inputs.target.image)),
             ("out_inscatter", s),
             ("out_transmittance", t),
+            // The near lights (fog_near_lights.hlsli): what density + lighting reads of
+            // the lights and the medium.
+            ("lights", Resource::Buffer(&r.lights)),
+            ("light_faces", Resource::Buffer(&r.light_faces)),
+            ("light_shadow_atlas", light_atlas),
+            ("fog_volumes", Resource::Buffer(&m.volumes)),
+            ("density_texels", Resource::Buffer(&m.texels)),
+            ("grid_sigma", Resource::Image(&m.grid.0, GENERAL)),
         ])?;
         Ok(FrameSets { downsample, inject, apply, tiles })
     }
