@@ -17,10 +17,9 @@
 [[vk::binding(16, 0)]] RWTexture2D<float4> out_transmittance;
 
 [numthreads(8, 8, 1)]
-void main(uint3 id : SV_DispatchThreadID, uint3 group : SV_GroupID, uint thread : SV_GroupIndex)
+void main(uint3 id : SV_DispatchThreadID)
 {
     FOG_LOAD_CONSTANTS();
-    if (HAS(V_NEAR_LIGHTS)) near_tile_lights(group.xy, thread);  // the whole group, first
     if (any(id.xy >= fog.screen.xy)) return;
     float2 uv = (float2(id.xy) + 0.5) / float2(fog.screen.xy);
     float3 surface = scene_color.Load(int3(id.xy, 0)).rgb;
@@ -31,7 +30,7 @@ void main(uint3 id : SV_DispatchThreadID, uint3 group : SV_GroupID, uint thread 
     {
         float z = view_depth_of(scene_depth.Load(int3(id.xy, 0)));
         f = fog_lookup(q_volume, tau_volume, linear_clamp, uv, z);
-        if (HAS(V_NEAR_LIGHTS) && near_count != 0u)
+        if (HAS(V_NEAR_LIGHTS))
             f.inscatter += near_lights_inscatter(uv, z, tau_volume, linear_clamp);
     }
     out_final[id.xy] = float4(surface * f.transmittance + f.inscatter, 1.0);

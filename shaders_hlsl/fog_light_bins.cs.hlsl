@@ -3,6 +3,8 @@
 // + lighting pass loops only over those (lights without a range touch every cluster).
 // Empty slots of the light table (range < 0) are never listed.
 // A cluster with more than BIN_CAPACITY lights stores BIN_CAPACITY + 1: "use them all".
+// The clusters of slice 0 also list, for their whole column, the lights whose near field
+// (near_radius) can touch it: the apply's near lights loop over those only.
 #define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_common.hlsli"
 
@@ -54,4 +56,21 @@ void main(uint3 id : SV_DispatchThreadID)
     }
     uint n_lights = count;
     bin_counts[id.x] = min(n_lights, BIN_CAPACITY + 1);
+    if (!HAS(V_NEAR_LIGHTS) || c.z != 0u) return;
+    uint column = c.x + clusters.x * c.y;
+    uint near = 0;
+    for (uint j = 0; j < fog.volume.w; ++j)
+    {
+        LocalLight light = lights[j];
+        if (light.pos_range.w < 0.0) continue;
+        float R = near_radius(light);
+        float3 p = light.pos_range.xyz - fog.cam_pos.xyz;
+        float z = dot(p, fog.cam_fwd.xyz);
+        bool touches = z > -R && z < fog.cam_fwd.w + R;
+        [unroll] for (int k = 0; k < 4; ++k) touches = touches && dot(p, n[k]) > -R;
+        if (!touches) continue;
+        if (near < NEAR_BIN_CAPACITY) bin_lights[total * BIN_CAPACITY + column * NEAR_BIN_CAPACITY + near] = j;
+        near += 1;
+    }
+    bin_counts[total + column] = min(near, NEAR_BIN_CAPACITY + 1);
 }

@@ -88,6 +88,10 @@ struct LocalLight
 // each, BIN_CAPACITY lights. Shallow in depth: the far slices are long.
 #define BIN_SIZE uint3(8u, 8u, 4u)
 #define BIN_CAPACITY 128u
+// After the clusters' lists, one per column of clusters (8 x 8 froxel columns, every
+// depth): the lights whose near field (fog_light.hlsli) can touch it, NEAR_BIN_CAPACITY
+// at most (more: NEAR_BIN_CAPACITY + 1, "test them all").
+#define NEAR_BIN_CAPACITY 16u
 
 // Binding 0 of set 0 in every pass that includes this file: the frame constants. The
 // fog's own compute passes define FOG_CONSTANTS_STORAGE and read them from a storage
@@ -117,6 +121,17 @@ static FogConstants fog;
 #endif
 
 static const float PI = 3.14159265358979;
+
+// The radius of a light's near field (fog_light.hlsli: the split into near and far).
+// R is NEAR_COLUMNS froxel column widths at the light's view depth (the near plane's for
+// a light behind it); 0 without V_NEAR_LIGHTS, where the froxels take the whole light.
+#define NEAR_COLUMNS 5.0
+float near_radius(LocalLight light)
+{
+    if (!HAS(V_NEAR_LIGHTS)) return 0.0;
+    float z = max(dot(light.pos_range.xyz - fog.cam_pos.xyz, fog.cam_fwd.xyz), fog.cam_pos.w);
+    return NEAR_COLUMNS * 2.0 * z * length(fog.cam_right.xyz) / float(fog.volume.x);
+}
 
 // Per-component choice that never mixes the two sides arithmetically (so an inf or NaN on
 // the side not taken cannot leak in, as it would through lerp).

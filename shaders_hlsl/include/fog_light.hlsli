@@ -44,15 +44,7 @@ float3 light_factor(LocalLight light, float3 p)
 // below 2 / R^2); the near_lights pass integrates the near field along each pixel's own
 // ray, where the peak a froxel column cannot resolve is (docs/light-cores.md). The two
 // weights sum to 1 at every point, so nothing is counted twice or left out.
-// R is NEAR_COLUMNS froxel column widths at the light's view depth (the near plane's for
-// a light behind it); 0 without V_NEAR_LIGHTS, where the froxels take the whole light.
-#define NEAR_COLUMNS 5.0
-float near_radius(LocalLight light)
-{
-    if (!HAS(V_NEAR_LIGHTS)) return 0.0;
-    float z = max(dot(light.pos_range.xyz - fog.cam_pos.xyz, fog.cam_fwd.xyz), fog.cam_pos.w);
-    return NEAR_COLUMNS * 2.0 * z * length(fog.cam_right.xyz) / float(fog.volume.x);
-}
+// R: near_radius in fog_common.hlsli (the light bins list by it too).
 
 // The near field's weight w at squared distance r2 from a light of near radius R.
 float near_weight(float r2, float R)

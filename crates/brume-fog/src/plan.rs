@@ -44,7 +44,7 @@ pub const V_VOLUME_PATHS: u32 = 1 << 18;
 /// froxels take only the far field (`near_radius` in fog_light.hlsli, docs/light-cores.md).
 pub const V_NEAR_LIGHTS: u32 = 1 << 19;
 /// The near field's radius in froxel column widths at the light's view depth
-/// (`NEAR_COLUMNS` in fog_light.hlsli).
+/// (`NEAR_COLUMNS` in fog_common.hlsli).
 pub const NEAR_COLUMNS: f32 = 5.0;
 /// The spot cone: some light slot is a spot (without it every light is a point light,
 /// and the cone's test and its buffer loads are compiled out).
@@ -362,7 +362,8 @@ impl FramePlan {
         if v & V_EARLY_OUT != 0 {
             passes.push(Pass::DepthTiles);
         }
-        if v & V_LIGHT_BINS != 0 {
+        // The light bins also list each column's near lights (the apply reads those).
+        if v & (V_LIGHT_BINS | V_NEAR_LIGHTS) != 0 {
             passes.push(Pass::LightBins);
         }
         passes.push(Pass::DensityLighting);
@@ -518,19 +519,22 @@ mod tests {
         ] {
             assert_eq!(bit(name), value, "{name}");
         }
-        let light = include_str!("../../../shaders_hlsl/include/fog_light.hlsli");
-        let columns = light
+        let columns = hlsl
             .lines()
             .find_map(|l| l.strip_prefix("#define NEAR_COLUMNS "))
             .and_then(|v| v.trim().parse::<f32>().ok());
-        assert_eq!(columns, Some(NEAR_COLUMNS), "NEAR_COLUMNS in fog_light.hlsli");
+        assert_eq!(columns, Some(NEAR_COLUMNS), "NEAR_COLUMNS in fog_common.hlsli");
     }
 
     #[test]
     fn a_light_gets_its_near_field_only_where_it_is_in_view_and_not_under_async() {
         let mut s = fog();
         s.camera.look_at = Vec3::new(0.0, 0.0, -1.0);
-        s.lights.push(LocalLight { position: Vec3::new(0.0, 0.0, -5.0), range: Some(30.0), ..Default::default() });
+        s.lights.push(LocalLight {
+            position: Vec3::new(0.0, 0.0, -5.0),
+            range: Some(30.0),
+            ..Default::default()
+        });
         assert_ne!(plan(&s, false).variant & V_NEAR_LIGHTS, 0);
         // Behind the camera: its range still reaches the view, its near field does not.
         s.lights[0].position = Vec3::new(0.0, 0.0, 5.0);

@@ -76,7 +76,15 @@ pub(crate) struct PassDecl {
 }
 
 const fn decl(pass: Pass, shader: &'static str, groups: Groups) -> PassDecl {
-    PassDecl { pass, shader, push_bytes: 0, variant_bits: 0, whole_variant_with: 0, any_storage_format: false, groups }
+    PassDecl {
+        pass,
+        shader,
+        push_bytes: 0,
+        variant_bits: 0,
+        whole_variant_with: 0,
+        any_storage_format: false,
+        groups,
+    }
 }
 
 impl PassDecl {

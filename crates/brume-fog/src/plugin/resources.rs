@@ -169,6 +169,14 @@ pub(crate) fn cluster_count(resolution: [u32; 3]) -> u32 {
     resolution.iter().zip(BIN_SIZE).map(|(&n, b)| n.div_ceil(b)).product()
 }
 
+/// Columns of light clusters (across × down): the near-field lists.
+pub(crate) fn cluster_columns(resolution: [u32; 3]) -> u32 {
+    resolution[0].div_ceil(BIN_SIZE[0]) * resolution[1].div_ceil(BIN_SIZE[1])
+}
+
+/// Lights a near-field list holds (`NEAR_BIN_CAPACITY` in fog_common.hlsli).
+pub(crate) const NEAR_BIN_CAPACITY: u64 = 16;
+
 /// The debug S and T images of an output of `[w, h]` pixels.
 pub(crate) fn debug_images(device: &Arc<Device>, [w, h]: [u32; 2]) -> Result<(Image, Image)> {
     Ok((
@@ -240,9 +248,15 @@ impl Resources {
             }
             None => None,
         };
-        let clusters = cluster_count(r) as u64;
-        let bin_counts = storage_buffer(device, "fog light bin counts", (clusters * 4) as usize)?;
-        let bin_lights = storage_buffer(device, "fog light bins", (clusters * BIN_CAPACITY * 4) as usize)?;
+        // The clusters' lists, then one near-field list per column of clusters (apply's
+        // near lights: fog_light_bins.cs).
+        let (clusters, columns) = (cluster_count(r) as u64, cluster_columns(r) as u64);
+        let bin_counts = storage_buffer(device, "fog light bin counts", ((clusters + columns) * 4) as usize)?;
+        let bin_lights = storage_buffer(
+            device,
+            "fog light bins",
+            ((clusters * BIN_CAPACITY + columns * NEAR_BIN_CAPACITY) * 4) as usize,
+        )?;
         let tile_depth = (
             storage_image(device, "fog column depth", [r[0], r[1], 1], vk::Format::R32_SFLOAT)?,
             storage_image(device, "fog tile depth", [r[0], r[1], 1], vk::Format::R32_SFLOAT)?,

@@ -82,6 +82,8 @@ impl FogPlugin {
             // The near lights (fog_near_lights.hlsli): what density + lighting reads of
             // the lights and the medium.
             ("lights", Resource::Buffer(&r.lights)),
+            ("near_bin_counts", Resource::Buffer(&r.bins.0)),
+            ("near_bin_lights", Resource::Buffer(&r.bins.1)),
             ("light_faces", Resource::Buffer(&r.light_faces)),
             ("light_shadow_atlas", light_atlas),
             ("fog_volumes", Resource::Buffer(&m.volumes)),
