@@ -1,12 +1,15 @@
 // Apply: each pixel reads the scatter volume at its own depth; out = surface * T + S.
 // With V_NEAR_LIGHTS S also takes the near field of every light the pixel's ray passes
-// close to, along that ray (fog_near_lights.hlsli); the froxels hold the far field.
+// close to, along that ray (fog_near_lights.hlsli); the froxels hold the far field. With
+// V_VOLUMES the fog volumes' optical depth is made exact along the pixel's own ray
+// (fog_volume_edges.hlsli): sharp volume silhouettes.
 // The composite goes into the host's target (any float colour format it can store:
 // the pipeline's storage images are declared without a format). With FLAG_DEBUG_OUTPUTS
 // it also writes S and T themselves (for tools and tests).
 #define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_apply.hlsli"
 #include "fog_near_lights.hlsli"
+#include "fog_volume_edges.hlsli"
 
 [[vk::binding(9, 0)]] Texture3D<float4> q_volume;
 [[vk::binding(10, 0)]] Texture3D<float4> tau_volume;
@@ -29,7 +32,19 @@ void main(uint3 id : SV_DispatchThreadID)
     if (HAS(V_APPLY_FOG))  // without it (no medium) the surface is copied through
     {
         float z = view_depth_of(scene_depth.Load(int3(id.xy, 0)));
-        f = fog_lookup(q_volume, tau_volume, linear_clamp, uv, z);
+        if (HAS(V_VOLUMES))
+        {
+            // The froxels' optical depth with the volumes' part made exact for this pixel.
+            float4 c = fog_coord(uv, z);
+            float3 q = q_volume.SampleLevel(linear_clamp, c.xyz, 0).rgb;
+            float sec = length(ray_dir(uv));
+            float3 tau = tau_volume.SampleLevel(linear_clamp, c.xyz, 0).rgb * (c.w * sec);
+            tau = max(tau + volume_edge_correction(uv, clamp(z, 0.0, fog.cam_fwd.w), sec), 0.0);
+            f.transmittance = exp_depth(-tau);
+            f.inscatter = q * one_minus_exp(tau);
+        }
+        else
+            f = fog_lookup(q_volume, tau_volume, linear_clamp, uv, z);
         if (HAS(V_NEAR_LIGHTS))
             f.inscatter += near_lights_inscatter(uv, z, tau_volume, linear_clamp);
     }

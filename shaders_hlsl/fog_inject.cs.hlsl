@@ -211,6 +211,20 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
     // Cell means over [z0, z1]: the medium fills len / dz of it.
     float fill = len / dz;
     float3 sigma_t = 0.25 * fill * (sigma[0] + sigma[1] + sigma[2] + sigma[3]);
+    // (Past 32 volumes in view the strata stay: the mask has 32 bits.)
+    if (HAS(V_VOLUMES) && mask != 0u && fog.media.x <= 32u)
+    {
+        // The fog volumes' part of the mean in closed form: each one's chord over the
+        // segment (Gauss panels over a fade band or a texture), in place of the strata's
+        // samples of it, which step across a volume's faces. The apply then swaps the
+        // column's chords for the pixel's own (fog_volume_edges.hlsli).
+        float3 global = 0.0;
+        [unroll] for (int q = 0; q < 4; ++q) global += fog.extinction.rgb * rho[q];
+        float3 chords = 0.0;
+        for (uint m = mask; m != 0u; m &= m - 1u)
+            chords += volume_depth_along(firstbitlow(m), dir * a, dir * len, 1.0, len * sec);
+        sigma_t = 0.25 * fill * global + chords / (sec * dz);
+    }
     float3 w_mean = max(one_minus_exp_over_x(sigma_t * sec * dz), 1e-30);
     float3 J = part * fill * sum;
     if (HAS(V_LIGHTS))

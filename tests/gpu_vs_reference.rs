@@ -25,8 +25,19 @@ const CASES: &[(&str, f64, (f64, f64), f64)] = &[
     ("height_fog.toml", 0.008, (0.99, 1.01), 0.0050), // 0.998
     // "Truth in the hard places": a lamp inside sharp dense smoke, a spot-lit volume, the
     // sun through a third volume (the volumes' chords in closed form).
-    ("lamp_in_smoke.toml", 0.05, (0.98, 1.02), 0.0406), // 1.0016
+    // Exact frame 0.0232 since the near lights and the volumes' exact edges (4.06% before).
+    ("lamp_in_smoke.toml", 0.03, (0.98, 1.02), 0.0406), // 0.998
 ];
+/// The light cores' mean ratio (pixels within 2° of a light), every scene with one: the
+/// near lights (docs/light-cores.md) took shadowed_lights from 0.909 and dense_layer from
+/// 0.884 to 0.995.
+const CORES: (f64, f64) = (0.95, 1.05);
+/// "Truth in the hard places" on lamp_in_smoke.toml, exact frame: T's absolute RMSE over
+/// every pixel (measured 2.9e-4) and the fraction of pixels off by more than 0.02
+/// (measured 0), and S over the spot-lit box's pixels (volume 1, measured 0.94%).
+const HARD_T_RMSE: f64 = 0.002;
+const HARD_T_OFF: f64 = 0.003;
+const HARD_LIT_VOLUME: f64 = 0.03;
 /// The reference's own half-node change (all pixels) that a scene's ruler may have:
 /// 1e-3, except where a lamp sits inside dense smoke; there the default reference moves by
 /// 0.32% outside the cores when every node count is doubled, against the froxels' 4%
@@ -91,6 +102,26 @@ fn gpu_agrees_with_the_reference_on_every_asset_scene() {
         }
         if t.relative_rmse >= T_BOUND {
             failures.push(format!("{name}: T relative RMSE {} >= {T_BOUND}", t.relative_rmse));
+        }
+        if let Some(cores) = &c.inscatter_cores {
+            if !(CORES.0..CORES.1).contains(&cores.mean_ratio) {
+                failures
+                    .push(format!("{name}: light cores' mean ratio {} outside {CORES:?}", cores.mean_ratio));
+            }
+        }
+        if name == "lamp_in_smoke.toml" {
+            let lit = c.inscatter_volumes.get(1).and_then(|(v, _)| *v).map(|v| v.relative_rmse);
+            eprintln!(
+                "{name}: T RMSE {:.2e}, {:.3}% of pixels off by more than 0.02; S over the lit volume {lit:?}",
+                c.transmittance.rmse,
+                100.0 * c.transmittance.off_fraction
+            );
+            if c.transmittance.rmse >= HARD_T_RMSE || c.transmittance.off_fraction > HARD_T_OFF {
+                failures.push(format!("{name}: T {:?}", c.transmittance));
+            }
+            if !lit.is_some_and(|e| e < HARD_LIT_VOLUME) {
+                failures.push(format!("{name}: S over the lit volume {lit:?}"));
+            }
         }
         // At most a few percent of pixels may be set aside as cores or silhouettes.
         if c.core_fraction > 0.02 || c.silhouette_fraction > 0.1 {

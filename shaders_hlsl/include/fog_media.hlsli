@@ -337,66 +337,69 @@ bool volume_chord(FogVolume v, float3 ua, float3 ud, float tmax, out float t0, o
 // Gauss-Legendre nodes over the chord alone, in panels of about 4 texels where a density
 // texture varies along it. Exact for sharp untextured volumes, however dense and wherever
 // they sit on the path.
+// Volume i's optical depth along a + t d, t in [0, tmax] (camera-relative a): its chord
+// in closed form, or Gauss-Legendre panels over a fade band or a texture.
+float3 volume_depth_along(uint i, float3 a, float3 d, float tmax, float len)
+{
+    // The bounding sphere first, from two of the record's eight float4s: storage loads
+    // are per-lane gathers on lavapipe, and most volumes are nowhere near the path.
+    FogVolume v;
+    v.center_shape = fog_volumes[i].center_shape;
+    v.row2_radius = fog_volumes[i].row2_radius;
+    float3 o = v.center_shape.xyz - a;
+    float t = clamp(dot(o, d) / max(len * len, 1e-30), 0.0, tmax);
+    float3 m = o - d * t;
+    if (dot(m, m) >= v.row2_radius.w * v.row2_radius.w) return 0.0;
+    // Then what the chord needs; a texture's sizes only for a textured volume.
+    v.row0_fade = fog_volumes[i].row0_fade;
+    v.row1_g = fog_volumes[i].row1_g;
+    v.sigma_t_nx = fog_volumes[i].sigma_t_nx;
+    v.sigma_s_tex = fog_volumes[i].sigma_s_tex;
+    v.emission_ny = 0.0;
+    v.nz = 0.0;
+    if (v.sigma_s_tex.w >= 0.0)
+    {
+        v.emission_ny = fog_volumes[i].emission_ny;
+        v.nz = fog_volumes[i].nz;
+    }
+    float3 ua, ud;
+    volume_line(v, a, d, ua, ud);
+    float t0, t1;
+    if (!volume_chord(v, ua, ud, tmax, t0, t1)) return 0.0;
+    float chord = (t1 - t0) * len;
+    float fade = v.row0_fade.w;
+    bool textured = v.sigma_s_tex.w >= 0.0;
+    if (!textured && (fade <= 0.0
+        || max(volume_norm(v, ua + ud * t0), volume_norm(v, ua + ud * t1)) <= 1.0 - fade))
+    {
+        return v.sigma_t_nx.rgb * chord;
+    }
+    // Gauss-Legendre nodes 1/2 -+ 0.4305682 and 1/2 -+ 0.1699905 per panel.
+    const float4 x = float4(0.0694318, 0.3300095, 0.6699905, 0.9305682);
+    const float4 w = float4(0.1739274, 0.3260726, 0.3260726, 0.1739274);
+    uint panels = 1u;
+    if (textured)
+    {
+        float3 texels = abs(ud * (t1 - t0)) * 0.5 * float3(v.sigma_t_nx.w, v.emission_ny.w, v.nz.x);
+        panels = clamp(uint(ceil(max(texels.x, max(texels.y, texels.z)) * 0.25)), 1u, 8u);
+    }
+    float sum = 0.0;
+    float h = (t1 - t0) / float(panels);
+    for (uint j = 0u; j < panels; ++j)
+    {
+        float p0 = t0 + h * float(j);
+        [unroll] for (int k = 0; k < 4; ++k)
+            sum += w[k] * volume_density(v, a + d * (p0 + h * x[k]));
+    }
+    return v.sigma_t_nx.rgb * (sum * chord / float(panels));
+}
+
 float3 volumes_depth_along(float3 a, float3 d, float tmax)
 {
     float3 tau = 0.0;
     if (!HAS(V_VOLUME_PATHS)) return tau;
     float len = length(d);
-    for (uint i = 0; i < fog.media.w; ++i)
-    {
-        // The bounding sphere first, from two of the record's eight float4s: storage loads
-        // are per-lane gathers on lavapipe, and most volumes are nowhere near the path.
-        FogVolume v;
-        v.center_shape = fog_volumes[i].center_shape;
-        v.row2_radius = fog_volumes[i].row2_radius;
-        float3 o = v.center_shape.xyz - a;
-        float t = clamp(dot(o, d) / max(len * len, 1e-30), 0.0, tmax);
-        float3 m = o - d * t;
-        if (dot(m, m) >= v.row2_radius.w * v.row2_radius.w) continue;
-        // Then what the chord needs; a texture's sizes only for a textured volume.
-        v.row0_fade = fog_volumes[i].row0_fade;
-        v.row1_g = fog_volumes[i].row1_g;
-        v.sigma_t_nx = fog_volumes[i].sigma_t_nx;
-        v.sigma_s_tex = fog_volumes[i].sigma_s_tex;
-        v.emission_ny = 0.0;
-        v.nz = 0.0;
-        if (v.sigma_s_tex.w >= 0.0)
-        {
-            v.emission_ny = fog_volumes[i].emission_ny;
-            v.nz = fog_volumes[i].nz;
-        }
-        float3 ua, ud;
-        volume_line(v, a, d, ua, ud);
-        float t0, t1;
-        if (!volume_chord(v, ua, ud, tmax, t0, t1)) continue;
-        float chord = (t1 - t0) * len;
-        float fade = v.row0_fade.w;
-        bool textured = v.sigma_s_tex.w >= 0.0;
-        if (!textured && (fade <= 0.0
-            || max(volume_norm(v, ua + ud * t0), volume_norm(v, ua + ud * t1)) <= 1.0 - fade))
-        {
-            tau += v.sigma_t_nx.rgb * chord;
-            continue;
-        }
-        // Gauss-Legendre nodes 1/2 -+ 0.4305682 and 1/2 -+ 0.1699905 per panel.
-        const float4 x = float4(0.0694318, 0.3300095, 0.6699905, 0.9305682);
-        const float4 w = float4(0.1739274, 0.3260726, 0.3260726, 0.1739274);
-        uint panels = 1u;
-        if (textured)
-        {
-            float3 texels = abs(ud * (t1 - t0)) * 0.5 * float3(v.sigma_t_nx.w, v.emission_ny.w, v.nz.x);
-            panels = clamp(uint(ceil(max(texels.x, max(texels.y, texels.z)) * 0.25)), 1u, 8u);
-        }
-        float sum = 0.0;
-        float h = (t1 - t0) / float(panels);
-        for (uint j = 0u; j < panels; ++j)
-        {
-            float p0 = t0 + h * float(j);
-            [unroll] for (int k = 0; k < 4; ++k)
-                sum += w[k] * volume_density(v, a + d * (p0 + h * x[k]));
-        }
-        tau += v.sigma_t_nx.rgb * (sum * chord / float(panels));
-    }
+    for (uint i = 0; i < fog.media.w; ++i) tau += volume_depth_along(i, a, d, tmax, len);
     return tau;
 }
 

@@ -9,18 +9,21 @@
 //! [`Executor`] (debug label + profiler scope per pass) into the host's command buffer:
 //! 0. the [`FramePlan`] (which passes, which shader variant, why the rest is left out),
 //!    a leading barrier from the host's declared last uses, the frame constants;
-//!    `depth_tiles` (early out) and `light_bins` (per-cluster light lists) when planned;
+//!    `depth_tiles` (early out) and `light_bins` (per-cluster light lists, and each
+//!    column's lights whose near field can touch it) when planned;
 //! 1. `shadow_downsample` + `shadow_blur` (ESM filter only): cascades → exponential shadow map;
 //!    `extinction_volume` (density noise, something dimmed): what the noise adds to σt on a
 //!    sun-aligned world grid and its optical depth toward the sun ([`media`]); fog volumes
 //!    dim the sun and the lights through their chords in closed form instead;
 //! 2. `density_lighting`: per froxel, extinction σt and in-scattered source J averaged over
-//!    the froxel's depth segment (sun, sky SH and lights shadowed and dimmed by the medium;
+//!    the froxel's depth segment (sun, sky SH and lights shadowed and dimmed by the medium,
+//!    with near lights planned only each light's far field;
 //!    with noise or volumes, the medium sampled at four nodes of the segment);
 //!    `temporal` (when on) blends them with the reprojected history;
 //! 3. `scatter`: front-to-back march per froxel column (energy-conserving integral);
-//! 4. `apply`: per pixel, `target = surface·T + S` at the pixel's depth; a trailing barrier
-//!    to the target's declared next use.
+//! 4. `apply`: per pixel, `target = surface·T + S` at the pixel's depth, S with each
+//!    listed light's near field along the pixel's own ray (docs/light-cores.md); a
+//!    trailing barrier to the target's declared next use.
 //!
 //! Steps 0–3 are the compute phase and 4 the apply: [`FogPlugin::record_compute`] and
 //! [`FogPlugin::record_apply`] record them into separate command buffers for the async

@@ -14,7 +14,15 @@ pub struct Stats {
     pub p99_abs: f64,
     /// Maximum of |A − B|.
     pub max_abs: f64,
+    /// RMS of A − B over all pixels and channels (absolute).
+    pub rmse: f64,
+    /// Fraction of the pixels with a channel off by more than [`OFF_BY`] (absolute).
+    pub off_fraction: f64,
 }
+
+/// What [`Stats::off_fraction`] counts: a channel off by more than this (T's target in
+/// "Truth in the hard places": ≤ 0.3% of the pixels).
+pub const OFF_BY: f64 = 0.02;
 
 /// Compares A against B; they must have the same size.
 pub fn stats(a: &RgbImage, b: &RgbImage) -> Result<Stats> {
@@ -31,10 +39,13 @@ pub fn stats_where(a: &RgbImage, b: &RgbImage, keep: Option<&[bool]>) -> Result<
     }
     let mut diffs: Vec<f64> = Vec::with_capacity(a.pixels.len() * 3);
     let (mut sq, mut sum_a, mut sum_b) = (0.0f64, 0.0f64, 0.0f64);
+    let (mut pixels, mut off) = (0usize, 0usize);
     for (k, (pa, pb)) in a.pixels.iter().zip(&b.pixels).enumerate() {
         if keep.is_some_and(|m| !m.get(k).copied().unwrap_or(false)) {
             continue;
         }
+        pixels += 1;
+        off += (0..3).any(|c| (pa[c] as f64 - pb[c] as f64).abs() > OFF_BY) as usize;
         for c in 0..3 {
             let (x, y) = (pa[c] as f64, pb[c] as f64);
             sq += (x - y) * (x - y);
@@ -55,6 +66,8 @@ pub fn stats_where(a: &RgbImage, b: &RgbImage, keep: Option<&[bool]>) -> Result<
         mean_ratio: if sum_b != 0.0 { sum_a / sum_b } else { f64::NAN },
         p99_abs: p99,
         max_abs: diffs.last().copied().unwrap_or(0.0),
+        rmse: (sq / n).sqrt(),
+        off_fraction: off as f64 / pixels.max(1) as f64,
     })
 }
 
@@ -75,6 +88,27 @@ pub fn light_cores(fog: &brume_fog::FogScene, width: u32, height: u32, degrees: 
         for i in 0..width {
             let (d, _) = brume_reference::pixel_ray(fog, i, j, width, height);
             out.push(lights.iter().any(|l| l.dot(d) > cos_max));
+        }
+    }
+    out
+}
+
+/// Per fog volume of `fog`, the pixels whose centre ray crosses its surface (whatever lies
+/// in front): where "a lit volume is x% off" is measured.
+pub fn volume_pixels(fog: &brume_fog::FogScene, width: u32, height: u32) -> Vec<Vec<bool>> {
+    let o = fog.camera.position.as_dvec3();
+    let far = fog.settings.far as f64;
+    let models: Vec<_> = fog.volumes.iter().map(brume_reference::volumes::VolumeModel::new).collect();
+    let mut out = vec![Vec::with_capacity((width * height) as usize); models.len()];
+    let mut crossings = Vec::new();
+    for j in 0..height {
+        for i in 0..width {
+            let (d, _) = brume_reference::pixel_ray(fog, i, j, width, height);
+            for (m, mask) in models.iter().zip(&mut out) {
+                crossings.clear();
+                m.breakpoints(o, d, 0.0, far, &mut crossings);
+                mask.push(!crossings.is_empty() || m.density(o) > 0.0);
+            }
         }
     }
     out
@@ -120,6 +154,9 @@ pub struct Comparison {
     pub transmittance_outside_silhouettes: Stats,
     /// Fraction of pixels on a silhouette.
     pub silhouette_fraction: f64,
+    /// Per fog volume: S over the pixels whose ray crosses it, outside the light cores
+    /// (`None` where no such pixel), and the fraction of pixels that is.
+    pub inscatter_volumes: Vec<(Option<Stats>, f64)>,
 }
 
 /// Cone half-angle of a light core, degrees.
@@ -138,6 +175,13 @@ pub fn comparison(
     let sil = silhouettes(t_ref, SILHOUETTE_STEP);
     let not_sil: Vec<bool> = sil.iter().map(|c| !c).collect();
     let frac = |m: &[bool]| m.iter().filter(|&&x| x).count() as f64 / m.len().max(1) as f64;
+    let mut inscatter_volumes = Vec::new();
+    for v in volume_pixels(fog, s_ref.width, s_ref.height) {
+        let keep: Vec<bool> = v.iter().zip(&cores).map(|(&inside, &core)| inside && !core).collect();
+        let any = keep.iter().any(|&k| k);
+        inscatter_volumes
+            .push((if any { Some(stats_where(s, s_ref, Some(&keep))?) } else { None }, frac(&keep)));
+    }
     Ok(Comparison {
         inscatter: stats(s, s_ref)?,
         transmittance: stats(t, t_ref)?,
@@ -150,6 +194,7 @@ pub fn comparison(
         core_fraction: frac(&cores),
         transmittance_outside_silhouettes: stats_where(t, t_ref, Some(&not_sil))?,
         silhouette_fraction: frac(&sil),
+        inscatter_volumes,
     })
 }
 

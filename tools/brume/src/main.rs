@@ -524,6 +524,20 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
                     row("S in light cores", cores);
                 }
                 row("T outside silhouettes", &c.transmittance_outside_silhouettes);
+                for (k, (v, fraction)) in c.inscatter_volumes.iter().enumerate() {
+                    if let Some(v) = v {
+                        row(&format!("S over volume {k}"), v);
+                        println!("  (volume {k}: {:.2}% of pixels, outside the cores)", 100.0 * fraction);
+                    }
+                }
+                println!(
+                    "T: RMSE {:.2e}, {:.3}% of pixels off by more than {} (outside silhouettes: {:.2e}, {:.3}%)",
+                    t.rmse,
+                    100.0 * t.off_fraction,
+                    brume_cli::compare::OFF_BY,
+                    c.transmittance_outside_silhouettes.rmse,
+                    100.0 * c.transmittance_outside_silhouettes.off_fraction
+                );
                 println!(
                     "light cores: {:.2}% of pixels; silhouettes: {:.2}% of pixels",
                     100.0 * c.core_fraction,

@@ -6,7 +6,7 @@
 //! To add a pass: a [`Pass`] id, a line in [`PASSES`], a place in `FramePlan::for_scene`,
 //! and its arm in the recorder (record.rs), which says what it binds. A pass reads and
 //! writes only what its descriptor set names; the executor adds the barrier after it.
-use crate::plan::{V_APPLY_FOG, V_CHROMATIC, V_NEAR_LIGHTS};
+use crate::plan::{V_APPLY_FOG, V_CHROMATIC, V_NEAR_LIGHTS, V_VOLUMES};
 use crate::{FogError, Pass, Result};
 use brume_shaders::ShaderSet;
 use brume_vk::spirv::ReflectedBinding;
@@ -67,8 +67,9 @@ pub(crate) struct PassDecl {
     /// The bits of the plan's variant this shader is specialised by (one pipeline per
     /// key, specialization constant 0, `VARIANT` in fog_common.hlsli); 0: none.
     pub variant_bits: u32,
-    /// With this bit of the variant on, the shader is specialised by every bit (apply:
-    /// the near lights read the lights, shadows and media); 0: none.
+    /// With any of these bits of the variant on, the shader is specialised by every bit
+    /// (apply: the near lights read the lights, shadows and media, the volume edges the
+    /// volumes); 0: none.
     pub whole_variant_with: u32,
     /// Writes its storage images in whatever format the host's view has.
     pub any_storage_format: bool,
@@ -126,8 +127,8 @@ pub(crate) const PASSES: &[PassDecl] = &[
     decl(Pass::Temporal, "fog_temporal.cs", Groups::Froxels),
     decl(Pass::Scatter, "fog_scatter.cs", Groups::Columns),
     decl(Pass::Apply, "fog_apply.cs", Groups::Pixels)
-        .variant(V_APPLY_FOG | V_CHROMATIC | V_NEAR_LIGHTS)
-        .whole_variant_with(V_NEAR_LIGHTS)
+        .variant(V_APPLY_FOG | V_CHROMATIC | V_NEAR_LIGHTS | V_VOLUMES)
+        .whole_variant_with(V_NEAR_LIGHTS | V_VOLUMES)
         .any_storage_format(),
     decl(Pass::RayMarch, "fog_raymarch.cs", Groups::Pixels).push(16).any_storage_format(),
 ];
