@@ -215,15 +215,23 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
     if (HAS(V_VOLUMES) && mask != 0u && fog.media.x <= 32u)
     {
         // The fog volumes' part of the mean in closed form: each one's chord over the
-        // segment (Gauss panels over a fade band or a texture), in place of the strata's
+        // segment (Gauss panels over a fade band), in place of the strata's
         // samples of it, which step across a volume's faces. The apply then swaps the
         // column's chords for the pixel's own (fog_volume_edges.hlsli).
         float3 global = 0.0;
         [unroll] for (int q = 0; q < 4; ++q) global += fog.extinction.rgb * rho[q];
         float3 chords = 0.0;
+        bool textured = false;
         for (uint m = mask; m != 0u; m &= m - 1u)
-            chords += volume_depth_along(firstbitlow(m), dir * a, dir * len, 1.0, len * sec);
-        sigma_t = 0.25 * fill * global + chords / (sec * dz);
+        {
+            uint i = firstbitlow(m);
+            textured = textured || fog_volumes[i].sigma_s_tex.w >= 0.0;
+            chords += volume_depth_along(i, dir * a, dir * len, 1.0, len * sec);
+        }
+        // A density texture keeps the strata: its sigma_t then varies with J's own nodes,
+        // and one exact but the other sampled left a textured box's S worse (1.4% -> 2.3%
+        // on media_density_texture_written_through_the_api_is_uploaded_again).
+        if (!textured) sigma_t = 0.25 * fill * global + chords / (sec * dz);
     }
     float3 w_mean = max(one_minus_exp_over_x(sigma_t * sec * dz), 1e-30);
     float3 J = part * fill * sum;
