@@ -20,7 +20,7 @@ mod uploads;
 
 pub use resources::MAX_LIGHTS;
 
-use crate::plan::{FramePlan, PlanInputs};
+use crate::plan::{FramePlan, PlanInputs, V_LIGHTS, V_NEAR_LIGHTS};
 use crate::serial::InFlight;
 use crate::{FogError, FogMemory, FogScene, FogSettings, FrameSerial, Pass, Result};
 use brume_vk::{vk, DescriptorSet, Device, Image, Sampler};
@@ -294,7 +294,8 @@ impl FogPlugin {
     /// Builds now every shader variant `scene` can need, so no frame of it stalls on a
     /// pipeline build: with and without the sun's cascades and the lights' shadow faces
     /// (a frame may come without them), inline and async compute, a fresh and a running
-    /// temporal history. Call it when a level loads; what it would build on lavapipe
+    /// temporal history, and inline with and without the lights' near field (it follows
+    /// whether a light's near sphere is in view). Call it when a level loads; what it would build on lavapipe
     /// takes 65–185 ms a variant. Returns the variants it built.
     ///
     /// Frames that still build one record it as a [`Hitch`] ([`FogPlugin::hitches`]).
@@ -316,8 +317,13 @@ impl FogPlugin {
                 continue;
             }
             let v = FramePlan::for_scene(scene, &scene.settings, &inputs).variant;
-            if !variants.contains(&v) {
-                variants.push(v);
+            // A light's near field enters and leaves the view as the camera moves: both.
+            let near_both = v & V_LIGHTS != 0 && !inputs.async_compute && self.near_lights;
+            let both = if near_both { [v | V_NEAR_LIGHTS, v & !V_NEAR_LIGHTS] } else { [v, v] };
+            for v in both {
+                if !variants.contains(&v) {
+                    variants.push(v);
+                }
             }
         }
         let mut built = Vec::new();

@@ -37,6 +37,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             c.inscatter.relative_rmse,
             c.transmittance_outside_silhouettes.relative_rmse
         );
+        for (k, (v, _)) in c.inscatter_volumes.iter().enumerate() {
+            if let Some(v) = v {
+                println!("  S over volume {k}: {:.3e} (mean ratio {:.4})", v.relative_rmse, v.mean_ratio);
+            }
+        }
     }
     Ok(())
 }
