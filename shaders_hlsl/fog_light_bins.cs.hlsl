@@ -12,6 +12,17 @@
 [[vk::binding(2, 0)]] RWStructuredBuffer<uint> bin_counts;
 [[vk::binding(3, 0)]] RWStructuredBuffer<uint> bin_lights;
 
+// Whether a sphere (camera-relative centre p, radius r) can touch the frustum between the
+// side planes n (inward normals through the eye) and view depths [z0, z1]: unless it lies
+// wholly outside one of them (conservative at the corners, exact on the faces).
+bool sphere_touches(float3 p, float r, float3 n[4], float z0, float z1)
+{
+    float z = dot(p, fog.cam_fwd.xyz);
+    bool touches = z > z0 - r && z < z1 + r;
+    [unroll] for (int k = 0; k < 4; ++k) touches = touches && dot(p, n[k]) > -r;
+    return touches;
+}
+
 [numthreads(64, 1, 1)]
 void main(uint3 id : SV_DispatchThreadID)
 {
@@ -25,8 +36,7 @@ void main(uint3 id : SV_DispatchThreadID)
     float z0 = slice_boundary_depth(float(lo.z));
     float z1 = slice_boundary_depth(float(hi.z));
     // The cluster is a small frustum: four planes through the eye (its column edges) and
-    // two view depths. A light's range sphere touches it unless it lies wholly outside
-    // one of them (conservative at the corners, exact on the faces).
+    // two view depths.
     float2 uv_lo = float2(lo.xy) / float2(fog.volume.xy);
     float2 uv_hi = float2(hi.xy) / float2(fog.volume.xy);
     float3 inside = ray_dir((uv_lo + uv_hi) * 0.5);  // a direction inside the cluster
@@ -42,15 +52,8 @@ void main(uint3 id : SV_DispatchThreadID)
     {
         float range = lights[i].pos_range.w;
         if (range < 0.0) continue;  // an empty or unflagged slot
-        bool touches = true;
-        if (range > 0.0)
-        {
-            float3 p = lights[i].pos_range.xyz - fog.cam_pos.xyz;
-            float z = dot(p, fog.cam_fwd.xyz);
-            touches = z > z0 - range && z < z1 + range;
-            [unroll] for (int k = 0; k < 4; ++k) touches = touches && dot(p, n[k]) > -range;
-        }
-        if (!touches) continue;
+        if (range > 0.0 && !sphere_touches(lights[i].pos_range.xyz - fog.cam_pos.xyz, range, n, z0, z1))
+            continue;
         if (count < BIN_CAPACITY) bin_lights[id.x * BIN_CAPACITY + count] = i;
         count += 1;
     }
@@ -63,14 +66,11 @@ void main(uint3 id : SV_DispatchThreadID)
     {
         LocalLight light = lights[j];
         if (light.pos_range.w < 0.0) continue;
-        float R = near_radius(light);
-        float3 p = light.pos_range.xyz - fog.cam_pos.xyz;
-        float z = dot(p, fog.cam_fwd.xyz);
-        bool touches = z > -R && z < fog.cam_fwd.w + R;
-        [unroll] for (int k = 0; k < 4; ++k) touches = touches && dot(p, n[k]) > -R;
-        if (!touches) continue;
-        if (near < NEAR_BIN_CAPACITY) bin_lights[total * BIN_CAPACITY + column * NEAR_BIN_CAPACITY + near] = j;
+        // The whole column, camera to fog range.
+        if (!sphere_touches(light.pos_range.xyz - fog.cam_pos.xyz, near_radius(light), n, 0.0, fog.cam_fwd.w))
+            continue;
+        if (near < NEAR_BIN_CAPACITY) bin_lights[near_bin_light_at(column, near)] = j;
         near += 1;
     }
-    bin_counts[total + column] = min(near, NEAR_BIN_CAPACITY + 1);
+    bin_counts[near_bin_count_at(column)] = min(near, NEAR_BIN_CAPACITY + 1);
 }

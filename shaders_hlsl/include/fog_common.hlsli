@@ -93,6 +93,7 @@ struct LocalLight
 // at most (more: NEAR_BIN_CAPACITY + 1, "test them all").
 #define NEAR_BIN_CAPACITY 16u
 
+
 // Binding 0 of set 0 in every pass that includes this file: the frame constants. The
 // fog's own compute passes define FOG_CONSTANTS_STORAGE and read them from a storage
 // buffer. Mesa 22.3's lavapipe (Debian 12) folds uniform-buffer values that branches and
@@ -211,6 +212,19 @@ float slice_of_depth(float z)
 uint3 light_clusters()
 {
     return (fog.volume.xyz + BIN_SIZE - 1u) / BIN_SIZE;
+}
+
+// Where column `column`'s near list lives: its count in bin_counts, its k-th light in
+// bin_lights (after the clusters' own).
+uint near_bin_count_at(uint column)
+{
+    uint3 c = light_clusters();
+    return c.x * c.y * c.z + column;
+}
+uint near_bin_light_at(uint column, uint k)
+{
+    uint3 c = light_clusters();
+    return c.x * c.y * c.z * BIN_CAPACITY + column * NEAR_BIN_CAPACITY + k;
 }
 
 // View depth (m) of a host depth value d: z = b / (d - a); 1e30 where nothing was drawn.

@@ -73,17 +73,15 @@ float3 near_lights_inscatter(float2 uv, float z_end, Texture3D<float4> tau_vol, 
     float sec = length(dir);
     float3 view = dir / sec;
     float t_end = min(z_end, fog.cam_fwd.w) * sec;
-    uint3 clusters = light_clusters();
     uint2 c = min(uint2(uv * float2(fog.volume.xy)), fog.volume.xy - 1u) / BIN_SIZE.xy;
-    uint column = c.x + clusters.x * c.y;
-    uint total = clusters.x * clusters.y * clusters.z;
-    uint n = near_bin_counts[total + column];
+    uint column = c.x + light_clusters().x * c.y;
+    uint n = near_bin_counts[near_bin_count_at(column)];
     bool listed = n <= NEAR_BIN_CAPACITY;
     uint count = listed ? n : fog.volume.w;
     float3 S = 0.0;
     for (uint k = 0; k < count; ++k)
     {
-        uint i = listed ? near_bin_lights[total * BIN_CAPACITY + column * NEAR_BIN_CAPACITY + k] : k;
+        uint i = listed ? near_bin_lights[near_bin_light_at(column, k)] : k;
         LocalLight light = lights[i];
         if (light.pos_range.w < 0.0) continue;  // an empty or unflagged slot
         S += near_light_along(light, view, sec, uv, t_end, tau_vol, s);
