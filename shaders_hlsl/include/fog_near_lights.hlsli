@@ -1,9 +1,9 @@
-// The lights' near field (fog_light.hlsli: near_radius, near_weight), per pixel: every
-// local light whose near sphere the pixel's own ray crosses, integrated along that ray in
-// the light's equiangular angle (the 1/r^2 peak exact, as the reference does), with the
-// medium, the light's cone, shadow and dimming at each node and the camera's
-// transmittance from the froxels' optical depth. The apply pass adds it to the froxels'
-// in-scatter, which hold the far field.
+// The lights' near field (near_radius in fog_common.hlsli, near_weight in fog_light.hlsli)
+// per pixel: every local light whose near sphere the pixel's own ray crosses, integrated
+// along that ray in the light's equiangular angle (the 1/r^2 peak exact, as the reference
+// does), with the medium, the light's cone, shadow and dimming at each node and the
+// camera's transmittance from the froxels' optical depth. The apply pass adds it to the
+// froxels' in-scatter, which hold the far field.
 #ifndef BRUME_FOG_NEAR_LIGHTS
 #define BRUME_FOG_NEAR_LIGHTS
 #include "fog_apply.hlsli"

@@ -41,7 +41,7 @@ pub const V_MEDIA_GRID: u32 = 1 << 14;
 /// (`volumes_depth_along` in fog_media.hlsli).
 pub const V_VOLUME_PATHS: u32 = 1 << 18;
 /// Each light's near field per pixel, along the pixel's own ray, in the apply pass; the
-/// froxels take only the far field (`near_radius` in fog_light.hlsli, docs/light-cores.md).
+/// froxels take only the far field (`near_radius` in fog_common.hlsli, docs/light-cores.md).
 pub const V_NEAR_LIGHTS: u32 = 1 << 19;
 /// The near field's radius in froxel column widths at the light's view depth
 /// (`NEAR_COLUMNS` in fog_common.hlsli).
@@ -433,9 +433,9 @@ impl ViewVolume {
             return false;
         }
         let p = l.position - self.eye;
-        let z = p.dot(self.fwd).max(self.near);
-        let radius = NEAR_COLUMNS * 2.0 * z * self.tan_x / columns.max(1) as f32;
         let z = p.dot(self.fwd);
+        // The shader's near_radius: the near plane's column width for a light behind it.
+        let radius = NEAR_COLUMNS * 2.0 * z.max(self.near) * self.tan_x / columns.max(1) as f32;
         z > -radius && z < self.far + radius && self.sides.iter().all(|n| p.dot(*n) > -radius)
     }
 
