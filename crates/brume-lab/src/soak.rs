@@ -235,6 +235,10 @@ pub fn run_on(device: &Arc<Device>, case: &SoakCase) -> Result<SoakResult> {
         ring.submit(device)?;
     }
     ring.wait_all()?;
+    // The queue fully idle before this case's ring, plugin and host are destroyed: after
+    // the async case (timeline semaphores), lavapipe 22.3's queue thread deadlocked on the
+    // next case's first submission in 2 of 3 runs (docs/toolchain.md).
+    device.wait_idle()?;
     let end = reading(case.frames, &fog)?;
     let warm = warm.ok_or_else(|| LabError::Other("soak: no warm reading".into()))?;
     Ok(SoakResult { name: case.name.clone(), warm, end })
