@@ -33,16 +33,7 @@ void main(uint3 id : SV_DispatchThreadID)
     {
         float z = view_depth_of(scene_depth.Load(int3(id.xy, 0)));
         if (HAS(V_VOLUMES))
-        {
-            // The froxels' optical depth with the volumes' part made exact for this pixel.
-            float4 c = fog_coord(uv, z);
-            float3 q = q_volume.SampleLevel(linear_clamp, c.xyz, 0).rgb;
-            float sec = length(ray_dir(uv));
-            float3 tau = tau_volume.SampleLevel(linear_clamp, c.xyz, 0).rgb * (c.w * sec);
-            tau = max(tau + volume_edge_correction(uv, clamp(z, 0.0, fog.cam_fwd.w), sec), 0.0);
-            f.transmittance = exp_depth(-tau);
-            f.inscatter = q * one_minus_exp(tau);
-        }
+            f = volume_edge_fog(q_volume, tau_volume, linear_clamp, uv, z);  // exact volume edges
         else
             f = fog_lookup(q_volume, tau_volume, linear_clamp, uv, z);
         if (HAS(V_NEAR_LIGHTS))

@@ -19,6 +19,7 @@
 #include "fog_sun_shadow.hlsli"
 #include "fog_light.hlsli"
 #include "fog_media.hlsli"
+#include "fog_cell_pieces.hlsli"
 
 [[vk::binding(1, 0)]] StructuredBuffer<LocalLight> lights;
 [[vk::binding(4, 0)]] RWTexture3D<float4> out_source;     // rgb J (W/(m^3 sr)), a unused
@@ -102,50 +103,65 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
         // and each node's true (1 - w) / r^2 replaces the softened 1 / (h^2 + x^2) below.
         float R = near_radius(light);
         float h = sqrt(h_geo * h_geo + max(s * s, 0.5 * R * R));
-        // The segment's angle, as one atan2 so a far segment keeps its digits.
-        float th_a = atan((ta - tc) / h);
-        float width = atan2((tb - ta) * h, h * h + (ta - tc) * (tb - tc));
-        // A segment that the light sees under less than 0.1 rad is smooth in the angle:
-        // its midpoint is good to about width^2 / 24 relative. Nearer segments get 3 nodes.
-        // Under temporal reprojection a light with a shadow map takes its nodes as strata at
-        // the cell's offset (frames then average over the shadow's edges); one without keeps
-        // these fixed nodes, because its integrand is smooth in the angle and a moving
-        // offset only adds noise, which cells whose history a moving light rejects show
-        // (docs/temporal.md). One node a frame near a light left dense_layer at 2.2x its
-        // exact-frame error after 8 frames, so the node count is the same either way.
-        int nodes = (width < 0.1 || z0 > fog.bounds_max.w) ? 1 : 3;
-        bool jitter = strata && HAS(V_LIGHT_SHADOWS) && light.spot_extra.y >= 0.0;
-        float3 sum = 0.0;
-        for (int k = 0; k < nodes; ++k)
+        // A cell cut at volume faces (fog_cell_pieces.hlsli) integrates each piece on its own.
+        uint pieces = (het && PIECES > 0u) ? PIECES : 1u;
+        for (uint pc = 0u; pc < pieces; ++pc)
         {
-            float xk = jitter ? (float(k) + offset) / float(nodes) : (nodes == 1 ? 0.5 : LIGHT_X[k]);
-            float wk = jitter ? 1.0 / float(nodes) : (nodes == 1 ? 1.0 : LIGHT_W[k]);
-            float th = th_a + width * xk;
-            float t = tc + h * tan(th);
-            float3 p = fog.cam_pos.xyz + view * t;
-            float3 to_light = lp - p;
-            float3 l = to_light / max(length(to_light), 1e-20);  // a node on the light: no NaN
-            if (R > 0.0) wk *= far_over_r2(dot(to_light, to_light), R) * (h * h + (t - tc) * (t - tc));
-            float x = clamp(t / sec, a, b) - a;
-            if (het)
+            float pa = pieces > 1u ? PIECE_Z[pc] : a, pb = pieces > 1u ? PIECE_Z[pc + 1u] : b;
+            float tpa = pa * sec, tpb = pb * sec;
+            // The segment's angle, as one atan2 so a far segment keeps its digits.
+            float th_a = atan((tpa - tc) / h);
+            float width = atan2((tpb - tpa) * h, h * h + (tpa - tc) * (tpb - tc));
+            // A segment that the light sees under less than 0.1 rad is smooth in the angle:
+            // its midpoint is good to about width^2 / 24 relative. Nearer segments get 3 nodes.
+            // Under temporal reprojection a light with a shadow map takes its nodes as strata at
+            // the cell's offset (frames then average over the shadow's edges); one without keeps
+            // these fixed nodes, because its integrand is smooth in the angle and a moving
+            // offset only adds noise, which cells whose history a moving light rejects show
+            // (docs/temporal.md). One node a frame near a light left dense_layer at 2.2x its
+            // exact-frame error after 8 frames, so the node count is the same either way.
+            int nodes = (width < 0.1 || z0 > fog.bounds_max.w) ? 1 : 3;
+            bool jitter = strata && HAS(V_LIGHT_SHADOWS) && light.spot_extra.y >= 0.0;
+            float3 sum = 0.0;
+            for (int k = 0; k < nodes; ++k)
             {
-                // Camera optical depth from a through the strata over [a, b] (sigma_t
-                // constant in each).
-                float q = x * 4.0 / max(b - a, 1e-30);
-                float3 tau = 0.0;
-                for (int j = 0; j < 4; ++j) tau += strata_sigma[j] * clamp(q - float(j), 0.0, 1.0);
-                // The global density of the node's stratum (noise is not evaluated again).
-                float3 ph = scatter_toward_rho(strata_rho[min(int(q), 3)], view * t, -l, view, mask);
-                sum += wk * ph * exp(-tau * (0.25 * (b - a) * sec)) * light_factor(light, p);
+                float xk = jitter ? (float(k) + offset) / float(nodes) : (nodes == 1 ? 0.5 : LIGHT_X[k]);
+                float wk = jitter ? 1.0 / float(nodes) : (nodes == 1 ? 1.0 : LIGHT_W[k]);
+                float th = th_a + width * xk;
+                float t = tc + h * tan(th);
+                float3 p = fog.cam_pos.xyz + view * t;
+                float3 to_light = lp - p;
+                float3 l = to_light / max(length(to_light), 1e-20);  // a node on the light: no NaN
+                if (R > 0.0) wk *= far_over_r2(dot(to_light, to_light), R) * (h * h + (t - tc) * (t - tc));
+                float x = clamp(t / sec, a, b) - a;
+                if (pieces > 1u)
+                {
+                    // Inside one piece the medium is constant: the camera's optical depth from
+                    // a is exact, and the node's own scattering is the piece's.
+                    float3 tau = PIECE_TAU[pc] + PIECE_SIGMA[pc] * (clamp(t / sec, pa, pb) - pa);
+                    float3 ph = scatter_toward_rho(PIECE_RHO[pc], view * t, -l, view, mask);
+                    sum += wk * ph * exp(-tau * sec) * light_factor(light, p);
+                }
+                else if (het)
+                {
+                    // Camera optical depth from a through the strata over [a, b] (sigma_t
+                    // constant in each).
+                    float q = x * 4.0 / max(b - a, 1e-30);
+                    float3 tau = 0.0;
+                    for (int j = 0; j < 4; ++j) tau += strata_sigma[j] * clamp(q - float(j), 0.0, 1.0);
+                    // The global density of the node's stratum (noise is not evaluated again).
+                    float3 ph = scatter_toward_rho(strata_rho[min(int(q), 3)], view * t, -l, view, mask);
+                    sum += wk * ph * exp(-tau * (0.25 * (b - a) * sec)) * light_factor(light, p);
+                }
+                else
+                {
+                    float3 w = wk * density_unbounded(p.y) * exp_depth(-ext_a * x * falloff_mean(k_rho * x));
+                    sum += w * phase_hg_dirs(g, -l, -view) * light_factor(light, p);
+                }
             }
-            else
-            {
-                float3 w = wk * density_unbounded(p.y) * exp_depth(-ext_a * x * falloff_mean(k_rho * x));
-                sum += w * phase_hg_dirs(g, -l, -view) * light_factor(light, p);
-            }
+            // (1/dz) * integral over z = (1 / (dz sec)) * integral over t = width / (h dz sec) * mean.
+            lights_rho += light.intensity.rgb * sum * (width / (h * dz * sec));
         }
-        // (1/dz) * integral over z = (1 / (dz sec)) * integral over t = width / (h dz sec) * mean.
-        lights_rho += light.intensity.rgb * sum * (width / (h * dz * sec));
     }
     return lights_rho;
 }
@@ -232,6 +248,9 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
         // and one exact but the other sampled left a textured box's S worse (1.4% -> 2.3%
         // on media_density_texture_written_through_the_api_is_uploaded_again).
         if (!textured) sigma_t = 0.25 * fill * global + chords / (sec * dz);
+        // The lights' nodes then keep off the volumes' faces (noise varies inside a piece:
+        // its cells keep the strata).
+        if (HAS(V_LIGHTS) && !textured && fog.media.y == 0u) cut_at_volumes(dir, a, b, mask);
     }
     float3 w_mean = max(one_minus_exp_over_x(sigma_t * sec * dz), 1e-30);
     float3 J = part * fill * sum;

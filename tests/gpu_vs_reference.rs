@@ -25,8 +25,10 @@ const CASES: &[(&str, f64, (f64, f64), f64)] = &[
     ("height_fog.toml", 0.008, (0.99, 1.01), 0.0050), // 0.998
     // "Truth in the hard places": a lamp inside sharp dense smoke, a spot-lit volume, the
     // sun through a third volume (the volumes' chords in closed form).
-    // Exact frame 0.0207 since the near lights and the volumes' exact edges (4.06% before).
-    ("lamp_in_smoke.toml", 0.03, (0.98, 1.02), 0.0406), // 0.998
+    // Exact frame 0.0112 since the near lights, the volumes' exact edges, the cells cut at
+    // volume faces and the edges' local source (4.06% before; 0.0406 stays "Pay per cell
+    // once"'s baseline).
+    ("lamp_in_smoke.toml", 0.015, (0.98, 1.02), 0.0406), // 1.0006
 ];
 /// The light cores' mean ratio (pixels within 2° of a light), every scene with one: the
 /// near lights (docs/light-cores.md) took shadowed_lights from 0.909 to 0.991 and
@@ -34,7 +36,7 @@ const CASES: &[(&str, f64, (f64, f64), f64)] = &[
 const CORES: (f64, f64) = (0.95, 1.05);
 /// "Truth in the hard places" on lamp_in_smoke.toml, exact frame: T's absolute RMSE over
 /// every pixel (measured 2.9e-4) and the fraction of pixels off by more than 0.02
-/// (measured 0), and S over the spot-lit box's pixels (volume 1, measured 0.94%).
+/// (measured 0), and S over the spot-lit box's pixels (volume 1, measured 0.98%).
 const HARD_T_RMSE: f64 = 0.002;
 const HARD_T_OFF: f64 = 0.003;
 const HARD_LIT_VOLUME: f64 = 0.03;

@@ -126,7 +126,7 @@ static const float PI = 3.14159265358979;
 // The radius of a light's near field (fog_light.hlsli: the split into near and far).
 // R is NEAR_COLUMNS froxel column widths at the light's view depth (the near plane's for
 // a light behind it); 0 without V_NEAR_LIGHTS, where the froxels take the whole light.
-#define NEAR_COLUMNS 3.0
+#define NEAR_COLUMNS 5.0
 float near_radius(LocalLight light)
 {
     if (!HAS(V_NEAR_LIGHTS)) return 0.0;

@@ -338,9 +338,11 @@ bool volume_chord(FogVolume v, float3 ua, float3 ud, float tmax, out float t0, o
 // texture varies along it. Exact for sharp untextured volumes, however dense and wherever
 // they sit on the path.
 // Volume i's optical depth along a + t d, t in [0, tmax] (camera-relative a): its chord
-// in closed form, or Gauss-Legendre panels over a fade band or a texture.
-float3 volume_depth_along(uint i, float3 a, float3 d, float tmax, float len)
+// in closed form, or Gauss-Legendre panels over a fade band or a texture. span: the chord's
+// [t0, t1], or (tmax, 0) where the path misses the volume.
+float3 volume_depth_span(uint i, float3 a, float3 d, float tmax, float len, out float2 span)
 {
+    span = float2(tmax, 0.0);
     // The bounding sphere first, from two of the record's eight float4s: storage loads
     // are per-lane gathers on lavapipe, and most volumes are nowhere near the path.
     FogVolume v;
@@ -366,6 +368,7 @@ float3 volume_depth_along(uint i, float3 a, float3 d, float tmax, float len)
     volume_line(v, a, d, ua, ud);
     float t0, t1;
     if (!volume_chord(v, ua, ud, tmax, t0, t1)) return 0.0;
+    span = float2(t0, t1);
     float chord = (t1 - t0) * len;
     float fade = v.row0_fade.w;
     bool textured = v.sigma_s_tex.w >= 0.0;
@@ -392,6 +395,12 @@ float3 volume_depth_along(uint i, float3 a, float3 d, float tmax, float len)
             sum += w[k] * volume_density(v, a + d * (p0 + h * x[k]));
     }
     return v.sigma_t_nx.rgb * (sum * chord / float(panels));
+}
+
+float3 volume_depth_along(uint i, float3 a, float3 d, float tmax, float len)
+{
+    float2 span;
+    return volume_depth_span(i, a, d, tmax, len, span);
 }
 
 float3 volumes_depth_along(float3 a, float3 d, float tmax)

@@ -3,16 +3,25 @@
 // silhouette is a ramp a froxel column wide. Per pixel, the volumes near its ray add the
 // difference between their chords along the pixel's own ray and the same chords along the
 // four column rays, mixed with the filter's weights: what the froxels hold of the volumes
-// is swapped for the exact value, the rest of the medium is left as it is. The in-scatter
-// follows through the composite's q (1 - e^-tau): q, the opacity-weighted mean source, is
-// smooth across the edge.
+// is swapped for the exact value, the rest of the medium is left as it is.
+// The in-scatter follows over the depths [za, zb] those chords span (volume_edge_fog):
+// the froxels' own S and T at za and zb give the mean source per unit opacity there, the
+// volumes' own where the columns cross them, and the pixel's exact optical depth over
+// [za, zb] turns it into S; what lies behind zb is dimmed by the pixel's own volumes.
 #ifndef BRUME_FOG_VOLUME_EDGES
 #define BRUME_FOG_VOLUME_EDGES
 #include "fog_media.hlsli"
 
-// The correction to the optical depth from the camera to view depth z along the pixel ray
-// through uv (secant sec), for the first 32 fog volumes in view.
-float3 volume_edge_correction(float2 uv, float z, float sec)
+// What the volumes near a pixel ray change along it, against the four columns.
+struct VolumeEdge
+{
+    float3 correction;  // to the optical depth from the camera to view depth z
+    float za, zb;       // the view depths the chords span (za >= zb: no chord)
+};
+
+// The volume edge of the pixel ray through uv (secant sec) to view depth z, for the first
+// 32 fog volumes in view.
+VolumeEdge volume_edge(float2 uv, float z, float sec)
 {
     float3 dir = ray_dir(uv);
     float3 view = dir / sec;
@@ -34,12 +43,16 @@ float3 volume_edge_correction(float2 uv, float z, float sec)
         float reach = radius + 2.0 * column * max(dot(c.xyz, fog.cam_fwd.xyz) + radius, 0.0);
         if (dot(off, off) < reach * reach && tc + radius > 0.0 && tc - radius < z * sec) near |= 1u << i;
     }
-    float3 correction = 0.0;
+    VolumeEdge e;
+    e.correction = 0.0;
+    float2 range = float2(1.0, 0.0);  // of the chords, as fractions of z
     for (uint m = near; m != 0u; m &= m - 1u)
     {
         uint i = firstbitlow(m);
         float3 d = dir * z;
-        correction += volume_depth_along(i, 0.0, d, 1.0, length(d));
+        float2 span;
+        e.correction += volume_depth_span(i, 0.0, d, 1.0, length(d), span);
+        range = float2(min(range.x, span.x), max(range.y, span.y));
         [unroll] for (int k = 0; k < 4; ++k)
         {
             float2 o = float2(k & 1, k >> 1);
@@ -48,9 +61,57 @@ float3 volume_edge_correction(float2 uv, float z, float sec)
             float3 dc = ray_dir(uv_c) * z;
             float len_c = length(dc);
             // The froxels store depth per metre of view depth; the pixel reads it times its secant.
-            correction -= w * (sec * z / max(len_c, 1e-30)) * volume_depth_along(i, 0.0, dc, 1.0, len_c);
+            e.correction -= w * (sec * z / max(len_c, 1e-30)) * volume_depth_span(i, 0.0, dc, 1.0, len_c, span);
+            range = float2(min(range.x, span.x), max(range.y, span.y));
         }
     }
-    return correction;
+    e.za = range.x * z;
+    e.zb = range.y * z;
+    return e;
+}
+
+// The froxels' opacity-weighted mean source q and optical depth tau (along the pixel ray,
+// secant sec) at uv and view depth z.
+void froxel_q_tau(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, SamplerState s, float2 uv,
+                  float z, float sec, out float3 q, out float3 tau)
+{
+    float4 c = fog_coord(uv, z);
+    q = q_vol.SampleLevel(s, c.xyz, 0).rgb;
+    tau = tau_vol.SampleLevel(s, c.xyz, 0).rgb * (c.w * sec);
+}
+
+// S and T at view depth z along the pixel ray through uv, with the volumes' part of the
+// optical depth exact for the pixel (VolumeEdge) and the in-scatter over the chords' depths
+// rebuilt from the froxels' mean source there.
+FogSample volume_edge_fog(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, SamplerState s,
+                          float2 uv, float z)
+{
+    float sec = length(ray_dir(uv));
+    float zf = clamp(z, 0.0, fog.cam_fwd.w);
+    VolumeEdge e = volume_edge(uv, zf, sec);
+    float3 q, tau;
+    froxel_q_tau(q_vol, tau_vol, s, uv, zf, sec, q, tau);
+    FogSample f;
+    f.transmittance = exp_depth(-max(tau + e.correction, 0.0));
+    if (!(e.zb > e.za) || all(abs(e.correction) < 1e-4))
+    {
+        f.inscatter = q * one_minus_exp(max(tau + e.correction, 0.0));
+        return f;
+    }
+    float3 qa, ta, qb, tb;
+    froxel_q_tau(q_vol, tau_vol, s, uv, e.za, sec, qa, ta);
+    froxel_q_tau(q_vol, tau_vol, s, uv, e.zb, sec, qb, tb);
+    float3 sa = qa * one_minus_exp(ta), sb = qb * one_minus_exp(tb), sz = q * one_minus_exp(tau);
+    float3 Ta = exp_depth(-ta);
+    // The froxels' mean source per unit opacity over [za, zb], where the columns crossing
+    // the volumes weigh the most; then the pixel's own optical depth over it.
+    float3 dtau = max(tb - ta, 0.0);
+    float3 opacity = Ta * one_minus_exp(dtau);
+    float3 q_ab = choose3(opacity > 1e-6, max(sb - sa, 0.0) / max(opacity, 1e-30), qb);
+    float3 dtau_pixel = max(dtau + e.correction, 0.0);
+    float3 sb_pixel = sa + Ta * q_ab * one_minus_exp(dtau_pixel);
+    // Behind zb: the froxels' own in-scatter, dimmed by the pixel's volumes instead.
+    f.inscatter = sb_pixel + exp_depth(-(dtau_pixel - dtau)) * max(sz - sb, 0.0);
+    return f;
 }
 #endif

@@ -45,7 +45,7 @@ pub const V_VOLUME_PATHS: u32 = 1 << 18;
 pub const V_NEAR_LIGHTS: u32 = 1 << 19;
 /// The near field's radius in froxel column widths at the light's view depth
 /// (`NEAR_COLUMNS` in fog_common.hlsli).
-pub const NEAR_COLUMNS: f32 = 3.0;
+pub const NEAR_COLUMNS: f32 = 5.0;
 /// The spot cone: some light slot is a spot (without it every light is a point light,
 /// and the cone's test and its buffer loads are compiled out).
 pub const V_SPOT_LIGHTS: u32 = 1 << 15;
