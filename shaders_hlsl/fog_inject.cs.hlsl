@@ -201,6 +201,7 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
     int n_strata = strata ? 1 : 4;
     float frac_k = strata ? CELL_OFFSET : 0.5;
     float part = 1.0 / float(n_strata);
+    float3 src_first = 0.0;
     for (int k = 0; k < n_strata; ++k)
     {
         float z = a + len * (float(k) + frac_k) * part;
@@ -216,6 +217,7 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
         }
         sigma[k] = m.sigma_t;
         rho[k] = m.rho;
+        src_first = k == 0 ? src : src_first;
         sum += src * exp(-(tau + m.sigma_t * frac_k) * (part * len * sec));
         tau += m.sigma_t;
     }
@@ -250,7 +252,16 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
         if (!textured) sigma_t = 0.25 * fill * global + chords / (sec * dz);
         // The lights' nodes then keep off the volumes' faces (noise varies inside a piece:
         // its cells keep the strata).
-        if (HAS(V_LIGHTS) && !textured && fog.media.y == 0u) cut_at_volumes(dir, a, b, mask);
+        if ((HAS(V_LIGHTS) || strata) && !textured && fog.media.y == 0u) cut_at_volumes(dir, a, b, mask);
+        // Under temporal reprojection the one node stands for the segment: its camera
+        // optical depth from a is then the pieces' exact one, not its own sigma_t's.
+        if (strata && PIECES > 0u)
+        {
+            float z = a + len * frac_k;
+            uint pc = 0u;
+            while (pc + 1u < PIECES && PIECE_Z[pc + 1u] <= z) ++pc;
+            sum = src_first * exp(-(PIECE_TAU[pc] + PIECE_SIGMA[pc] * (z - PIECE_Z[pc])) * sec);
+        }
     }
     float3 w_mean = max(one_minus_exp_over_x(sigma_t * sec * dz), 1e-30);
     float3 J = part * fill * sum;
