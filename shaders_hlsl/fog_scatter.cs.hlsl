@@ -4,7 +4,8 @@
 // medium:
 //   out_tau.rgb = optical depth per unit secant up to the boundary (sum sigma_t * dz),
 //                 linear in view depth for a homogeneous medium;
-//   out_q.rgb   = S / (1 - T) along the column's ray, constant in a homogeneous medium.
+//   out_q.rgb   = S / (1 - T) along the column's ray, constant in a homogeneous medium;
+//   out_q.a     = out_tau.r, so that a grey medium's lookup is one fetch (fog_lookup).
 // The pixel then takes T = e^(-tau * sec) and S = q * (1 - T) with its own secant.
 #define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_common.hlsli"
@@ -45,7 +46,7 @@ void main(uint3 id : SV_DispatchThreadID)
         transmittance *= 1.0 + em;
         tau += sigma_t * dz;
         float3 q = choose3(absorbed > 1e-30, scattered / max(absorbed, 1e-30), 0.0);
-        out_q[uint3(id.xy, k)] = float4(q, 0.0);
+        out_q[uint3(id.xy, k)] = float4(q, tau.x);
         out_tau[uint3(id.xy, k)] = float4(tau, 0.0);
         z0 = z1;
     }

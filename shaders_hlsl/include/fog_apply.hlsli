@@ -35,8 +35,10 @@ FogSample fog_lookup(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, Sampler
                      float2 uv, float view_depth)
 {
     float4 c = fog_coord(uv, view_depth);
-    float3 q = q_vol.SampleLevel(s, c.xyz, 0).rgb;
-    float3 tau_z = tau_vol.SampleLevel(s, c.xyz, 0).rgb * c.w;
+    float4 qt = q_vol.SampleLevel(s, c.xyz, 0);
+    float3 q = qt.rgb;
+    // A grey medium's optical depth rides in q.a (fog_scatter.cs): one 3D fetch, not two.
+    float3 tau_z = (HAS(V_CHROMATIC) ? tau_vol.SampleLevel(s, c.xyz, 0).rgb : qt.aaa) * c.w;
     float sec = length(ray_dir(uv));
     float3 tau = tau_z * sec;
     FogSample r;
