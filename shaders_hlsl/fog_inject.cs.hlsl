@@ -12,7 +12,8 @@
 // Under temporal reprojection (fog.temporal.y = 1) every integral takes ONE node per cell
 // per frame instead: the sun, each light and a heterogeneous medium at the cell's own
 // offset along its segment (this frame's Halton point, rotated per cell), and the frames
-// average them (docs/temporal.md).
+// average them (docs/temporal.md). A heterogeneous cell that a sharp volume's face crosses is
+// cut there (fog_cell_pieces.hlsli), so no node straddles the step.
 #define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_common.hlsli"
 #include "fog_light_shadow.hlsli"
