@@ -31,16 +31,23 @@ float4 fog_coord(float2 uv, float view_depth)
     return float4(uv, zc / float(fog.volume.z), b0 == 0 ? f : 1.0);
 }
 
-FogSample fog_lookup(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, SamplerState s,
-                     float2 uv, float view_depth)
+// The froxels' opacity-weighted mean source q and the optical depth tau along the pixel ray
+// (secant sec) at uv and view depth z.
+void fog_q_tau(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, SamplerState s, float2 uv,
+               float view_depth, float sec, out float3 q, out float3 tau)
 {
     float4 c = fog_coord(uv, view_depth);
     float4 qt = q_vol.SampleLevel(s, c.xyz, 0);
-    float3 q = qt.rgb;
+    q = qt.rgb;
     // A grey medium's optical depth rides in q.a (fog_scatter.cs): one 3D fetch, not two.
-    float3 tau_z = (HAS(V_CHROMATIC) ? tau_vol.SampleLevel(s, c.xyz, 0).rgb : qt.aaa) * c.w;
-    float sec = length(ray_dir(uv));
-    float3 tau = tau_z * sec;
+    tau = (HAS(V_CHROMATIC) ? tau_vol.SampleLevel(s, c.xyz, 0).rgb : qt.aaa) * (c.w * sec);
+}
+
+FogSample fog_lookup(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, SamplerState s,
+                     float2 uv, float view_depth)
+{
+    float3 q, tau;
+    fog_q_tau(q_vol, tau_vol, s, uv, view_depth, length(ray_dir(uv)), q, tau);
     FogSample r;
     r.transmittance = exp_depth(-tau);
     r.inscatter = q * one_minus_exp(tau);

@@ -10,6 +10,7 @@
 // [za, zb] turns it into S; what lies behind zb is dimmed by the pixel's own volumes.
 #ifndef BRUME_FOG_VOLUME_EDGES
 #define BRUME_FOG_VOLUME_EDGES
+#include "fog_apply.hlsli"
 #include "fog_media.hlsli"
 
 // What the volumes near a pixel ray change along it, against the four columns.
@@ -70,16 +71,6 @@ VolumeEdge volume_edge(float2 uv, float z, float sec)
     return e;
 }
 
-// The froxels' opacity-weighted mean source q and optical depth tau (along the pixel ray,
-// secant sec) at uv and view depth z.
-void froxel_q_tau(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, SamplerState s, float2 uv,
-                  float z, float sec, out float3 q, out float3 tau)
-{
-    float4 c = fog_coord(uv, z);
-    q = q_vol.SampleLevel(s, c.xyz, 0).rgb;
-    tau = tau_vol.SampleLevel(s, c.xyz, 0).rgb * (c.w * sec);
-}
-
 // S and T at view depth z along the pixel ray through uv, with the volumes' part of the
 // optical depth exact for the pixel (VolumeEdge) and the in-scatter over the chords' depths
 // rebuilt from the froxels' mean source there.
@@ -90,7 +81,7 @@ FogSample volume_edge_fog(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, Sa
     float zf = clamp(z, 0.0, fog.cam_fwd.w);
     VolumeEdge e = volume_edge(uv, zf, sec);
     float3 q, tau;
-    froxel_q_tau(q_vol, tau_vol, s, uv, zf, sec, q, tau);
+    fog_q_tau(q_vol, tau_vol, s, uv, zf, sec, q, tau);
     FogSample f;
     f.transmittance = exp_depth(-max(tau + e.correction, 0.0));
     if (!(e.zb > e.za) || all(abs(e.correction) < 1e-4))
@@ -99,8 +90,8 @@ FogSample volume_edge_fog(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, Sa
         return f;
     }
     float3 qa, ta, qb, tb;
-    froxel_q_tau(q_vol, tau_vol, s, uv, e.za, sec, qa, ta);
-    froxel_q_tau(q_vol, tau_vol, s, uv, e.zb, sec, qb, tb);
+    fog_q_tau(q_vol, tau_vol, s, uv, e.za, sec, qa, ta);
+    fog_q_tau(q_vol, tau_vol, s, uv, e.zb, sec, qb, tb);
     float3 sa = qa * one_minus_exp(ta), sb = qb * one_minus_exp(tb), sz = q * one_minus_exp(tau);
     float3 Ta = exp_depth(-ta);
     // The froxels' mean source per unit opacity over [za, zb], where the columns crossing
