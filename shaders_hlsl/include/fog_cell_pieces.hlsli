@@ -25,21 +25,9 @@ static float PIECE_RHO[MAX_PIECE_CUTS + 1];      // the global medium's relative
 uint volume_spans(uint i, float3 a, float3 d, out float u[4])
 {
     u[0] = u[1] = u[2] = u[3] = -1.0;
-    // The bounding sphere first, from two of the record's float4s (volume_depth_along).
     FogVolume v;
-    v.center_shape = fog_volumes[i].center_shape;
-    v.row2_radius = fog_volumes[i].row2_radius;
-    float3 o = v.center_shape.xyz - a;
-    float3 m = o - d * saturate(dot(o, d) / max(dot(d, d), 1e-30));
-    if (dot(m, m) >= v.row2_radius.w * v.row2_radius.w) return 0u;
-    v.row0_fade = fog_volumes[i].row0_fade;
-    v.row1_g = fog_volumes[i].row1_g;
-    v.sigma_t_nx = 0.0;  // the chords read the shape alone
-    v.sigma_s_tex = 0.0;
-    v.emission_ny = 0.0;
-    v.nz = 0.0;
     float3 ua, ud;
-    volume_line(v, a, d, ua, ud);
+    if (!volume_shape_along(i, a, d, 1.0, length(d), v, ua, ud)) return 0u;
     if (!volume_chord(v, ua, ud, 1.0, u[0], u[1])) return 0u;
     float core = 1.0 - v.row0_fade.w;
     if (v.row0_fade.w <= 0.0 || core <= 0.0) return 2u;

@@ -340,32 +340,47 @@ bool volume_chord(FogVolume v, float3 ua, float3 ud, float tmax, out float t0, o
 // Volume i's optical depth along a + t d, t in [0, tmax] (camera-relative a): its chord
 // in closed form, or Gauss-Legendre panels over a fade band or a texture. span: the chord's
 // [t0, t1], or (tmax, 0) where the path misses the volume.
-float3 volume_depth_span(uint i, float3 a, float3 d, float tmax, float len, out float2 span)
+// Volume i's shape (centre and rows; the rest of v zero) and a + t d in its coordinates
+// (volume_line), t in [0, tmax], |d| = len; false where the path misses its bounding
+// sphere. The sphere is tested from two of the record's eight float4s: storage loads are
+// per-lane gathers on lavapipe, and most volumes are nowhere near the path.
+bool volume_shape_along(uint i, float3 a, float3 d, float tmax, float len, out FogVolume v,
+                        out float3 ua, out float3 ud)
 {
-    span = float2(tmax, 0.0);
-    // The bounding sphere first, from two of the record's eight float4s: storage loads
-    // are per-lane gathers on lavapipe, and most volumes are nowhere near the path.
-    FogVolume v;
     v.center_shape = fog_volumes[i].center_shape;
     v.row2_radius = fog_volumes[i].row2_radius;
+    v.row0_fade = 0.0;
+    v.row1_g = 0.0;
+    v.sigma_s_tex = 0.0;
+    v.sigma_t_nx = 0.0;
+    v.emission_ny = 0.0;
+    v.nz = 0.0;
+    ua = 0.0;
+    ud = 0.0;
     float3 o = v.center_shape.xyz - a;
     float t = clamp(dot(o, d) / max(len * len, 1e-30), 0.0, tmax);
     float3 m = o - d * t;
-    if (dot(m, m) >= v.row2_radius.w * v.row2_radius.w) return 0.0;
-    // Then what the chord needs; a texture's sizes only for a textured volume.
+    if (dot(m, m) >= v.row2_radius.w * v.row2_radius.w) return false;
     v.row0_fade = fog_volumes[i].row0_fade;
     v.row1_g = fog_volumes[i].row1_g;
+    volume_line(v, a, d, ua, ud);
+    return true;
+}
+
+float3 volume_depth_span(uint i, float3 a, float3 d, float tmax, float len, out float2 span)
+{
+    span = float2(tmax, 0.0);
+    FogVolume v;
+    float3 ua, ud;
+    if (!volume_shape_along(i, a, d, tmax, len, v, ua, ud)) return 0.0;
+    // Then what the optical depth needs; a texture's sizes only for a textured volume.
     v.sigma_t_nx = fog_volumes[i].sigma_t_nx;
     v.sigma_s_tex = fog_volumes[i].sigma_s_tex;
-    v.emission_ny = 0.0;
-    v.nz = 0.0;
     if (v.sigma_s_tex.w >= 0.0)
     {
         v.emission_ny = fog_volumes[i].emission_ny;
         v.nz = fog_volumes[i].nz;
     }
-    float3 ua, ud;
-    volume_line(v, a, d, ua, ud);
     float t0, t1;
     if (!volume_chord(v, ua, ud, tmax, t0, t1)) return 0.0;
     span = float2(t0, t1);

@@ -83,10 +83,11 @@ FogSample volume_edge_fog(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, Sa
     float3 q, tau;
     fog_q_tau(q_vol, tau_vol, s, uv, zf, sec, q, tau);
     FogSample f;
-    f.transmittance = exp_depth(-max(tau + e.correction, 0.0));
+    float3 tau_pixel = max(tau + e.correction, 0.0);
+    f.transmittance = exp_depth(-tau_pixel);
     if (!(e.zb > e.za) || all(abs(e.correction) < 1e-4))
     {
-        f.inscatter = q * one_minus_exp(max(tau + e.correction, 0.0));
+        f.inscatter = q * one_minus_exp(tau_pixel);
         return f;
     }
     float3 qa, ta, qb, tb;
