@@ -219,3 +219,25 @@ fn async_queue_selection_over_synthetic_family_tables() {
     assert_eq!(device.has_async_compute(), device.compute_queue().family != device.graphics_queue().family);
     assert_eq!(device.sharing_families().len(), if device.has_async_compute() { 2 } else { 1 });
 }
+
+#[test]
+fn async_frames_can_be_dropped_as_soon_as_their_last_frame_is_done() {
+    // Mesa's runtime (lavapipe's timelines are emulated) releases a batch's wait on
+    // `compute_done` on its submit thread after the batch's `frame_done` signal is visible
+    // to the host: destroying the semaphores on that signal alone once crashed CI (a
+    // freed mutex locked). Dropping a ring right after its last frame, many times, catches
+    // a drop that does not wait for the device's submissions to be retired.
+    let _alone = one_device_at_a_time();
+    let device = Device::new_validated().expect("device");
+    let log = device.validation_log();
+    for _ in 0..2000 {
+        let mut frames = AsyncFrames::new(&device, 2).expect("frames");
+        for _ in 0..2 {
+            frames.begin().expect("begin");
+            frames.submit().expect("submit");
+        }
+        frames.wait_all().expect("wait");
+        drop(frames);
+    }
+    assert_eq!(log.error_count(), 0, "{:?}", log.messages());
+}

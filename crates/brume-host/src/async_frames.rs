@@ -126,5 +126,11 @@ impl AsyncFrames {
 impl Drop for AsyncFrames {
     fn drop(&mut self) {
         let _ = self.wait_all();
+        // The host seeing `frame_done` is not the end of the device's use of the other two
+        // timelines: Mesa's runtime (lavapipe, any driver with emulated timelines) releases
+        // a batch's waits on its submit thread after the batch's signal is visible. Idle
+        // first, so the semaphores are not destroyed under it (CI once crashed on a freed
+        // mutex; tests/async_compute.rs drops rings 2000 times to catch it).
+        let _ = self.device.wait_idle();
     }
 }

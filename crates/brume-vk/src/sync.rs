@@ -54,7 +54,8 @@ impl TimelineSemaphore {
 
 impl Drop for TimelineSemaphore {
     fn drop(&mut self) {
-        // SAFETY: owner guarantees no pending use.
+        // SAFETY: owner guarantees no pending use. With emulated timelines (lavapipe) a
+        // batch's waits are released after its signal reaches the host: idle the device.
         unsafe { self.device.raw.destroy_semaphore(self.raw, None) };
     }
 }
@@ -192,5 +193,8 @@ impl FramesInFlight {
 impl Drop for FramesInFlight {
     fn drop(&mut self) {
         let _ = self.wait_all();
+        // A signal the host has seen may still be in the driver's bookkeeping (Mesa's submit
+        // thread); idle before the timeline is destroyed (brume_host::AsyncFrames' drop).
+        let _ = self.device.wait_idle();
     }
 }
