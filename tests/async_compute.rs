@@ -8,8 +8,9 @@ use brume_tests::root;
 use brume_vk::{plan_queues, vk, Device, QueueFamilyDesc, QueuePlan};
 
 /// One device at a time in this binary: once, in CI, with these tests' devices working in
-/// parallel threads, lavapipe (Mesa 22.3) crashed the process (SIGSEGV) mid-test; alone,
-/// 4 runs of 4 passed. Serialising costs about 15 s.
+/// parallel threads, lavapipe (Mesa 22.3) crashed the process (SIGSEGV) mid-test. The
+/// crash came back serialised, and its cause was the async ring's drop (the last test
+/// here, docs/toolchain.md); one device at a time is kept as the cheaper thing to debug.
 static ONE_DEVICE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn one_device_at_a_time() -> std::sync::MutexGuard<'static, ()> {

@@ -237,7 +237,9 @@ pub fn run_on(device: &Arc<Device>, case: &SoakCase) -> Result<SoakResult> {
     ring.wait_all()?;
     // The queue fully idle before this case's ring, plugin and host are destroyed: after
     // the async case (timeline semaphores), lavapipe 22.3's queue thread deadlocked on the
-    // next case's first submission in 2 of 3 runs (docs/toolchain.md).
+    // next case's first submission in 2 of 3 runs. The cause was the ring's semaphores
+    // destroyed under Mesa's submit thread, which the rings' own drop now prevents
+    // (docs/toolchain.md); this stays as the plain rule for a host.
     device.wait_idle()?;
     let end = reading(case.frames, &fog)?;
     let warm = warm.ok_or_else(|| LabError::Other("soak: no warm reading".into()))?;
