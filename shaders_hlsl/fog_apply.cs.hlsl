@@ -2,7 +2,9 @@
 // With V_NEAR_LIGHTS S also takes the near field of every light the pixel's ray passes
 // close to, along that ray (fog_near_lights.hlsli); the froxels hold the far field. With
 // V_VOLUMES the fog volumes' optical depth is made exact along the pixel's own ray
-// (fog_volume_edges.hlsli): sharp volume silhouettes.
+// (fog_volume_edges.hlsli): sharp volume silhouettes. With V_SUN_EDGES the four columns'
+// share of S is re-weighed by the sun's shadow along the pixel's own ray where they differ
+// (fog_sun_edges.hlsli): sharp shafts.
 // The composite goes into the host's target (any float colour format it can store:
 // the pipeline's storage images are declared without a format). With FLAG_DEBUG_OUTPUTS
 // it also writes S and T themselves (for tools and tests).
@@ -10,6 +12,7 @@
 #include "fog_apply.hlsli"
 #include "fog_near_lights.hlsli"
 #include "fog_volume_edges.hlsli"
+#include "fog_sun_edges.hlsli"
 
 [[vk::binding(9, 0)]] Texture3D<float4> q_volume;
 [[vk::binding(10, 0)]] Texture3D<float4> tau_volume;
@@ -36,6 +39,7 @@ void main(uint3 id : SV_DispatchThreadID)
             f = volume_edge_fog(q_volume, tau_volume, linear_clamp, uv, z);  // exact volume edges
         else
             f = fog_lookup(q_volume, tau_volume, linear_clamp, uv, z);
+        f.inscatter = sun_edge_inscatter(q_volume, tau_volume, linear_clamp, uv, z, f.inscatter);
         if (HAS(V_NEAR_LIGHTS))
             f.inscatter += near_lights_inscatter(uv, z, tau_volume, linear_clamp);
     }

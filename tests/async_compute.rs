@@ -30,8 +30,8 @@ fn async_and_inline_paths_give_identical_images() {
         // float roundoff, so the two paths differ in the last bits there.
         let mut s = asset(name);
         s.fog.settings.temporal = None;
-        // The async plan has no near lights (docs/async-compute.md): the inline path is
-        // compared with them switched off.
+        // The async plan has no near lights and no sun edges (docs/async-compute.md): the
+        // inline path is compared with them switched off.
         let opts = |async_compute| RenderOptions {
             width: Some(96),
             height: Some(54),
@@ -39,11 +39,13 @@ fn async_and_inline_paths_give_identical_images() {
             validation: true,
             async_compute,
             no_near_lights: !async_compute,
+            no_sun_edges: !async_compute,
             ..Default::default()
         };
         let a = render(&s, &opts(true)).expect("async");
         let i = render(&s, &opts(false)).expect("inline");
         assert!(!a.plan.variants.iter().any(|v| v == "near_lights"), "{name}: {:?}", a.plan.variants);
+        assert!(!a.plan.variants.iter().any(|v| v == "sun_edges"), "{name}: {:?}", a.plan.variants);
         if name != "god_rays.toml" {
             assert!(
                 a.plan.omitted.iter().any(|(w, why)| w == "near_lights" && why.contains("async")),

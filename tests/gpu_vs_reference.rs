@@ -18,10 +18,11 @@ use brume_tests::{render_validated, root};
 /// docs/report.md number ("Pay per cell once"), the same mean-ratio range.
 const CASES: &[(&str, f64, (f64, f64), f64)] = &[
     ("box_sun.toml", 0.010, (0.995, 1.005), 0.0092), // ratio 1.0002
-    ("god_rays.toml", 0.03, (0.98, 1.02), 0.0181),   // 0.996
+    // 1.13% since the sun edges and 2048² cascades (docs/sun-edges.md); 1.81% before.
+    ("god_rays.toml", 0.015, (0.98, 1.02), 0.0181), // 0.998
     ("shadowed_lights.toml", 0.015, (0.99, 1.01), 0.0116), // 1.0001
     ("dense_layer.toml", 0.06, (0.98, 1.02), 0.0419), // 1.0006
-    ("default.toml", 0.035, (0.98, 1.02), 0.0239),   // 1.0015
+    ("default.toml", 0.035, (0.98, 1.02), 0.0239),  // 1.0015
     ("height_fog.toml", 0.008, (0.99, 1.01), 0.0050), // 0.998
     // "Truth in the hard places": a lamp inside sharp dense smoke, a spot-lit volume, the
     // sun through a third volume (the volumes' chords in closed form).
@@ -51,6 +52,9 @@ fn ruler_bound(name: &str) -> f64 {
         1e-3
     }
 }
+/// "Truth in the hard places": god_rays.toml after 16 still frames (measured 1.13%, the
+/// issue's bound 1.2%).
+const SHAFTS_AFTER_16: f64 = 0.012;
 /// Still frames temporal reprojection accumulates before it is compared.
 const TEMPORAL_FRAMES: u32 = 8;
 /// Transmittance relative RMSE outside silhouettes, every scene (measured ≤ 1.7e-3).
@@ -154,6 +158,20 @@ fn gpu_agrees_with_the_reference_on_every_asset_scene() {
         }
         if tt.relative_rmse >= T_BOUND {
             failures.push(format!("{name}: temporal T relative RMSE {} >= {T_BOUND}", tt.relative_rmse));
+        }
+        if name == "god_rays.toml" {
+            let sixteen = render_validated(&temporal, w, h, 16);
+            let c16 = comparison(
+                &scene.fog,
+                (&sixteen.inscatter, &sixteen.transmittance),
+                (&to_rgb(w, h, &r.inscatter), &to_rgb(w, h, &r.transmittance)),
+            )
+            .expect("same size");
+            let e16 = c16.inscatter_outside_cores.relative_rmse;
+            eprintln!("{name}, temporal after 16 still frames: S rRMSE {e16:.4}");
+            if e16 >= SHAFTS_AFTER_16 {
+                failures.push(format!("{name}: S relative RMSE after 16 frames {e16} >= {SHAFTS_AFTER_16}"));
+            }
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");

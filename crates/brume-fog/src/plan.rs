@@ -43,6 +43,10 @@ pub const V_VOLUME_PATHS: u32 = 1 << 18;
 /// Each light's near field per pixel, along the pixel's own ray, in the apply pass; the
 /// froxels take only the far field (`near_radius` in fog_common.hlsli, docs/light-cores.md).
 pub const V_NEAR_LIGHTS: u32 = 1 << 19;
+/// The sun's shadow along each pixel's own ray re-weighs the four froxel columns the
+/// apply blends where their in-scatter differs: sharp shafts (fog_sun_edges.hlsli,
+/// docs/sun-edges.md).
+pub const V_SUN_EDGES: u32 = 1 << 20;
 /// The near field's radius in froxel column widths at the light's view depth
 /// (`NEAR_COLUMNS` in fog_common.hlsli).
 pub const NEAR_COLUMNS: f32 = 5.0;
@@ -82,6 +86,7 @@ pub const VARIANT_NAMES: &[(u32, &str)] = &[
     (V_APPLY_FOG, "apply_fog"),
     (V_VOLUME_PATHS, "volume_paths"),
     (V_NEAR_LIGHTS, "near_lights"),
+    (V_SUN_EDGES, "sun_edges"),
 ];
 
 /// Something the plan leaves out, and why.
@@ -112,6 +117,8 @@ pub struct PlanInputs {
     pub full: bool,
     /// The lights' near field switched off (`FogPlugin::set_near_lights`).
     pub no_near_lights: bool,
+    /// The sun edges switched off (`FogPlugin::set_sun_edges`).
+    pub no_sun_edges: bool,
     /// Frames accumulated in the temporal history (0: none yet, or just reset).
     pub history_frames: u32,
 }
@@ -170,6 +177,10 @@ impl FramePlan {
         if plan.full && (inputs.async_compute || inputs.no_near_lights) {
             // The full plan's apply reads the lights too: not under async, not when off.
             plan.variant &= !V_NEAR_LIGHTS;
+        }
+        if plan.full && (inputs.async_compute || inputs.no_sun_edges) {
+            // And the sun's cascades, which the next frame's shadows rewrite.
+            plan.variant &= !V_SUN_EDGES;
         }
         if plan.runs(Pass::Temporal) && inputs.history_frames == 0 {
             plan.omitted.push(Omission {
@@ -231,6 +242,15 @@ impl FramePlan {
                 v |= V_SUN;
                 if s.shadows && inputs.sun_cascades {
                     v |= V_SUN_SHADOWS;
+                    if inputs.async_compute {
+                        // The next frame's shadows pass may rewrite the cascades while this
+                        // frame's apply reads them (docs/async-compute.md).
+                        omit("sun_edges", "async compute: the apply cannot read the sun's cascades");
+                    } else if inputs.no_sun_edges {
+                        omit("sun_edges", "switched off (FogPlugin::set_sun_edges)");
+                    } else {
+                        v |= V_SUN_EDGES;
+                    }
                 } else if s.shadows {
                     omit("sun_shadows", "no cascades: nothing casts a shadow");
                 } else {
@@ -577,7 +597,10 @@ mod tests {
         s.settings.sun_shadow_filter = SunShadowFilter::Esm;
         let p = plan(&s, true);
         assert_eq!(p.passes[1..4], ESM_PASSES);
-        assert_eq!(p.variant_names(), ["sun", "sun_shadows", "sun_dimmed", "early_out", "apply_fog"]);
+        assert_eq!(
+            p.variant_names(),
+            ["sun", "sun_shadows", "sun_dimmed", "early_out", "apply_fog", "sun_edges"]
+        );
         s.settings.sun_shadow_filter = SunShadowFilter::Pcf;
         assert_eq!(
             plan(&s, true).passes,
@@ -654,6 +677,17 @@ mod tests {
         let a = at(PlanInputs { async_compute: true, ..base });
         assert!(!a.runs(Pass::DepthTiles) && a.variant & V_EARLY_OUT == 0);
         assert!(a.omitted.iter().any(|o| o.what == "early_out" && o.why.contains("async")));
+        // Nor the sun edges: the next frame's shadows may rewrite the cascades the apply reads.
+        assert!(at(base).variant & V_SUN_EDGES != 0 && a.variant & V_SUN_EDGES == 0);
+        assert!(a.omitted.iter().any(|o| o.what == "sun_edges" && o.why.contains("async")));
+        let off = at(PlanInputs { no_sun_edges: true, ..base });
+        assert!(off.variant & V_SUN_EDGES == 0 && off.omitted.iter().any(|o| o.what == "sun_edges"));
+        for inputs in [
+            PlanInputs { full: true, async_compute: true, ..base },
+            PlanInputs { full: true, no_sun_edges: true, ..base },
+        ] {
+            assert_eq!(at(inputs).variant & V_SUN_EDGES, 0, "{inputs:?}");
+        }
         let m = at(PlanInputs { ray_march: true, ..base });
         assert_eq!(
             m.passes,

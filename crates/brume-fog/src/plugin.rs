@@ -150,6 +150,8 @@ pub struct FogPlugin {
     full_plan: bool,
     /// The lights' near field per pixel (on unless [`FogPlugin::set_near_lights`] said off).
     near_lights: bool,
+    /// The sun edges in the apply (on unless [`FogPlugin::set_sun_edges`] said off).
+    sun_edges: bool,
     /// Whether the device can store to a format, asked once per format.
     storable: std::sync::Mutex<HashMap<vk::Format, bool>>,
     /// The per-pixel ray march instead of the froxel passes (`brume report`'s peer).
@@ -221,6 +223,7 @@ impl FogPlugin {
             last_plan: None,
             full_plan: false,
             near_lights: true,
+            sun_edges: true,
             storable: std::sync::Mutex::new(HashMap::new()),
             ray_march: None,
             poison_history: false,
@@ -312,6 +315,7 @@ impl FogPlugin {
                 ray_march: false,
                 full: self.full_plan,
                 no_near_lights: !self.near_lights,
+                no_sun_edges: !self.sun_edges,
             };
             if (inputs.sun_cascades && !sun_shadows) || (inputs.light_shadow_faces && !light_shadows) {
                 continue;
@@ -400,6 +404,14 @@ impl FogPlugin {
     /// apply is a plain composite; the async path is always without it.
     pub fn set_near_lights(&mut self, on: bool) {
         self.near_lights = on;
+    }
+
+    /// The sun edges (on by default): where the four froxel columns the apply blends differ,
+    /// each pixel looks up the sun's shadow along its own ray and re-weighs them, so a
+    /// shadow narrower than a column stays sharp (docs/sun-edges.md). Off, the apply blends
+    /// the columns as they are; the async path is always without it.
+    pub fn set_sun_edges(&mut self, on: bool) {
+        self.sun_edges = on;
     }
 
     /// The scatter volume for the host's transparents: (q, tau), both RGBA32F 3D in

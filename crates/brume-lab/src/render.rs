@@ -35,7 +35,8 @@ pub struct RenderOptions {
     pub validation: bool,
     /// Show a progress bar on stderr (indicatif; hidden when stderr is not a terminal).
     pub progress: bool,
-    /// Texels per side of each of the host's sun cascades. Default 1024.
+    /// Texels per side of each of the host's sun cascades. Default 2048: the sun edges'
+    /// shafts are as sharp as these (docs/sun-edges.md).
     pub shadow_resolution: u32,
     /// Texels per side of each light shadow face. Default 512.
     pub light_shadow_resolution: u32,
@@ -44,6 +45,9 @@ pub struct RenderOptions {
     /// The lights' near field off (`FogPlugin::set_near_lights`): the froxels take every
     /// light whole, as the async path does.
     pub no_near_lights: bool,
+    /// The sun edges off (`FogPlugin::set_sun_edges`): the apply blends the froxel columns
+    /// as they are, as the async path does.
+    pub no_sun_edges: bool,
     /// Measure apply as an engine runs it (no S and T images, which are then not read
     /// back) against a plain copy of the host's colour image of the same size, timed as
     /// `reference_copy`.
@@ -73,10 +77,11 @@ impl Default for RenderOptions {
             frames: 1,
             validation: false,
             progress: false,
-            shadow_resolution: 1024,
+            shadow_resolution: 2048,
             light_shadow_resolution: 512,
             full_plan: false,
             no_near_lights: false,
+            no_sun_edges: false,
             apply_benchmark: false,
             budgets: Budgets::default(),
             ray_march: None,
@@ -249,6 +254,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
     )?;
     fog.force_full_plan(opts.full_plan);
     fog.set_near_lights(!opts.no_near_lights);
+    fog.set_sun_edges(!opts.no_sun_edges);
     fog.set_ray_march(opts.ray_march)?;
     let scratch = if opts.apply_benchmark {
         // (Sampled only because every brume-vk image gets a view.)

@@ -703,9 +703,13 @@ pub fn config_of(
 /// march ignores the froxel settings), whatever the temporal frames: both temporal or
 /// both not (`error_estimate` picks the frame count).
 fn same(c: &Config, want: &Config) -> bool {
+    c.shadow_resolution == want.shadow_resolution && same_but_cascades(c, want)
+}
+
+/// [`same`] but for the host's cascade resolution.
+fn same_but_cascades(c: &Config, want: &Config) -> bool {
     c.method == want.method
         && c.steps == want.steps
-        && c.shadow_resolution == want.shadow_resolution
         && c.temporal_frames.is_some() == want.temporal_frames.is_some()
         && c.motion == want.motion
         && (c.steps.is_some()
@@ -721,7 +725,11 @@ fn same(c: &Config, want: &Config) -> bool {
 /// more than N (a still history only converges with more frames, so that is an upper
 /// estimate); none below N: no estimate.
 pub fn error_estimate(table: &Calibration, want: &Config) -> Option<serde_json::Value> {
-    let alike: Vec<&CalibrationRow> = table.rows.iter().filter(|r| same(&r.config, want)).collect();
+    let mut alike: Vec<&CalibrationRow> = table.rows.iter().filter(|r| same(&r.config, want)).collect();
+    if alike.is_empty() {
+        // The table's rows at another cascade resolution (it may predate a new default).
+        alike = table.rows.iter().filter(|r| same_but_cascades(&r.config, want)).collect();
+    }
     let frames = match want.temporal_frames {
         Some(n) => alike.iter().filter_map(|r| r.config.temporal_frames).filter(|&f| f <= n).max(),
         None => None,
@@ -736,6 +744,7 @@ pub fn error_estimate(table: &Calibration, want: &Config) -> Option<serde_json::
         "s_relative_rmse": worst,
         "what": "an estimate, not a measurement of this scene: the largest S relative RMSE (outside the light cores) these settings had on the calibration scenes",
         "measured_at": table.error_size,
+        "cascades_calibrated": hits.first().map(|r| r.config.shadow_resolution),
         "calibrated_on": hits.iter().map(|r| serde_json::json!({"scene": r.scene, "s_relative_rmse": r.s_relative_rmse, "t_relative_rmse": r.t_relative_rmse})).collect::<Vec<_>>(),
     }))
 }

@@ -50,7 +50,7 @@ enum Command {
         #[arg(long)]
         validation: bool,
         /// Texels per side of each of the host's four sun cascades.
-        #[arg(long, default_value_t = 1024)]
+        #[arg(long, default_value_t = 2048)]
         shadow_resolution: u32,
         /// Texels per side of each shadowed light's shadow-map face.
         #[arg(long, default_value_t = 512)]
@@ -65,6 +65,10 @@ enum Command {
         /// path does), for comparison.
         #[arg(long)]
         no_near_lights: bool,
+        /// The sun edges off: the apply blends the froxel columns as they are (as the async
+        /// path does), for comparison.
+        #[arg(long)]
+        no_sun_edges: bool,
         /// Time apply as an engine runs it (no S and T outputs) against a plain copy of
         /// the same size (`reference_copy`).
         #[arg(long)]
@@ -256,6 +260,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             sun_shadow_filter,
             full_plan,
             no_near_lights,
+            no_sun_edges,
             apply_benchmark,
             trace,
             budget,
@@ -290,6 +295,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
                 light_shadow_resolution,
                 full_plan,
                 no_near_lights,
+                no_sun_edges,
                 apply_benchmark,
                 budgets: brume_cli::budget::budgets(budget.as_deref())?,
                 ray_march: march.map(|steps| brume_fog::RayMarchSettings { steps, jitter }),

@@ -115,6 +115,7 @@ impl FogPlugin {
             ray_march: self.ray_march.is_some(),
             full: self.full_plan,
             no_near_lights: !self.near_lights,
+            no_sun_edges: !self.sun_edges,
             history_frames: self.res.history.as_ref().map_or(0, |h| h.frames),
         }
     }

@@ -89,6 +89,10 @@ impl FogPlugin {
             ("fog_volumes", Resource::Buffer(&m.volumes)),
             ("density_texels", Resource::Buffer(&m.texels)),
             ("grid_sigma", Resource::Image(&m.grid.0, GENERAL)),
+            // The sun edges (fog_sun_edges.hlsli): the sun's shadow and dimming per pixel.
+            ("grid_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
+            ("esm_atlas", esm),
+            ("sun_cascades", sun_raw),
         ])?;
         Ok(FrameSets { downsample, inject, apply, tiles })
     }

@@ -1,0 +1,98 @@
+// Sharp sun shafts in the apply (V_SUN_EDGES, docs/sun-edges.md). The froxels look up the
+// sun's shadow along each column's centre ray, and the apply blends four columns, so a
+// shadow edge narrower than a column is smeared over two of them: a pillar's shadow seen
+// along its length, the sharpest thing in a shafts scene, read as a lit ramp.
+// Where the four columns' in-scatter differs, the pixel probes the sun's shadow along its
+// own ray and along the four column rays at the same depths. Each column's share of the
+// filter is then cut by how much more (or less) sunlight its ray sees than the pixel's
+// does: a joint bilateral filter whose guide is the sun's visibility itself. The result
+// stays a blend of the four columns, so it never leaves their range.
+#ifndef BRUME_FOG_SUN_EDGES
+#define BRUME_FOG_SUN_EDGES
+#include "fog_apply.hlsli"
+#include "fog_media.hlsli"
+
+// Probes along the pixel's ray, at equal steps over its stretch inside the medium. A
+// coarse first look at 4 of them, stopping pixels whose columns agree with them there,
+// missed narrow shadows (god_rays 1.13% -> 1.27%).
+#define SUN_EDGE_PROBES 16
+// A column whose ray sees sunlit in-scatter differing from the pixel's by this share of
+// the blend keeps half its weight (w / (1 + x^2), x = difference / (share * blend)).
+#define SUN_EDGE_SHARE 0.15
+// Columns whose in-scatter differs by less than this share of their blend are left as
+// they are: no probe could move the blend by more.
+#define SUN_EDGE_SPREAD 0.1
+
+// The apply's in-scatter s_path at uv and view depth z, rescaled by the re-weighed blend
+// of the four columns over their plain blend.
+float3 sun_edge_inscatter(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, SamplerState s, float2 uv,
+                          float view_depth, float3 s_path)
+{
+    if (!HAS(V_SUN_EDGES) || (fog.screen.z & FLAG_SUN_SHADOWS) == 0u || (fog.screen.z & FLAG_SUN) == 0u)
+        return s_path;
+    // The four columns the volume's linear filter blends at uv (texel centres, clamped as
+    // the sampler clamps), their filter weights and their own in-scatter at z.
+    float2 n = float2(fog.volume.xy);
+    float2 pos = uv * n - 0.5;
+    float2 base = floor(pos);
+    float2 f = pos - base;
+    float3 dir = ray_dir(uv);
+    float sec = length(dir);
+    float3 cdir[4];
+    float3 sc[4];
+    float w[4];
+    float3 blend = 0.0;
+    float lo = 1e30, hi = 0.0;
+    [unroll] for (int c = 0; c < 4; ++c)
+    {
+        float2 o = float2(c & 1, c >> 1);
+        float2 cuv = (clamp(base + o, 0.0, n - 1.0) + 0.5) / n;
+        cdir[c] = ray_dir(cuv);
+        w[c] = (o.x > 0.5 ? f.x : 1.0 - f.x) * (o.y > 0.5 ? f.y : 1.0 - f.y);
+        float3 q, tau;
+        fog_q_tau(q_vol, tau_vol, s, cuv, view_depth, sec, q, tau);
+        sc[c] = q * one_minus_exp(tau);
+        blend += w[c] * sc[c];
+        lo = min(lo, sc[c].g);
+        hi = max(hi, sc[c].g);
+    }
+    // A loop of no probes where the columns agree: lavapipe runs both sides of a branch but
+    // leaves a loop no lane is in.
+    int probes = hi - lo > SUN_EDGE_SPREAD * blend.g ? SUN_EDGE_PROBES : 0;
+    float3 view = dir / sec;
+    float z_end = clamp(view_depth, 0.0, fog.cam_fwd.w);
+    // The probes cover the stretch of the ray inside the medium's bounds.
+    float z_lo = 0.0, z_hi = z_end;
+    if (HAS(V_BOUNDED) && (fog.screen.z & FLAG_BOUNDED) != 0u)
+    {
+        float2 t = ray_box(fog.cam_pos.xyz, dir, fog.bounds_min.xyz, fog.bounds_max.xyz);
+        z_lo = clamp(t.x, 0.0, z_end);
+        z_hi = clamp(t.y, z_lo, z_end);
+    }
+    float ds[4] = { 0.0, 0.0, 0.0, 0.0 };  // sunlit in-scatter, the pixel's minus column c's
+    float scale = SUN_EDGE_SHARE * max(blend.g, 1e-30);
+    for (int k = 0; k < probes; ++k)
+    {
+        float z = lerp(z_lo, z_hi, (float(k) + 0.5) / float(SUN_EDGE_PROBES));
+        float3 r = dir * z;
+        float3 p = fog.cam_pos.xyz + r;
+        MediumPoint m = medium_at(r, p, view, 0xffffffffu);
+        float camera = exp(-fog_depth_to(tau_vol, s, uv, z, sec).g);
+        float step = (z_hi - z_lo) * sec / float(SUN_EDGE_PROBES);
+        float u = fog.sun_illum.g * m.scatter_sun.g * sun_transmittance_any(r, p).g * camera * step;
+        float own = sun_visibility(p, z);
+        [unroll] for (int c = 0; c < 4; ++c) ds[c] += u * (own - sun_visibility(fog.cam_pos.xyz + cdir[c] * z, z));
+    }
+    float3 sum = 0.0;
+    float wsum = 0.0;
+    [unroll] for (int c2 = 0; c2 < 4; ++c2)
+    {
+        float x = ds[c2] / scale;
+        float wc = w[c2] / (1.0 + x * x);
+        sum += wc * sc[c2];
+        wsum += wc;
+    }
+    float3 reweighed = sum / max(wsum, 1e-30);
+    return s_path * choose3(blend > 1e-30, reweighed / max(blend, 1e-30), float3(1.0, 1.0, 1.0));
+}
+#endif
