@@ -80,12 +80,12 @@ fn gpu_agrees_with_the_reference_on_every_asset_scene() {
         if est.inscatter_relative_rms >= ruler_bound(name) {
             failures.push(format!("{name}: reference half-node change {est:?}"));
         }
-        let c = comparison(
-            &scene.fog,
-            (&gpu.inscatter, &gpu.transmittance),
-            (&to_rgb(w, h, &r.inscatter), &to_rgb(w, h, &r.transmittance)),
-        )
-        .expect("same size");
+        let truth = (to_rgb(w, h, &r.inscatter), to_rgb(w, h, &r.transmittance));
+        let against_truth = |out: &brume_cli::render::RenderResult| {
+            comparison(&scene.fog, (&out.inscatter, &out.transmittance), (&truth.0, &truth.1))
+                .expect("same size")
+        };
+        let c = against_truth(&gpu);
         let s = &c.inscatter_outside_cores;
         let t = &c.transmittance_outside_silhouettes;
         eprintln!(
@@ -134,12 +134,7 @@ fn gpu_agrees_with_the_reference_on_every_asset_scene() {
             failures
                 .push(format!("{name}: {} cores, {} silhouettes", c.core_fraction, c.silhouette_fraction));
         }
-        let ct = comparison(
-            &scene.fog,
-            (&accumulated.inscatter, &accumulated.transmittance),
-            (&to_rgb(w, h, &r.inscatter), &to_rgb(w, h, &r.transmittance)),
-        )
-        .expect("same size");
+        let ct = against_truth(&accumulated);
         let (st, tt) = (&ct.inscatter_outside_cores, &ct.transmittance_outside_silhouettes);
         eprintln!(
             "{name}, temporal after {TEMPORAL_FRAMES} still frames: S rRMSE {:.4} ({:.2}x the exact \
@@ -160,14 +155,8 @@ fn gpu_agrees_with_the_reference_on_every_asset_scene() {
             failures.push(format!("{name}: temporal T relative RMSE {} >= {T_BOUND}", tt.relative_rmse));
         }
         if name == "god_rays.toml" {
-            let sixteen = render_validated(&temporal, w, h, 16);
-            let c16 = comparison(
-                &scene.fog,
-                (&sixteen.inscatter, &sixteen.transmittance),
-                (&to_rgb(w, h, &r.inscatter), &to_rgb(w, h, &r.transmittance)),
-            )
-            .expect("same size");
-            let e16 = c16.inscatter_outside_cores.relative_rmse;
+            let e16 =
+                against_truth(&render_validated(&temporal, w, h, 16)).inscatter_outside_cores.relative_rmse;
             eprintln!("{name}, temporal after 16 still frames: S rRMSE {e16:.4}");
             if e16 >= SHAFTS_AFTER_16 {
                 failures.push(format!("{name}: S relative RMSE after 16 frames {e16} >= {SHAFTS_AFTER_16}"));

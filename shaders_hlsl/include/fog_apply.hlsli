@@ -54,6 +54,22 @@ FogSample fog_lookup(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, Sampler
     return r;
 }
 
+// The four froxel columns the volumes' linear filter blends at uv: their centres as screen
+// points (clamped at the edges, as the sampler clamps) and their filter weights.
+void filter_columns(float2 uv, out float2 cuv[4], out float w[4])
+{
+    float2 n = float2(fog.volume.xy);
+    float2 x = uv * n - 0.5;
+    float2 i0 = floor(x);
+    float2 f = x - i0;
+    [unroll] for (int k = 0; k < 4; ++k)
+    {
+        float2 o = float2(k & 1, k >> 1);
+        cuv[k] = (clamp(i0 + o, 0.0, n - 1.0) + 0.5) / n;
+        w[k] = (o.x > 0.5 ? f.x : 1.0 - f.x) * (o.y > 0.5 ? f.y : 1.0 - f.y);
+    }
+}
+
 // The camera's optical depth to view depth z along the ray through uv (secant sec).
 float3 fog_depth_to(Texture3D<float4> tau_vol, SamplerState s, float2 uv, float view_depth, float sec)
 {

@@ -30,27 +30,22 @@ float3 sun_edge_inscatter(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, Sa
 {
     if (!HAS(V_SUN_EDGES) || (fog.screen.z & FLAG_SUN_SHADOWS) == 0u || (fog.screen.z & FLAG_SUN) == 0u)
         return s_path;
-    // The four columns the volume's linear filter blends at uv (texel centres, clamped as
-    // the sampler clamps), their filter weights and their own in-scatter at z.
-    float2 n = float2(fog.volume.xy);
-    float2 pos = uv * n - 0.5;
-    float2 base = floor(pos);
-    float2 f = pos - base;
+    // The four columns the volume's linear filter blends at uv, their filter weights and
+    // their own in-scatter at z.
+    float2 cuv[4];
+    float w[4];
+    filter_columns(uv, cuv, w);
     float3 dir = ray_dir(uv);
     float sec = length(dir);
     float3 cdir[4];
     float3 sc[4];
-    float w[4];
     float3 blend = 0.0;
     float lo = 1e30, hi = 0.0;
     [unroll] for (int c = 0; c < 4; ++c)
     {
-        float2 o = float2(c & 1, c >> 1);
-        float2 cuv = (clamp(base + o, 0.0, n - 1.0) + 0.5) / n;
-        cdir[c] = ray_dir(cuv);
-        w[c] = (o.x > 0.5 ? f.x : 1.0 - f.x) * (o.y > 0.5 ? f.y : 1.0 - f.y);
+        cdir[c] = ray_dir(cuv[c]);
         float3 q, tau;
-        fog_q_tau(q_vol, tau_vol, s, cuv, view_depth, sec, q, tau);
+        fog_q_tau(q_vol, tau_vol, s, cuv[c], view_depth, sec, q, tau);
         sc[c] = q * one_minus_exp(tau);
         blend += w[c] * sc[c];
         lo = min(lo, sc[c].g);

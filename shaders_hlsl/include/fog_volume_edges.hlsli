@@ -26,11 +26,10 @@ VolumeEdge volume_edge(float2 uv, float z, float sec)
 {
     float3 dir = ray_dir(uv);
     float3 view = dir / sec;
-    // The four columns the filter mixes: texel centres around uv, clamped at the edges.
-    float2 x = uv * float2(fog.volume.xy) - 0.5;
-    float2 i0 = floor(x);
-    float2 f = x - i0;
-    float2 hi = float2(fog.volume.xy) - 1.0;
+    // The four columns the filter mixes.
+    float2 cuv[4];
+    float w[4];
+    filter_columns(uv, cuv, w);
     // Volumes whose bounding sphere comes within two columns of the pixel ray, in front of
     // z: a loop over their bits, which lavapipe leaves at once when no lane has any.
     float column = 2.0 * length(fog.cam_right.xyz) / float(fog.volume.x);  // width per metre of depth
@@ -56,13 +55,10 @@ VolumeEdge volume_edge(float2 uv, float z, float sec)
         range = float2(min(range.x, span.x), max(range.y, span.y));
         [unroll] for (int k = 0; k < 4; ++k)
         {
-            float2 o = float2(k & 1, k >> 1);
-            float2 uv_c = (clamp(i0 + o, 0.0, hi) + 0.5) / float2(fog.volume.xy);
-            float w = (o.x > 0.5 ? f.x : 1.0 - f.x) * (o.y > 0.5 ? f.y : 1.0 - f.y);
-            float3 dc = ray_dir(uv_c) * z;
+            float3 dc = ray_dir(cuv[k]) * z;
             float len_c = length(dc);
             // The froxels store depth per metre of view depth; the pixel reads it times its secant.
-            e.correction -= w * (sec * z / max(len_c, 1e-30)) * volume_depth_span(i, 0.0, dc, 1.0, len_c, span);
+            e.correction -= w[k] * (sec * z / max(len_c, 1e-30)) * volume_depth_span(i, 0.0, dc, 1.0, len_c, span);
             range = float2(min(range.x, span.x), max(range.y, span.y));
         }
     }
