@@ -31,16 +31,23 @@ float4 fog_coord(float2 uv, float view_depth)
     return float4(uv, zc / float(fog.volume.z), b0 == 0 ? f : 1.0);
 }
 
+// q and tau at a fog_coord (whose screen point may be moved to a column's centre: the
+// depth part depends on the view depth only).
+void fog_q_tau_at(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, SamplerState s, float4 c, float sec,
+                  out float3 q, out float3 tau)
+{
+    float4 qt = q_vol.SampleLevel(s, c.xyz, 0);
+    q = qt.rgb;
+    // A grey medium's optical depth rides in q.a (fog_scatter.cs): one 3D fetch, not two.
+    tau = (HAS(V_CHROMATIC) ? tau_vol.SampleLevel(s, c.xyz, 0).rgb : qt.aaa) * (c.w * sec);
+}
+
 // The froxels' opacity-weighted mean source q and the optical depth tau along the pixel ray
 // (secant sec) at uv and view depth z.
 void fog_q_tau(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, SamplerState s, float2 uv,
                float view_depth, float sec, out float3 q, out float3 tau)
 {
-    float4 c = fog_coord(uv, view_depth);
-    float4 qt = q_vol.SampleLevel(s, c.xyz, 0);
-    q = qt.rgb;
-    // A grey medium's optical depth rides in q.a (fog_scatter.cs): one 3D fetch, not two.
-    tau = (HAS(V_CHROMATIC) ? tau_vol.SampleLevel(s, c.xyz, 0).rgb : qt.aaa) * (c.w * sec);
+    fog_q_tau_at(q_vol, tau_vol, s, fog_coord(uv, view_depth), sec, q, tau);
 }
 
 FogSample fog_lookup(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, SamplerState s,

@@ -41,11 +41,12 @@ float3 sun_edge_inscatter(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, Sa
     float3 sc[4];
     float3 blend = 0.0;
     float lo = 1e30, hi = 0.0;
+    float4 coord = fog_coord(uv, view_depth);  // the depth part is every column's
     [unroll] for (int c = 0; c < 4; ++c)
     {
         cdir[c] = ray_dir(cuv[c]);
         float3 q, tau;
-        fog_q_tau(q_vol, tau_vol, s, cuv[c], view_depth, sec, q, tau);
+        fog_q_tau_at(q_vol, tau_vol, s, float4(cuv[c], coord.zw), sec, q, tau);
         sc[c] = q * one_minus_exp(tau);
         blend += w[c] * sc[c];
         lo = min(lo, sc[c].g);
@@ -66,6 +67,7 @@ float3 sun_edge_inscatter(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, Sa
     }
     float ds[4] = { 0.0, 0.0, 0.0, 0.0 };  // sunlit in-scatter, the pixel's minus column c's
     float scale = SUN_EDGE_SHARE * max(blend.g, 1e-30);
+    float step = (z_hi - z_lo) * sec / float(SUN_EDGE_PROBES);
     for (int k = 0; k < probes; ++k)
     {
         float z = lerp(z_lo, z_hi, (float(k) + 0.5) / float(SUN_EDGE_PROBES));
@@ -73,7 +75,6 @@ float3 sun_edge_inscatter(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, Sa
         float3 p = fog.cam_pos.xyz + r;
         MediumPoint m = medium_at(r, p, view, 0xffffffffu);
         float camera = exp(-fog_depth_to(tau_vol, s, uv, z, sec).g);
-        float step = (z_hi - z_lo) * sec / float(SUN_EDGE_PROBES);
         float u = fog.sun_illum.g * m.scatter_sun.g * sun_transmittance_any(r, p).g * camera * step;
         float own = sun_visibility(p, z);
         [unroll] for (int c = 0; c < 4; ++c) ds[c] += u * (own - sun_visibility(fog.cam_pos.xyz + cdir[c] * z, z));

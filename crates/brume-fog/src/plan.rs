@@ -174,13 +174,15 @@ impl FramePlan {
         } else {
             FramePlan::reduced(scene, settings, inputs)
         };
-        if plan.full && (inputs.async_compute || inputs.no_near_lights) {
-            // The full plan's apply reads the lights too: not under async, not when off.
-            plan.variant &= !V_NEAR_LIGHTS;
-        }
-        if plan.full && (inputs.async_compute || inputs.no_sun_edges) {
-            // And the sun's cascades, which the next frame's shadows rewrite.
-            plan.variant &= !V_SUN_EDGES;
+        if plan.full {
+            // The full plan's apply reads the lights and the sun's cascades too, which the
+            // next frame may rewrite: not under async, and not when switched off.
+            if inputs.async_compute || inputs.no_near_lights {
+                plan.variant &= !V_NEAR_LIGHTS;
+            }
+            if inputs.async_compute || inputs.no_sun_edges {
+                plan.variant &= !V_SUN_EDGES;
+            }
         }
         if plan.runs(Pass::Temporal) && inputs.history_frames == 0 {
             plan.omitted.push(Omission {

@@ -727,8 +727,13 @@ fn same_but_cascades(c: &Config, want: &Config) -> bool {
 pub fn error_estimate(table: &Calibration, want: &Config) -> Option<serde_json::Value> {
     let mut alike: Vec<&CalibrationRow> = table.rows.iter().filter(|r| same(&r.config, want)).collect();
     if alike.is_empty() {
-        // The table's rows at another cascade resolution (it may predate a new default).
-        alike = table.rows.iter().filter(|r| same_but_cascades(&r.config, want)).collect();
+        // The table's base rows, at the report's cascade resolution (the table may predate
+        // a host's new default).
+        alike = table
+            .rows
+            .iter()
+            .filter(|r| r.config.shadow_resolution == DEFAULT_SHADOW && same_but_cascades(&r.config, want))
+            .collect();
     }
     let frames = match want.temporal_frames {
         Some(n) => alike.iter().filter_map(|r| r.config.temporal_frames).filter(|&f| f <= n).max(),
@@ -744,7 +749,7 @@ pub fn error_estimate(table: &Calibration, want: &Config) -> Option<serde_json::
         "s_relative_rmse": worst,
         "what": "an estimate, not a measurement of this scene: the largest S relative RMSE (outside the light cores) these settings had on the calibration scenes",
         "measured_at": table.error_size,
-        "cascades_calibrated": hits.first().map(|r| r.config.shadow_resolution),
+        "cascades_calibrated": hits[0].config.shadow_resolution,
         "calibrated_on": hits.iter().map(|r| serde_json::json!({"scene": r.scene, "s_relative_rmse": r.s_relative_rmse, "t_relative_rmse": r.t_relative_rmse})).collect::<Vec<_>>(),
     }))
 }
