@@ -21,6 +21,10 @@
 [[vk::binding(14, 0)]] RWTexture2D<float4> out_final;
 [[vk::binding(15, 0)]] RWTexture2D<float4> out_inscatter;
 [[vk::binding(16, 0)]] RWTexture2D<float4> out_transmittance;
+// density + lighting's J and sigma_t (after the temporal blend): the volume edges' local
+// source (V_VOLUME_SOURCE, fog_volume_edges.hlsli)
+[[vk::binding(21, 0)]] Texture3D<float4> source_volume;
+[[vk::binding(22, 0)]] Texture3D<float4> extinction_volume;
 
 [numthreads(8, 8, 1)]
 void main(uint3 id : SV_DispatchThreadID)
@@ -36,7 +40,7 @@ void main(uint3 id : SV_DispatchThreadID)
     {
         float z = view_depth_of(scene_depth.Load(int3(id.xy, 0)));
         if (HAS(V_VOLUMES))
-            f = volume_edge_fog(q_volume, tau_volume, linear_clamp, uv, z);  // exact volume edges
+            f = volume_edge_fog(q_volume, tau_volume, source_volume, extinction_volume, linear_clamp, uv, z);  // exact volume edges
         else
             f = fog_lookup(q_volume, tau_volume, linear_clamp, uv, z);
         f.inscatter = sun_edge_inscatter(q_volume, tau_volume, linear_clamp, uv, z, f.inscatter);

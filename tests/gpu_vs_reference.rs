@@ -26,10 +26,10 @@ const CASES: &[(&str, f64, (f64, f64), f64)] = &[
     ("height_fog.toml", 0.008, (0.99, 1.01), 0.0050), // 0.998
     // "Truth in the hard places": a lamp inside sharp dense smoke, a spot-lit volume, the
     // sun through a third volume (the volumes' chords in closed form).
-    // Exact frame 0.0112 since the near lights, the volumes' exact edges, the cells cut at
-    // volume faces and the edges' local source (4.06% before; 0.0406 stays "Pay per cell
-    // once"'s baseline).
-    ("lamp_in_smoke.toml", 0.015, (0.98, 1.02), 0.0406), // 1.0006
+    // Exact frame 0.0096 since the near lights, the volumes' exact edges, the cells cut at
+    // volume faces and the froxels' local source along each pixel's own ray (4.06% before;
+    // 0.0406 stays "Pay per cell once"'s baseline). The issue's bound, 1%, is HARD_SMOKE.
+    ("lamp_in_smoke.toml", 0.015, (0.98, 1.02), 0.0406), // 1.0003
 ];
 /// The light cores' mean ratio (pixels within 2° of a light), every scene with one: the
 /// near lights (docs/light-cores.md) took shadowed_lights from 0.909 to 0.991 and
@@ -41,6 +41,9 @@ const CORES: (f64, f64) = (0.95, 1.05);
 const HARD_T_RMSE: f64 = 0.002;
 const HARD_T_OFF: f64 = 0.003;
 const HARD_LIT_VOLUME: f64 = 0.03;
+/// ... and S outside the cores there, on the exact frame and after 8 still frames
+/// (measured 0.96% and 0.97%; 1.12% and 1.16% before the volume source, docs/richer-media.md).
+const HARD_SMOKE: f64 = 0.01;
 /// The reference's own half-node change (all pixels) that a scene's ruler may have:
 /// 1e-3, except where a lamp sits inside dense smoke; there the default reference moves by
 /// 0.32% outside the cores when every node count is doubled, against the froxels' 4%
@@ -128,6 +131,9 @@ fn gpu_agrees_with_the_reference_on_every_asset_scene() {
             if !lit.is_some_and(|e| e < HARD_LIT_VOLUME) {
                 failures.push(format!("{name}: S over the lit volume {lit:?}"));
             }
+            if s.relative_rmse >= HARD_SMOKE {
+                failures.push(format!("{name}: S relative RMSE {} >= {HARD_SMOKE}", s.relative_rmse));
+            }
         }
         // At most a few percent of pixels may be set aside as cores or silhouettes.
         if c.core_fraction > 0.02 || c.silhouette_fraction > 0.1 {
@@ -153,6 +159,9 @@ fn gpu_agrees_with_the_reference_on_every_asset_scene() {
         }
         if tt.relative_rmse >= T_BOUND {
             failures.push(format!("{name}: temporal T relative RMSE {} >= {T_BOUND}", tt.relative_rmse));
+        }
+        if name == "lamp_in_smoke.toml" && st.relative_rmse >= HARD_SMOKE {
+            failures.push(format!("{name}: temporal S relative RMSE {} >= {HARD_SMOKE}", st.relative_rmse));
         }
         if name == "god_rays.toml" {
             let e16 =

@@ -18,6 +18,7 @@ struct VolumeEdge
 {
     float3 correction;  // to the optical depth from the camera to view depth z
     float za, zb;       // the view depths the chords span (za >= zb: no chord)
+    uint near;          // the volumes near the pixel ray (bits of the first 32)
 };
 
 // The volume edge of the pixel ray through uv (secant sec) to view depth z, for the first
@@ -64,13 +65,58 @@ VolumeEdge volume_edge(float2 uv, float z, float sec)
     }
     e.za = range.x * z;
     e.zb = range.y * z;
+    e.near = near;
     return e;
+}
+
+// The in-scatter along the pixel ray through uv (direction dir per unit view depth) over the
+// view depths [za, zb], seen through transmittance Ta at za, with the pixel's own medium
+// (the global one at each step's middle, the near volumes' chords over each step: their
+// faces exact) and the froxels' local source per unit extinction, J / sigma_t, read in 3D
+// at each step's middle. J / sigma_t is continuous across a volume's face where J and
+// sigma_t are not (a light's radiance does not jump there), so the pixel's own faces make
+// the edge. tau_ab: the pixel's optical depth over [za, zb].
+float3 volume_source_inscatter(Texture3D<float4> src_vol, Texture3D<float4> ext_vol, SamplerState s,
+                               float2 uv, float3 dir, float za, float zb, uint near, float3 Ta,
+                               out float3 tau_ab)
+{
+    // One step per slice (up to MAX_STEPS; more and each step takes several), read at the
+    // slice's middle: in depth each step then takes its cell's own J / sigma_t, as the
+    // scatter pass does, and a light's peak along the ray is not sampled at a varying phase.
+    const float MAX_STEPS = 24.0;
+    float ka = slice_of_depth(za), kb = slice_of_depth(zb);
+    float per = max(ceil((kb - ka) / MAX_STEPS), 1.0);
+    uint steps = uint(ceil((kb - ka) / per));
+    float3 sum = 0.0;
+    tau_ab = 0.0;
+    float z0 = za;
+    for (uint k = 0u; k < steps; ++k)
+    {
+        float z1 = min(slice_boundary_depth(ka + per * float(k + 1u)), zb);
+        float3 a = dir * z0;
+        float3 d = dir * (z1 - z0);
+        float len = length(d);
+        float zm = 0.5 * (z0 + z1);
+        float3 rm = dir * zm;
+        float3 tk = fog.extinction.rgb * global_density(rm, fog.cam_pos.xyz + rm) * len;
+        for (uint m = near; m != 0u; m &= m - 1u)
+            tk += volume_depth_along(firstbitlow(m), a, d, 1.0, len);
+        float3 c = float3(uv, slice_of_depth(zm) / float(fog.volume.z));
+        float3 j = src_vol.SampleLevel(s, c, 0).rgb;
+        float3 e = ext_vol.SampleLevel(s, c, 0).rgb;
+        float3 q = choose3(e > 1e-30, j / max(e, 1e-30), 0.0);
+        sum += exp_depth(-tau_ab) * q * one_minus_exp(tk);
+        tau_ab += tk;
+        z0 = z1;
+    }
+    return Ta * sum;
 }
 
 // S and T at view depth z along the pixel ray through uv, with the volumes' part of the
 // optical depth exact for the pixel (VolumeEdge) and the in-scatter over the chords' depths
 // rebuilt from the froxels' mean source there.
-FogSample volume_edge_fog(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, SamplerState s,
+FogSample volume_edge_fog(Texture3D<float4> q_vol, Texture3D<float4> tau_vol,
+                          Texture3D<float4> src_vol, Texture3D<float4> ext_vol, SamplerState s,
                           float2 uv, float z)
 {
     float sec = length(ray_dir(uv));
@@ -87,12 +133,29 @@ FogSample volume_edge_fog(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, Sa
         return f;
     }
     float3 qa, ta, qb, tb;
+    if (HAS(V_VOLUME_SOURCE))
+    {
+        // From the slice boundaries around the chords: there the froxels hold their
+        // columns' own values, where inside a slice they ramp a face's step over it.
+        float za = slice_boundary_depth(floor(slice_of_depth(e.za)));
+        float zb = min(slice_boundary_depth(min(ceil(slice_of_depth(e.zb)), float(fog.volume.z))), zf);
+        fog_q_tau(q_vol, tau_vol, s, uv, za, sec, qa, ta);
+        fog_q_tau(q_vol, tau_vol, s, uv, zb, sec, qb, tb);
+        float3 sa = qa * one_minus_exp(ta), sb = qb * one_minus_exp(tb), sz = q * one_minus_exp(tau);
+        float3 tau_ab;
+        float3 s_ab = volume_source_inscatter(src_vol, ext_vol, s, uv, ray_dir(uv), za, zb, e.near,
+                                              exp_depth(-ta), tau_ab);
+        // Behind zb: the froxels' own in-scatter, dimmed by the pixel's own medium instead.
+        f.inscatter = sa + s_ab + exp_depth(-(tau_ab - max(tb - ta, 0.0))) * max(sz - sb, 0.0);
+        return f;
+    }
+    // Without the froxels' source (under async compute): their mean source per unit
+    // opacity over [za, zb], where the columns crossing the volumes weigh the most, then
+    // the pixel's own optical depth over it.
     fog_q_tau(q_vol, tau_vol, s, uv, e.za, sec, qa, ta);
     fog_q_tau(q_vol, tau_vol, s, uv, e.zb, sec, qb, tb);
     float3 sa = qa * one_minus_exp(ta), sb = qb * one_minus_exp(tb), sz = q * one_minus_exp(tau);
     float3 Ta = exp_depth(-ta);
-    // The froxels' mean source per unit opacity over [za, zb], where the columns crossing
-    // the volumes weigh the most; then the pixel's own optical depth over it.
     float3 dtau = max(tb - ta, 0.0);
     float3 opacity = Ta * one_minus_exp(dtau);
     float3 q_ab = choose3(opacity > 1e-6, max(sb - sa, 0.0) / max(opacity, 1e-30), qb);

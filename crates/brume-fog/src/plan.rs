@@ -47,6 +47,10 @@ pub const V_NEAR_LIGHTS: u32 = 1 << 19;
 /// apply blends where their in-scatter differs: sharp shafts (fog_sun_edges.hlsli,
 /// docs/sun-edges.md).
 pub const V_SUN_EDGES: u32 = 1 << 20;
+/// The volume edges' in-scatter from the froxels' local source per unit extinction, read
+/// along each pixel's own ray through the volumes it crosses (fog_volume_edges.hlsli,
+/// docs/richer-media.md): the apply reads density + lighting's volumes.
+pub const V_VOLUME_SOURCE: u32 = 1 << 21;
 /// The near field's radius in froxel column widths at the light's view depth
 /// (`NEAR_COLUMNS` in fog_common.hlsli).
 pub const NEAR_COLUMNS: f32 = 5.0;
@@ -87,6 +91,7 @@ pub const VARIANT_NAMES: &[(u32, &str)] = &[
     (V_VOLUME_PATHS, "volume_paths"),
     (V_NEAR_LIGHTS, "near_lights"),
     (V_SUN_EDGES, "sun_edges"),
+    (V_VOLUME_SOURCE, "volume_source"),
 ];
 
 /// Something the plan leaves out, and why.
@@ -183,6 +188,9 @@ impl FramePlan {
             if inputs.async_compute || inputs.no_sun_edges {
                 plan.variant &= !V_SUN_EDGES;
             }
+            if inputs.async_compute {
+                plan.variant &= !V_VOLUME_SOURCE;
+            }
         }
         if plan.runs(Pass::Temporal) && inputs.history_frames == 0 {
             plan.omitted.push(Omission {
@@ -231,6 +239,13 @@ impl FramePlan {
         }
         if volumes_on {
             v |= V_VOLUMES;
+            if inputs.async_compute {
+                // The next frame's density + lighting rewrites its volumes while this
+                // frame's apply would read them (docs/async-compute.md).
+                omit("volume_source", "async compute: the apply cannot read density + lighting's volumes");
+            } else {
+                v |= V_VOLUME_SOURCE;
+            }
         } else if scene.volumes.is_empty() {
             omit("volumes", "no fog volumes");
         } else {

@@ -93,6 +93,10 @@ impl FogPlugin {
             ("grid_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
             ("esm_atlas", esm),
             ("sun_cascades", sun_raw),
+            // The volume edges' local source (fog_volume_edges.hlsli): density +
+            // lighting's J and sigma_t.
+            ("source_volume", Resource::Image(&v.source, GENERAL)),
+            ("extinction_volume", Resource::Image(&v.extinction, GENERAL)),
         ])?;
         Ok(FrameSets { downsample, inject, apply, tiles })
     }
