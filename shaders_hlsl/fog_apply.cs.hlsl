@@ -2,7 +2,8 @@
 // With V_NEAR_LIGHTS S also takes the near field of every light the pixel's ray passes
 // close to, along that ray (fog_near_lights.hlsli); the froxels hold the far field. With
 // V_VOLUMES the fog volumes' optical depth is made exact along the pixel's own ray
-// (fog_volume_edges.hlsli): sharp volume silhouettes. With V_SUN_EDGES the four columns'
+// (fog_volume_edges.hlsli): sharp volume silhouettes, and with V_VOLUME_SOURCE their
+// in-scatter from density + lighting's own volumes along that ray. With V_SUN_EDGES the four columns'
 // share of S is re-weighed by the sun's shadow along the pixel's own ray where they differ
 // (fog_sun_edges.hlsli): sharp shafts.
 // The composite goes into the host's target (any float colour format it can store:

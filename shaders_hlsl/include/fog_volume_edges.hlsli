@@ -4,10 +4,12 @@
 // difference between their chords along the pixel's own ray and the same chords along the
 // four column rays, mixed with the filter's weights: what the froxels hold of the volumes
 // is swapped for the exact value, the rest of the medium is left as it is.
-// The in-scatter follows over the depths [za, zb] those chords span (volume_edge_fog):
-// the froxels' own S and T at za and zb give the mean source per unit opacity there, the
-// volumes' own where the columns cross them, and the pixel's exact optical depth over
-// [za, zb] turns it into S; what lies behind zb is dimmed by the pixel's own volumes.
+// The in-scatter follows over the depths [za, zb] those chords span (volume_edge_fog).
+// With V_VOLUME_SOURCE the pixel's own medium there meets the froxels' local source per
+// unit extinction, read in 3D slice by slice (volume_source_inscatter). Without it (async
+// compute) the froxels' S and T at za and zb give one mean source per unit opacity, and
+// the pixel's exact optical depth over [za, zb] turns it into S. What lies behind zb is
+// dimmed by the pixel's own volumes.
 #ifndef BRUME_FOG_VOLUME_EDGES
 #define BRUME_FOG_VOLUME_EDGES
 #include "fog_apply.hlsli"

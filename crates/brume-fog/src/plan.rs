@@ -688,6 +688,7 @@ mod tests {
         let mut s = fog();
         s.sun = Some(Sun::default());
         s.settings.sun_shadow_filter = SunShadowFilter::Esm;
+        s.volumes.push(crate::FogVolume { center: Vec3::new(0.0, 0.0, -5.0), ..Default::default() });
         let at = |inputs: PlanInputs| FramePlan::for_scene(&s, &s.settings, &inputs);
         let base = PlanInputs { sun_cascades: true, history_frames: 1, ..Default::default() };
         assert!(at(base).runs(Pass::DepthTiles));
@@ -705,6 +706,12 @@ mod tests {
         ] {
             assert_eq!(at(inputs).variant & V_SUN_EDGES, 0, "{inputs:?}");
         }
+        // Nor the volumes' local source: the next frame's density + lighting rewrites it.
+        assert!(at(base).variant & V_VOLUME_SOURCE != 0 && a.variant & V_VOLUMES != 0);
+        assert_eq!(a.variant & V_VOLUME_SOURCE, 0);
+        assert!(a.omitted.iter().any(|o| o.what == "volume_source" && o.why.contains("async")));
+        let full_async = at(PlanInputs { full: true, async_compute: true, ..base });
+        assert_eq!(full_async.variant & V_VOLUME_SOURCE, 0);
         let m = at(PlanInputs { ray_march: true, ..base });
         assert_eq!(
             m.passes,
