@@ -15,6 +15,10 @@
 #include "fog_apply.hlsli"
 #include "fog_media.hlsli"
 
+// The largest optical depth by which the pixel's medium over [za, zb] may fall short of the
+// columns' and still raise what lies behind zb (e^60 ~ 1e26: finite times any S).
+#define MAX_BEHIND_GAIN 60.0
+
 // What the volumes near a pixel ray change along it, against the four columns.
 struct VolumeEdge
 {
@@ -148,7 +152,10 @@ FogSample volume_edge_fog(Texture3D<float4> q_vol, Texture3D<float4> tau_vol,
         float3 s_ab = volume_source_inscatter(src_vol, ext_vol, s, uv, ray_dir(uv), za, zb, e.near,
                                               exp_depth(-ta), tau_ab);
         // Behind zb: the froxels' own in-scatter, dimmed by the pixel's own medium instead.
-        f.inscatter = sa + s_ab + exp_depth(-(tau_ab - max(tb - ta, 0.0))) * max(sz - sb, 0.0);
+        // The gain is capped: where the columns cross a volume so dense that their S behind
+        // it is 0, e^(their depth - the pixel's) would overflow, and inf * 0 is NaN.
+        float3 gain = exp_depth(-max(tau_ab - max(tb - ta, 0.0), -MAX_BEHIND_GAIN));
+        f.inscatter = sa + s_ab + gain * max(sz - sb, 0.0);
         return f;
     }
     // Without the froxels' source (under async compute): their mean source per unit
@@ -164,7 +171,8 @@ FogSample volume_edge_fog(Texture3D<float4> q_vol, Texture3D<float4> tau_vol,
     float3 dtau_pixel = max(dtau + e.correction, 0.0);
     float3 sb_pixel = sa + Ta * q_ab * one_minus_exp(dtau_pixel);
     // Behind zb: the froxels' own in-scatter, dimmed by the pixel's volumes instead.
-    f.inscatter = sb_pixel + exp_depth(-(dtau_pixel - dtau)) * max(sz - sb, 0.0);
+    float3 gain = exp_depth(-max(dtau_pixel - dtau, -MAX_BEHIND_GAIN));
+    f.inscatter = sb_pixel + gain * max(sz - sb, 0.0);
     return f;
 }
 #endif
