@@ -168,8 +168,9 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
 }
 
 // A cell of a heterogeneous medium (noise, fog volumes): the medium at four stratified
-// nodes of the segment (midpoints; under temporal reprojection one node at the cell's
-// offset, which stands for the whole segment), sigma_t taken constant over each quarter; the source at each node weighted by the camera
+// nodes of the segment (midpoints; under temporal reprojection, in a cell no fog volume
+// touches, one node at the cell's offset, which stands for the whole segment), sigma_t
+// taken constant over each quarter; the source at each node weighted by the camera
 // transmittance from the segment's start and divided by the homogeneous cell's mean
 // weight, as below.
 void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, float z1, uint mask)
@@ -198,11 +199,17 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
     bool strata = fog.temporal.y > 0.5;
     bool lod = z0 > fog.bounds_max.w;
     float3 sun_light = 0.0;
-    // Strata: 4 quarters, or under temporal reprojection the whole segment as one.
-    int n_strata = strata ? 1 : 4;
-    float frac_k = strata ? CELL_OFFSET : 0.5;
+    // Strata: 4 quarters, or under temporal reprojection, where only noise varies in the
+    // cell, the whole segment as one. Near a fog volume the 4 quarters stay: one node of a
+    // dense volume's cell stood for a medium that steps at its faces and a sun dimmed
+    // steeply inside it, and a moving camera, which keeps little history, showed that node
+    // (lamp_in_smoke in motion 2.4%, its still frames 0.97%; docs/temporal.md). The sun's
+    // shadow is still looked up once, at the cell's node.
+    bool one_node = strata && mask == 0u && fog.media.x <= 32u;
+    int n_strata = one_node ? 1 : 4;
+    float frac_k = one_node ? CELL_OFFSET : 0.5;
     float part = 1.0 / float(n_strata);
-    float3 src_first = 0.0;
+    float3 sun_visible = 0.0;
     for (int k = 0; k < n_strata; ++k)
     {
         float z = a + len * (float(k) + frac_k) * part;
@@ -213,16 +220,25 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
         // Distance LOD: the sun's shadow and dimming looked up once per cell, at its first node.
         if (HAS(V_SUN) && (fog.screen.z & FLAG_SUN) != 0u)
         {
-            if (!lod || k == 0) sun_light = sun_visibility(p, z) * sun_transmittance_any(r, p);
+            if (!lod || k == 0)
+            {
+                if (strata && !one_node)
+                {
+                    float zn = a + len * CELL_OFFSET;
+                    if (k == 0) sun_visible = sun_visibility(fog.cam_pos.xyz + dir * zn, zn);
+                    sun_light = sun_visible * sun_transmittance_any(r, p);
+                }
+                else
+                    sun_light = sun_visibility(p, z) * sun_transmittance_any(r, p);
+            }
             src += fog.sun_illum.rgb * m.scatter_sun * sun_light;
         }
         sigma[k] = m.sigma_t;
         rho[k] = m.rho;
-        src_first = k == 0 ? src : src_first;
         sum += src * exp(-(tau + m.sigma_t * frac_k) * (part * len * sec));
         tau += m.sigma_t;
     }
-    if (strata)
+    if (one_node)
     {
         // The one node's medium stands for every quarter (the lights read them below).
         [unroll] for (int q = 1; q < 4; ++q) { sigma[q] = sigma[0]; rho[q] = rho[0]; }
@@ -253,16 +269,7 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
         if (!textured) sigma_t = 0.25 * fill * global + chords / (sec * dz);
         // The lights' nodes then keep off the volumes' faces (noise varies inside a piece:
         // its cells keep the strata).
-        if ((HAS(V_LIGHTS) || strata) && !textured && fog.media.y == 0u) cut_at_volumes(dir, a, b, mask);
-        // Under temporal reprojection the one node stands for the segment: its camera
-        // optical depth from a is then the pieces' exact one, not its own sigma_t's.
-        if (strata && PIECES > 0u)
-        {
-            float z = a + len * frac_k;
-            uint pc = 0u;
-            while (pc + 1u < PIECES && PIECE_Z[pc + 1u] <= z) ++pc;
-            sum = src_first * exp(-(PIECE_TAU[pc] + PIECE_SIGMA[pc] * (z - PIECE_Z[pc])) * sec);
-        }
+        if (HAS(V_LIGHTS) && !textured && fog.media.y == 0u) cut_at_volumes(dir, a, b, mask);
     }
     float3 w_mean = max(one_minus_exp_over_x(sigma_t * sec * dz), 1e-30);
     float3 J = part * fill * sum;
