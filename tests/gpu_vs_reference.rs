@@ -42,7 +42,8 @@ const HARD_T_RMSE: f64 = 0.002;
 const HARD_T_OFF: f64 = 0.003;
 const HARD_LIT_VOLUME: f64 = 0.03;
 /// ... and S outside the cores there, on the exact frame and after 8 still frames
-/// (measured 0.96% and 0.97%; 1.12% and 1.16% before the volume source, docs/richer-media.md).
+/// (measured 0.96% and 0.92%; 1.12% and 1.16% before the volume source, docs/richer-media.md,
+/// and the volume cells' strata under temporal reprojection, docs/temporal.md).
 const HARD_SMOKE: f64 = 0.01;
 /// The reference's own half-node change (all pixels) that a scene's ruler may have:
 /// 1e-3, except where a lamp sits inside dense smoke; there the default reference moves by
