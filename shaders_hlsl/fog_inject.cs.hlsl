@@ -12,8 +12,10 @@
 // Under temporal reprojection (fog.temporal.y = 1) every integral takes ONE node per cell
 // per frame instead: the sun, each light and a heterogeneous medium at the cell's own
 // offset along its segment (this frame's Halton point, rotated per cell), and the frames
-// average them (docs/temporal.md). A heterogeneous cell that a sharp volume's face crosses is
-// cut there (fog_cell_pieces.hlsli), so no node straddles the step.
+// average them (docs/temporal.md). A cell that a fog volume touches keeps its 4 strata of
+// medium and sun dimming, with one sun shadow lookup at that offset. A heterogeneous cell
+// that a sharp volume's face crosses is cut there for the lights (fog_cell_pieces.hlsli),
+// so no light node straddles the step.
 #define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_common.hlsli"
 #include "fog_light_shadow.hlsli"
