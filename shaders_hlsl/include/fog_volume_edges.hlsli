@@ -138,41 +138,38 @@ FogSample volume_edge_fog(Texture3D<float4> q_vol, Texture3D<float4> tau_vol,
         f.inscatter = q * one_minus_exp(tau_pixel);
         return f;
     }
-    float3 qa, ta, qb, tb;
+    // With the froxels' source: from the slice boundaries around the chords. There the
+    // froxels hold their columns' own values, where inside a slice they ramp a face's step.
+    float za = e.za, zb = e.zb;
     if (HAS(V_VOLUME_SOURCE))
     {
-        // From the slice boundaries around the chords: there the froxels hold their
-        // columns' own values, where inside a slice they ramp a face's step over it.
-        float za = slice_boundary_depth(floor(slice_of_depth(e.za)));
-        float zb = min(slice_boundary_depth(min(ceil(slice_of_depth(e.zb)), float(fog.volume.z))), zf);
-        fog_q_tau(q_vol, tau_vol, s, uv, za, sec, qa, ta);
-        fog_q_tau(q_vol, tau_vol, s, uv, zb, sec, qb, tb);
-        float3 sa = qa * one_minus_exp(ta), sb = qb * one_minus_exp(tb), sz = q * one_minus_exp(tau);
-        float3 tau_ab;
-        float3 s_ab = volume_source_inscatter(src_vol, ext_vol, s, uv, ray_dir(uv), za, zb, e.near,
-                                              exp_depth(-ta), tau_ab);
-        // Behind zb: the froxels' own in-scatter, dimmed by the pixel's own medium instead.
-        // The gain is capped: where the columns cross a volume so dense that their S behind
-        // it is 0, e^(their depth - the pixel's) would overflow, and inf * 0 is NaN.
-        float3 gain = exp_depth(-max(tau_ab - max(tb - ta, 0.0), -MAX_BEHIND_GAIN));
-        f.inscatter = sa + s_ab + gain * max(sz - sb, 0.0);
-        return f;
+        za = slice_boundary_depth(floor(slice_of_depth(e.za)));
+        zb = min(slice_boundary_depth(min(ceil(slice_of_depth(e.zb)), float(fog.volume.z))), zf);
     }
-    // Without the froxels' source (under async compute): their mean source per unit
-    // opacity over [za, zb], where the columns crossing the volumes weigh the most, then
-    // the pixel's own optical depth over it.
-    fog_q_tau(q_vol, tau_vol, s, uv, e.za, sec, qa, ta);
-    fog_q_tau(q_vol, tau_vol, s, uv, e.zb, sec, qb, tb);
+    float3 qa, ta, qb, tb;
+    fog_q_tau(q_vol, tau_vol, s, uv, za, sec, qa, ta);
+    fog_q_tau(q_vol, tau_vol, s, uv, zb, sec, qb, tb);
     float3 sa = qa * one_minus_exp(ta), sb = qb * one_minus_exp(tb), sz = q * one_minus_exp(tau);
     float3 Ta = exp_depth(-ta);
     float3 dtau = max(tb - ta, 0.0);
-    float3 opacity = Ta * one_minus_exp(dtau);
-    float3 q_ab = choose3(opacity > 1e-6, max(sb - sa, 0.0) / max(opacity, 1e-30), qb);
-    float3 dtau_pixel = max(dtau + e.correction, 0.0);
-    float3 sb_pixel = sa + Ta * q_ab * one_minus_exp(dtau_pixel);
-    // Behind zb: the froxels' own in-scatter, dimmed by the pixel's volumes instead.
+    float3 s_ab, dtau_pixel;  // the pixel's in-scatter and optical depth over [za, zb]
+    if (HAS(V_VOLUME_SOURCE))
+        s_ab = volume_source_inscatter(src_vol, ext_vol, s, uv, ray_dir(uv), za, zb, e.near, Ta, dtau_pixel);
+    else
+    {
+        // Without it (under async compute): the froxels' mean source per unit opacity over
+        // [za, zb], where the columns crossing the volumes weigh the most, then the pixel's
+        // own optical depth over it.
+        float3 opacity = Ta * one_minus_exp(dtau);
+        float3 q_ab = choose3(opacity > 1e-6, max(sb - sa, 0.0) / max(opacity, 1e-30), qb);
+        dtau_pixel = max(dtau + e.correction, 0.0);
+        s_ab = Ta * q_ab * one_minus_exp(dtau_pixel);
+    }
+    // Behind zb: the froxels' own in-scatter, dimmed by the pixel's own medium instead.
+    // The gain is capped: where the columns cross a volume so dense that their S behind it
+    // is 0, e^(their depth - the pixel's) would overflow, and inf * 0 is NaN.
     float3 gain = exp_depth(-max(dtau_pixel - dtau, -MAX_BEHIND_GAIN));
-    f.inscatter = sb_pixel + gain * max(sz - sb, 0.0);
+    f.inscatter = sa + s_ab + gain * max(sz - sb, 0.0);
     return f;
 }
 #endif
