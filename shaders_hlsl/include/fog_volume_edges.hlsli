@@ -120,7 +120,8 @@ float3 volume_source_inscatter(Texture3D<float4> src_vol, Texture3D<float4> ext_
 
 // S and T at view depth z along the pixel ray through uv, with the volumes' part of the
 // optical depth exact for the pixel (VolumeEdge) and the in-scatter over the chords' depths
-// rebuilt from the froxels' mean source there.
+// rebuilt along the pixel's own medium: from the froxels' local source with
+// V_VOLUME_SOURCE (volume_source_inscatter), else from their mean source there.
 FogSample volume_edge_fog(Texture3D<float4> q_vol, Texture3D<float4> tau_vol,
                           Texture3D<float4> src_vol, Texture3D<float4> ext_vol, SamplerState s,
                           float2 uv, float z)
