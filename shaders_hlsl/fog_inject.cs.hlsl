@@ -38,11 +38,17 @@ static const float SUN_W[4] = { 0.1739274226, 0.3260725774, 0.3260725774, 0.1739
 static const float LIGHT_X[3] = { 0.1127016654, 0.5, 0.8872983346 };
 static const float LIGHT_W[3] = { 0.2777777778, 0.4444444444, 0.2777777778 };
 
+// The cell's history moved (cell_offset took the centred node): the sun takes 2 nodes, at
+// the segment's quarter points, where a still cell's 1 jittered node is averaged over
+// frames. A moving cell keeps less history, and its one node showed as banding along the
+// shafts (default.toml panning: 2.7% with 2 nodes against 3.1% with 1; docs/temporal.md).
+static bool CELL_MOVED = false;
+
 // This frame's node offset in [0, 1) for cell id under temporal reprojection: the frame's
 // Halton point (fog.temporal.z), rotated by a per-cell hash once the history has begun
 // (fog.temporal.y = 2), so neighbouring cells sample different depths while each cell's own
 // sequence over frames stays stratified. A cell whose history moved by more than a tenth of
-// a cell since last frame keeps little of it (fog_temporal.cs weighs it by 1 / (1 + cells
+// a cell since last frame keeps little of it (fog_temporal.cs weighs it by 1 / (1 + 2 cells
 // moved)), so its one node goes to the segment's middle instead: a centred sample, like the
 // first frame's, where a jittered one showed as froxel-sized speckle in motion
 // (docs/temporal.md). Computed once per cell in main (CELL_OFFSET).
@@ -52,7 +58,11 @@ float cell_offset(uint3 id)
     float3 p, c;
     float z;
     bool in_front = previous_coords(id, p, z, c);
-    if (cells_moved(id, c, in_front) > 0.1) return 0.5;
+    if (cells_moved(id, c, in_front) > HISTORY_MOVED)
+    {
+        CELL_MOVED = true;
+        return 0.5;
+    }
     uint h = (id.x * 73856093u) ^ (id.y * 19349663u) ^ (id.z * 83492791u);
     h ^= h >> 16; h *= 0x7feb352du; h ^= h >> 15; h *= 0x846ca68bu; h ^= h >> 16;
     return frac(fog.temporal.z + float(h >> 8) * (1.0 / 16777216.0));
@@ -278,7 +288,11 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
     float3 J = part * fill * sum;
     if (HAS(V_LIGHTS))
         J += lights_over_segment(id, dir, sec, view, a, b, z0, dz, 0.0, 0.0, true, sigma, rho, mask);
-    out_source[id] = float4(J / w_mean, 1.0);
+    // Alpha 2 marks a heterogeneous cell: its J is its own segment's (J / w_mean with the
+    // segment's optical depth, a medium that varies inside it), which a history resampled
+    // from other segments does not carry, so under a moving view it starts again
+    // (fog_temporal.cs).
+    out_source[id] = float4(J / w_mean, 2.0);
     out_extinction[id] = float4(sigma_t, 0.0);
 }
 
@@ -287,6 +301,7 @@ void froxel_cell(uint3 id, float3 dir, float sec, float3 view, float z0, float z
 {
     // The column's thread walks its cells: the per-cell statics start afresh in each.
     PIECES = 0u;
+    CELL_MOVED = false;
     CELL_OFFSET = fog.temporal.y > 0.5 ? cell_offset(id) : 0.5;
     if (HAS(V_NOISE) || HAS(V_VOLUMES))
     {
@@ -357,10 +372,10 @@ void froxel_cell(uint3 id, float3 dir, float sec, float3 view, float z0, float z
         // so frames average to many shadow samples along the segment; otherwise
         // Gauss-Legendre.
         bool strata = fog.temporal.y > 0.5;
-        int sun_nodes = (lod || strata) ? 1 : 4;
+        int sun_nodes = lod ? 1 : (strata ? (CELL_MOVED ? 2 : 1) : 4);
         for (int k = 0; k < sun_nodes; ++k)
         {
-            float xk = strata ? CELL_OFFSET : (lod ? 0.5 : SUN_X[k]);
+            float xk = strata ? (CELL_MOVED ? 0.25 + 0.5 * float(k) : CELL_OFFSET) : (lod ? 0.5 : SUN_X[k]);
             float x;  // metres of z past a
             if (tau_cell > 1e-4)
             {
@@ -375,7 +390,7 @@ void froxel_cell(uint3 id, float3 dir, float sec, float3 view, float z0, float z
             float3 p = fog.cam_pos.xyz + dir * z;
             float tau_mean = (ext_a.x + ext_a.y + ext_a.z) / 3.0 * x * falloff_mean(k_rho * x);
             float3 tau_c = ext_a * x * falloff_mean(k_rho * x);
-            float3 w = (sun_nodes == 1 ? 1.0 : SUN_W[k]) * exp_depth(tau_mean - tau_c);
+            float3 w = (sun_nodes == 4 ? SUN_W[k] : 1.0) * exp_depth(tau_mean - tau_c);
             // Exact at every node: interpolating the sun's optical depth between the
             // segment's ends saves 14 ms here but misses the kinks where the sun's exit
             // face changes (box scene 0.92% -> 1.38%).

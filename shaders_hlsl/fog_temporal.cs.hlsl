@@ -12,6 +12,16 @@
 // n / (n + 1) until it reaches the set weight. History that falls outside last frame's
 // volume, or is not finite, is dropped; nothing non-finite is ever written into it.
 //
+// A moving view (FLAG_VIEW_MOVED) lands each cell between last frame's texel centres. Where
+// the history moved by more than HISTORY_MOVED cells, it is resampled with a Catmull-Rom
+// filter across the slice, which does not blur it the way the trilinear fetch does every
+// frame, then clamped to the range of this frame's J and sigma_t over the cell and its six
+// neighbours, so nothing carried across a shaft's edge or a wall stays. A heterogeneous
+// cell (a fog volume or noise in it; fog_inject.cs marks it with alpha 2) starts again
+// instead. The history and this frame's volumes are separate, so the neighbours read are
+// this frame's: the blend goes to the history pair this frame writes, which scatter and
+// apply read.
+//
 // Lights that changed since last frame (moved, switched, re-aimed: the plugin compares the
 // packed light table, fog.temporal.w pairs of old and new slots in changed_lights) make the
 // history of the cells they light wrong. Each pair's change of in-scattering at the cell is
@@ -20,13 +30,14 @@
 // light changed by more than a few percent of its source starts again from this frame.
 #define FOG_CONSTANTS_STORAGE  // the frame constants as a storage buffer: docs/memory.md
 #include "fog_common.hlsli"
+#include "fog_history.hlsli"
 
-[[vk::binding(1, 0)]] RWTexture3D<float4> io_source;      // this frame's J, blended in place
-[[vk::binding(2, 0)]] RWTexture3D<float4> io_extinction;  // this frame's sigma_t, blended in place
+[[vk::binding(1, 0)]] Texture3D<float4> this_source;      // this frame's J (density + lighting)
+[[vk::binding(2, 0)]] Texture3D<float4> this_extinction;  // this frame's sigma_t
 [[vk::binding(3, 0)]] Texture3D<float4> history_source;
 [[vk::binding(4, 0)]] Texture3D<float4> history_extinction;
 [[vk::binding(5, 0)]] SamplerState linear_clamp;
-[[vk::binding(6, 0)]] RWTexture3D<float4> next_source;    // the history next frame reads
+[[vk::binding(6, 0)]] RWTexture3D<float4> next_source;    // the blend: scatter's input, next frame's history
 [[vk::binding(7, 0)]] RWTexture3D<float4> next_extinction;
 [[vk::binding(8, 0)]] StructuredBuffer<LocalLight> changed_lights;  // (old, new) per changed slot
 
@@ -51,6 +62,11 @@ float3 light_estimate(LocalLight l, float3 p, float3 to_camera, float s)
 
 float lum(float3 c) { return dot(c, float3(0.2126, 0.7152, 0.0722)); }
 
+// A cell whose history moved trusts it less: its weight is divided by 1 + MOTION_K cells
+// moved. 2 since the sharp resample and the clamp (1 before); docs/temporal.md has the
+// values measured.
+static const float MOTION_K = 2.0;
+
 bool finite4(float4 v) { return all(v == v) && all(abs(v) < 3.0e38); }
 
 [numthreads(8, 8, 1)]
@@ -58,48 +74,84 @@ void main(uint3 id : SV_DispatchThreadID)
 {
     FOG_LOAD_CONSTANTS();
     if (any(id >= fog.volume.xyz)) return;
-    float4 j = io_source[id];
-    float3 e = io_extinction[id].rgb;
+    float4 j = this_source.Load(int4(id, 0));
+    float3 e = this_extinction.Load(int4(id, 0)).rgb;
     bool computed = j.a > 0.5;  // not skipped by the early out
     if (!finite4(j) || !all(e == e && abs(e) < 3.0e38)) { j = float4(0.0, 0.0, 0.0, 1.0); e = 0.0; }
     float weight = 0.0;
     float3 hj = 0.0, he = 0.0;
+    // The cell's centre in the world, then in last frame's froxel coordinates.
+    float3 p = 0.0, c = 0.0;
+    float z = 0.0, moved = 1e30, history_coverage = 0.0;
     if (fog.temporal.x > 0.0 && computed)
     {
-        // The cell's centre in the world, then in last frame's froxel coordinates.
-        float3 p, c;
-        float z;
         bool in_front = previous_coords(id, p, z, c);
-        float moved = cells_moved(id, c, in_front);
+        moved = cells_moved(id, c, in_front);
         if (moved < 1e29)
         {
             float4 hs = history_source.SampleLevel(linear_clamp, c, 0);
             float4 hx = history_extinction.SampleLevel(linear_clamp, c, 0);
+            // The stability suite's test hook: every fetch meets NaN, as one from a history
+            // with NaN in every other texel does through the trilinear filter.
+            if ((fog.screen.z & FLAG_POISON_HISTORY) != 0u) { hs = asfloat(0x7fc00000u).xxxx; hx = hs; }
             float coverage = hs.a;
             if (finite4(hs) && finite4(hx) && coverage > 1e-3)
             {
                 hj = hs.rgb / coverage;
                 he = hx.rgb / coverage;
+                history_coverage = coverage;
                 float n = hx.a / coverage;  // frames the history holds
-                // The history moved by this many cells: each resample blurs it by up to
-                // half a cell, so a moving view trusts it less (1 / (1 + cells moved)).
-                weight = min(fog.temporal.x, n / (n + 1.0)) * coverage / (1.0 + moved);
-                uint changed = uint(fog.temporal.w);
-                if (changed > 0u && weight > 0.0)
-                {
-                    // sigma_s of the cell: its sigma_t times the global medium's albedo.
-                    float albedo = lum(fog.extinction.rgb) > 0.0 ? lum(fog.scattering.rgb) / lum(fog.extinction.rgb) : 1.0;
-                    float sigma_s = lum(max(e, he)) * albedo;
-                    float3 to_camera = normalize(fog.cam_pos.xyz - p);
-                    float s = 0.5 * z * length(fog.cam_right.xyz) / float(fog.volume.x);
-                    float change = 0.0;
-                    for (uint k = 0u; k < changed; ++k)
-                        change += lum(abs(light_estimate(changed_lights[2u * k + 1u], p, to_camera, s)
-                                          - light_estimate(changed_lights[2u * k], p, to_camera, s)));
-                    float source = max(max(lum(j.rgb), lum(hj)), 1e-30);
-                    weight *= exp(-sigma_s * change / (0.02 * source));
-                }
+                // The history moved by this many cells: each resample blurs it, so a moving
+                // view trusts it less (1 / (1 + MOTION_K cells moved)).
+                weight = min(fog.temporal.x, n / (n + 1.0)) * coverage / (1.0 + MOTION_K * moved);
             }
+        }
+    }
+    // The next two blocks sit behind conditions the whole frame shares, outside the per-cell
+    // ones, so a GPU skips them in a still frame or one with no changed light. lavapipe
+    // does not skip this first one: it costs its 5 taps and 12 loads in every frame, about
+    // 10 calibration dispatches (docs/temporal.md).
+    // A moving view, in a cell whose history moved as far as density + lighting's centred
+    // node takes (fog_inject.cs).
+    if ((fog.screen.z & FLAG_VIEW_MOVED) != 0u)
+    {
+        if (weight > 0.0 && moved > HISTORY_MOVED)
+        {
+            // A heterogeneous cell (alpha 2: a fog volume or noise in it) starts again: its
+            // J is its own segment's, J / w_mean with the segment's optical depth, which a
+            // history resampled from other segments does not carry.
+            if (j.a > 1.5)
+                weight = 0.0;
+            else
+            {
+                if (history_coverage > 0.999)
+                {
+                    float4 sharp = history_sharp(history_source, linear_clamp, c);
+                    if (finite4(sharp) && sharp.a > 0.999) hj = max(sharp.rgb / sharp.a, 0.0);
+                }
+                float3 lo_j, hi_j, lo_e, hi_e;
+                neighbour_range(this_source, this_extinction, id, j.rgb, e, lo_j, hi_j, lo_e, hi_e);
+                hj = clamp(hj, lo_j, hi_j);
+                he = clamp(he, lo_e, hi_e);
+            }
+        }
+    }
+    uint changed = uint(fog.temporal.w);
+    if (changed > 0u)
+    {
+        if (weight > 0.0)
+        {
+            // sigma_s of the cell: its sigma_t times the global medium's albedo.
+            float albedo = lum(fog.extinction.rgb) > 0.0 ? lum(fog.scattering.rgb) / lum(fog.extinction.rgb) : 1.0;
+            float sigma_s = lum(max(e, he)) * albedo;
+            float3 to_camera = normalize(fog.cam_pos.xyz - p);
+            float s = 0.5 * z * length(fog.cam_right.xyz) / float(fog.volume.x);
+            float change = 0.0;
+            for (uint k = 0u; k < changed; ++k)
+                change += lum(abs(light_estimate(changed_lights[2u * k + 1u], p, to_camera, s)
+                                  - light_estimate(changed_lights[2u * k], p, to_camera, s)));
+            float source = max(max(lum(j.rgb), lum(hj)), 1e-30);
+            weight *= exp(-sigma_s * change / (0.02 * source));
         }
     }
     float3 js = lerp(j.rgb, hj, weight);
@@ -107,17 +159,8 @@ void main(uint3 id : SV_DispatchThreadID)
     // The frames this cell now holds: the running mean's n + 1 at weight n / (n + 1).
     float frames = computed ? 1.0 / (1.0 - weight) : 0.0;
     float coverage = computed ? 1.0 : 0.0;
-    io_source[id] = float4(js, coverage);
-    io_extinction[id] = float4(e, 0.0);
-    float4 next_j = float4(js * coverage, coverage);
-    float4 next_e = float4(e * coverage, frames);
-    // The stability suite's test hook: NaN stored in every other texel of the history, so
-    // next frame's fetch meets it through the trilinear filter as corrupted memory would.
-    if ((fog.screen.z & FLAG_POISON_HISTORY) != 0u && ((id.x + id.y + id.z) & 1u) == 0u)
-    {
-        next_j = asfloat(0x7fc00000u).xxxx;
-        next_e = next_j;
-    }
-    next_source[id] = next_j;
-    next_extinction[id] = next_e;
+    // Stored with its coverage (a skipped cell holds zeros), as scatter reads it and as the
+    // next frame's trilinear fetch averages it.
+    next_source[id] = float4(js * coverage, coverage);
+    next_extinction[id] = float4(e * coverage, frames);
 }

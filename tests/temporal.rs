@@ -1,7 +1,8 @@
-//! Temporal reprojection when lights change (docs/temporal.md): a light switched off
-//! leaves at most 10% of its contribution after 2 frames, and a light moving 0.5 m a frame
-//! leaves no trail (its error against the reference at the last frame stays near the
-//! still error). Both against the CPU reference, validation on.
+//! Temporal reprojection when lights or the camera change (docs/temporal.md): a light
+//! switched off leaves at most 10% of its contribution after 2 frames, a light moving
+//! 0.5 m a frame leaves no trail (its error against the reference at the last frame stays
+//! near the still error), and so does a camera on the report's two paths. All against the
+//! CPU reference, validation on.
 use brume_cli::compare::{comparison, stats};
 use brume_cli::image_io::RgbImage;
 use brume_cli::render::{render, RenderOptions};
@@ -70,4 +71,37 @@ fn temporal_a_moving_light_leaves_no_trail() {
     // The bound: at most 1.3x the still error (measured 1.01x; 86% error before
     // changed lights rejected their cells' history).
     assert!(e_moving < 1.3 * e_still, "{e_moving} vs {e_still}");
+}
+
+/// `name` (an asset scene, temporal on as its file says) at 320×180, as `brume report`
+/// measures it.
+fn asset(name: &str) -> Scene {
+    Scene::load(&brume_tests::root().join("assets/scenes").join(name))
+        .expect("asset scene")
+        .with_size(320, 180)
+}
+
+#[test]
+fn temporal_a_moving_camera_stays_near_the_still_error() {
+    // A shafts scene (the sun's shadow per cell: the sharp history and the moving cells'
+    // two sun nodes) and a lamp in a dense box (its cells start again in motion). Each
+    // path ends on the scene's own view, so the still reference is the truth at its last
+    // frame (docs/temporal.md, "In motion").
+    for name in ["god_rays.toml", "lamp_in_smoke.toml"] {
+        let s = asset(name);
+        let truth = reference(&s);
+        let e_still = error(&s, &frames(&s, 8), &truth);
+        for path in brume_cli::motion::PATHS {
+            let moving = brume_cli::motion::along(&s, path, 17).expect("a named path");
+            let gpu = frames(&moving, 17);
+            let e_moving = error(&s, &gpu, &truth);
+            let bias = stats(&gpu.0, &truth.0).expect("sizes").mean_ratio - 1.0;
+            eprintln!("{name} {path}: {e_moving:.4} against still {e_still:.4}, bias {:+.2}%", 100.0 * bias);
+            // The bounds: at most 1.3x the still error, no bias beyond 0.5%
+            // (measured at 320x180: god_rays 1.09x / 1.10x, lamp_in_smoke 1.04x / 1.04x;
+            // 1.50x / 1.40x and 1.30x / 1.69x before the sharp history).
+            assert!(e_moving < 1.3 * e_still, "{name} {path}: {e_moving} vs {e_still}");
+            assert!(bias.abs() < 0.005, "{name} {path}: bias {bias}");
+        }
+    }
 }

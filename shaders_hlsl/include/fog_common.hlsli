@@ -11,7 +11,8 @@
 #define FLAG_SUN_PCF        16u   // sun shadows: PCF of the raw cascades, not the ESM
 #define FLAG_DEBUG_OUTPUTS  32u   // apply also writes S and T images
 #define FLAG_RIEMANN        64u   // scatter: AC4's Riemann sum instead of the exact slice integral
-#define FLAG_POISON_HISTORY 128u  // test hook: temporal writes NaN into half the history texels
+#define FLAG_POISON_HISTORY 128u  // test hook: temporal meets NaN in every history fetch
+#define FLAG_VIEW_MOVED 256u      // the camera moved since the history's frame (fog_temporal.cs)
 
 struct FogConstants
 {
@@ -398,6 +399,11 @@ bool previous_coords(uint3 id, out float3 p, out float z, out float3 c)
     c = float3(0.5 * ndc.x + 0.5, 0.5 - 0.5 * ndc.y, slice_of_depth(pz) / float(fog.volume.z));
     return true;
 }
+
+// A cell whose history moved by more than this many cells since last frame takes a centred
+// node (fog_inject.cs) and, under a moving view, a sharpened and clamped history
+// (fog_temporal.cs).
+static const float HISTORY_MOVED = 0.1;
 
 // Cells the history of cell id moved since last frame (1e30 where it has none to move).
 float cells_moved(uint3 id, float3 c, bool valid)

@@ -49,9 +49,12 @@ const FLAG_SUN_PCF: u32 = 16;
 /// Apply writes the S and T images too.
 pub(crate) const FLAG_DEBUG_OUTPUTS: u32 = 32;
 const FLAG_RIEMANN: u32 = 64;
-/// Test hook (`FogPlugin::poison_next_history`): the temporal pass writes NaN into half
-/// of the history texels it stores this frame.
+/// Test hook (`FogPlugin::poison_next_history`): the temporal pass meets NaN in every
+/// history fetch this frame, as it would from a history with NaN in every other texel.
 pub(crate) const FLAG_POISON_HISTORY: u32 = 128;
+/// The camera moved since the frame the history holds: the temporal pass resamples the
+/// history with its sharp filter and clamps it (fog_temporal.cs); a still view skips both.
+const FLAG_VIEW_MOVED: u32 = 256;
 
 fn v4(v: glam::Vec3, w: f32) -> [f32; 4] {
     [v.x, v.y, v.z, w]
@@ -168,6 +171,9 @@ impl FogConstants {
             None => (0.0, 0.0),
         };
         self.temporal = [weight, strata, offset, changed_lights as f32];
+        if *previous_camera != self.camera_rows() {
+            self.set_flag(FLAG_VIEW_MOVED);
+        }
         self.set_previous_camera(previous_camera);
     }
 
@@ -376,6 +382,7 @@ mod tests {
             ("FLAG_DEBUG_OUTPUTS", FLAG_DEBUG_OUTPUTS),
             ("FLAG_RIEMANN", FLAG_RIEMANN),
             ("FLAG_POISON_HISTORY", FLAG_POISON_HISTORY),
+            ("FLAG_VIEW_MOVED", FLAG_VIEW_MOVED),
         ] {
             assert_eq!(hlsl_define(name), value, "{name}");
         }

@@ -373,10 +373,10 @@ impl FogPlugin {
         }
     }
 
-    /// Test hook for the stability suite: the next frame with temporal reprojection stores
-    /// NaN into every other texel of the history it writes, as corrupted memory would, so
-    /// a test can check that the frames after it stay finite and converge
-    /// (fog_temporal.cs drops non-finite history). Not for engines.
+    /// Test hook for the stability suite: in the next frame with temporal reprojection
+    /// every history fetch meets NaN, as one from a history with NaN in every other texel
+    /// does through the trilinear filter, so a test can check that the frames stay finite
+    /// and converge (fog_temporal.cs drops non-finite history). Not for engines.
     #[doc(hidden)]
     pub fn poison_next_history(&mut self) {
         self.poison_history = true;

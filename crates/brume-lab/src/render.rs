@@ -64,8 +64,8 @@ pub struct RenderOptions {
     /// compiles a shaders_hlsl/ folder at start, so a shader edit is timed without a
     /// rebuild). Default: the built-in modules.
     pub shaders: brume_fog::ShaderSet,
-    /// Test hook (the stability suite): at this frame the temporal pass stores NaN into
-    /// half the history texels (`FogPlugin::poison_next_history`).
+    /// Test hook (the stability suite): at this frame every history fetch of the temporal
+    /// pass meets NaN (`FogPlugin::poison_next_history`).
     pub poison_history_at: Option<u32>,
 }
 

@@ -190,7 +190,7 @@ impl FogPlugin {
         self.prepare_during_record(plan.variant)?;
         // Everything that can fail is made before the first command: a failed record
         // records nothing.
-        let sets = self.frame_sets(inputs, plan.runs(Pass::ShadowDownsample), plan.variant, slot)?;
+        let sets = self.frame_sets(inputs, &plan, slot)?;
         let own = self.own_sets(&plan, slot)?;
         for &pass in plan.passes.iter().filter(|p| **p != Pass::FogConstants) {
             self.pipelines.get(pass, plan.variant)?;
@@ -227,8 +227,8 @@ impl FogPlugin {
     }
 
     /// The sets of the passes that bind only the plugin's own resources and change per
-    /// frame: (extinction volume, temporal).
-    fn own_sets(&self, plan: &FramePlan, slot: usize) -> Result<[Option<DescriptorSet>; 2]> {
+    /// frame: (extinction volume, temporal, scatter).
+    fn own_sets(&self, plan: &FramePlan, slot: usize) -> Result<[Option<DescriptorSet>; 3]> {
         let s = &self.res.slots[slot];
         let media = if plan.runs(Pass::ExtinctionVolume) {
             // Density noise only: the fog volumes' paths are closed forms (volume_paths).
@@ -245,12 +245,12 @@ impl FogPlugin {
             let Some(h) = &self.res.history else {
                 return Err(FogError::invalid("plan", "temporal without a history"));
             };
-            let (read, write) = (&h.volumes[h.read], &h.volumes[1 - h.read]);
+            let (read, write) = (&h.volumes[h.read], h.written());
             let v = &self.res.volumes;
             Some(self.pipelines.get(Pass::Temporal, 0)?.set(&[
                 ("fog_constants", Resource::Buffer(&s.constants)),
-                ("io_source", Resource::Image(&v.source, GENERAL)),
-                ("io_extinction", Resource::Image(&v.extinction, GENERAL)),
+                ("this_source", Resource::Image(&v.source, GENERAL)),
+                ("this_extinction", Resource::Image(&v.extinction, GENERAL)),
                 ("history_source", Resource::Image(&read.0, GENERAL)),
                 ("history_extinction", Resource::Image(&read.1, GENERAL)),
                 ("linear_clamp", Resource::Sampler(&self.res.sampler)),
@@ -261,7 +261,24 @@ impl FogPlugin {
         } else {
             None
         };
-        Ok([media, temporal])
+        let (source, extinction) = self.blended_volumes(plan);
+        let scatter = Some(self.pipelines.get(Pass::Scatter, 0)?.set(&[
+            ("fog_constants", Resource::Buffer(&s.constants)),
+            ("in_source", Resource::Image(source, GENERAL)),
+            ("in_extinction", Resource::Image(extinction, GENERAL)),
+            ("out_q", Resource::Image(&s.q, GENERAL)),
+            ("out_tau", Resource::Image(&s.tau, GENERAL)),
+        ])?);
+        Ok([media, temporal, scatter])
+    }
+
+    /// The (J, σt) volumes scatter and apply read: under temporal reprojection the history
+    /// pair this frame writes (the blend), else density + lighting's own.
+    pub(super) fn blended_volumes(&self, plan: &FramePlan) -> (&brume_vk::Image, &brume_vk::Image) {
+        match (&self.res.history, plan.runs(Pass::Temporal)) {
+            (Some(h), true) => (&h.written().0, &h.written().1),
+            _ => (&self.res.volumes.source, &self.res.volumes.extinction),
+        }
     }
 
     /// Where this frame's dispatch sizes come from.
@@ -306,7 +323,7 @@ impl FogPlugin {
         inputs: &FrameInputs,
         plan: &FramePlan,
         sets: &super::sets::FrameSets,
-        own: &[Option<DescriptorSet>; 2],
+        own: &[Option<DescriptorSet>; 3],
         constants: &FogConstants,
         slot: usize,
     ) {
@@ -338,7 +355,7 @@ impl FogPlugin {
                 Pass::LightBins => run(name, 0, Some(&s.bins_set), &[]),
                 Pass::DensityLighting => run(name, plan.variant, Some(&sets.inject), &[]),
                 Pass::Temporal => run(name, 0, own[1].as_ref(), &[]),
-                Pass::Scatter => run(name, 0, Some(&s.scatter_set), &[]),
+                Pass::Scatter => run(name, 0, own[2].as_ref(), &[]),
                 // The apply phase: record_apply.
                 Pass::Apply | Pass::RayMarch => {}
             }

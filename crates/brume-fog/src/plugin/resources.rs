@@ -57,7 +57,6 @@ pub(crate) struct FrameSlot {
     pub constants: Buffer,
     pub q: Image,
     pub tau: Image,
-    pub scatter_set: DescriptorSet,
     pub bins_set: DescriptorSet,
     /// The ESM blur's (x, y) sets.
     pub blur: Option<(DescriptorSet, DescriptorSet)>,
@@ -65,7 +64,9 @@ pub(crate) struct FrameSlot {
     pub uninitialised: bool,
 }
 
-/// Temporal reprojection's state: two (J, σt) volume pairs read and written in turn.
+/// Temporal reprojection's state: two (J, σt) volume pairs read and written in turn. The
+/// pair a frame writes holds its blended J and σt, which its scatter and apply read, and
+/// which the next frame reprojects.
 pub(crate) struct History {
     pub volumes: [(Image, Image); 2],
     /// The pair the next frame reads.
@@ -88,6 +89,11 @@ impl History {
             ))
         };
         Ok(History { volumes: [pair(0)?, pair(1)?], read: 0, frames: 0, camera, uninitialised: true })
+    }
+
+    /// The pair this frame writes: its blended (J, σt).
+    pub(crate) fn written(&self) -> &(Image, Image) {
+        &self.volumes[1 - self.read]
     }
 }
 
@@ -290,11 +296,7 @@ impl Resources {
     pub(crate) fn add_slot(&mut self, device: &Arc<Device>, pipelines: &Pipelines) -> Result<()> {
         let i = self.slots.len();
         let r = self.volumes.source.extent();
-        let (bins, scatter, blur) = (
-            pipelines.get(Pass::LightBins, 0)?,
-            pipelines.get(Pass::Scatter, 0)?,
-            pipelines.get(Pass::ShadowBlurX, 0)?,
-        );
+        let (bins, blur) = (pipelines.get(Pass::LightBins, 0)?, pipelines.get(Pass::ShadowBlurX, 0)?);
         let constants = FogConstants::create_buffer(device, &format!("fog constants {i}"))?;
         let q = volume(device, &format!("fog scatter q {i}"), r)?;
         let tau = volume(device, &format!("fog scatter tau {i}"), r)?;
@@ -303,13 +305,6 @@ impl Resources {
             ("lights", Resource::Buffer(&self.lights)),
             ("bin_counts", Resource::Buffer(&self.bins.0)),
             ("bin_lights", Resource::Buffer(&self.bins.1)),
-        ])?;
-        let scatter_set = scatter.set(&[
-            ("fog_constants", Resource::Buffer(&constants)),
-            ("in_source", Resource::Image(&self.volumes.source, GENERAL)),
-            ("in_extinction", Resource::Image(&self.volumes.extinction, GENERAL)),
-            ("out_q", Resource::Image(&q, GENERAL)),
-            ("out_tau", Resource::Image(&tau, GENERAL)),
         ])?;
         let blur = match &self.esm {
             Some(e) => Some((
@@ -326,7 +321,7 @@ impl Resources {
             )),
             None => None,
         };
-        self.slots.push(FrameSlot { constants, q, tau, scatter_set, bins_set, blur, uninitialised: true });
+        self.slots.push(FrameSlot { constants, q, tau, bins_set, blur, uninitialised: true });
         Ok(())
     }
 

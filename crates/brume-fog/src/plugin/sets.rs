@@ -4,7 +4,7 @@
 //! name; a name the shader does not declare is an error, not a silent gap.
 use super::resources::GENERAL;
 use super::FogPlugin;
-use crate::{FrameInputs, HostImage, Pass, Result};
+use crate::{FrameInputs, FramePlan, HostImage, Pass, Result};
 use brume_vk::{DescriptorSet, Resource};
 
 /// The per-frame sets of the froxel passes.
@@ -20,15 +20,15 @@ fn view(i: &HostImage) -> Resource<'_> {
 }
 
 impl FogPlugin {
-    /// The sets for slot `slot`'s frame with plan variant `variant`; the ESM downsample's
-    /// only when `use_esm`.
+    /// The sets for slot `slot`'s frame with `plan`'s variant; the ESM downsample's only
+    /// when the plan runs it.
     pub(super) fn frame_sets(
         &self,
         inputs: &FrameInputs,
-        use_esm: bool,
-        variant: u32,
+        plan: &FramePlan,
         slot: usize,
     ) -> Result<FrameSets> {
+        let (use_esm, variant) = (plan.runs(Pass::ShadowDownsample), plan.variant);
         let r = &self.res;
         let constants = Resource::Buffer(&r.slots[slot].constants);
         let stand_in = Resource::Image(&r.stand_in, GENERAL);
@@ -69,6 +69,7 @@ impl FogPlugin {
             ("tile_depth", Resource::Image(&r.tile_depth.1, GENERAL)),
         ])?;
         let (s, t) = self.debug_or_stand_ins();
+        let blended = self.blended_volumes(plan);
         let apply = self.pipelines.get(Pass::Apply, variant)?.set(&[
             ("fog_constants", constants),
             ("q_volume", Resource::Image(&r.slots[slot].q, GENERAL)),
@@ -93,10 +94,10 @@ impl FogPlugin {
             ("grid_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
             ("esm_atlas", esm),
             ("sun_cascades", sun_raw),
-            // The volume edges' local source (fog_volume_edges.hlsli): density +
-            // lighting's J and sigma_t.
-            ("source_volume", Resource::Image(&v.source, GENERAL)),
-            ("extinction_volume", Resource::Image(&v.extinction, GENERAL)),
+            // The volume edges' local source (fog_volume_edges.hlsli): the frame's J and
+            // sigma_t as scatter read them (blended under temporal reprojection).
+            ("source_volume", Resource::Image(blended.0, GENERAL)),
+            ("extinction_volume", Resource::Image(blended.1, GENERAL)),
         ])?;
         Ok(FrameSets { downsample, inject, apply, tiles })
     }

@@ -113,8 +113,8 @@ pub(super) fn media_and_temporal(
         [16, 9],
         Expect { tolerance: Some(2e-4), sun_bound: true, frames: 16, ..Default::default() },
     );
-    // NaN stored into every other history texel at frame 8 (corrupted memory): the fetch
-    // meets it through the trilinear filter, the history is dropped where it is not finite,
+    // NaN met by every history fetch at frame 8 (as from corrupted memory through the
+    // trilinear filter): the history is dropped where it is not finite,
     // and the 8 frames after it converge to the same closed form.
     gpu(
         "temporal 16 frames, NaN stored in the history at frame 8".into(),

@@ -1,0 +1,55 @@
+// Temporal reprojection's history under a moving view (fog_temporal.cs): a sharper resample
+// than the trilinear fetch, and the range of this frame's neighbours to clamp it to.
+#ifndef FOG_HISTORY_HLSLI
+#define FOG_HISTORY_HLSLI
+#include "fog_common.hlsli"
+
+// The history at c (normalised froxel coordinates) through a Catmull-Rom filter across the
+// slice (five trilinear taps, the four corner ones left out) and linear in depth. A moving
+// view lands a cell between last frame's texel centres, and the trilinear fetch blurs it by
+// up to half a cell each frame; this one keeps it sharp. At a texel centre it is the texel.
+// Catmull-Rom in depth too was measured and is worse moving forward (docs/temporal.md).
+float4 history_sharp(Texture3D<float4> t, SamplerState s, float3 c)
+{
+    float2 size = float2(fog.volume.xy);
+    float2 pos = c.xy * size;
+    float2 base = floor(pos - 0.5) + 0.5;  // the texel centre below pos
+    float2 f = pos - base;
+    float2 w0 = f * (-0.5 + f * (1.0 - 0.5 * f));
+    float2 w1 = 1.0 + f * f * (-2.5 + 1.5 * f);
+    float2 w2 = f * (0.5 + f * (2.0 - 1.5 * f));
+    float2 w3 = f * f * (-0.5 + 0.5 * f);
+    // The middle two texels of each axis in one linear tap.
+    float2 w12 = w1 + w2;
+    float2 t0 = (base - 1.0) / size, t12 = (base + w2 / w12) / size, t3 = (base + 2.0) / size;
+    float4 r = (w12.x * w0.y) * t.SampleLevel(s, float3(t12.x, t0.y, c.z), 0);
+    r += (w0.x * w12.y) * t.SampleLevel(s, float3(t0.x, t12.y, c.z), 0);
+    r += (w12.x * w12.y) * t.SampleLevel(s, float3(t12.x, t12.y, c.z), 0);
+    r += (w3.x * w12.y) * t.SampleLevel(s, float3(t3.x, t12.y, c.z), 0);
+    r += (w12.x * w3.y) * t.SampleLevel(s, float3(t12.x, t3.y, c.z), 0);
+    float wsum = w12.x * w0.y + w0.x * w12.y + w12.x * w12.y + w3.x * w12.y + w12.x * w3.y;
+    return r / wsum;
+}
+
+// The per-channel range of this frame's J (lo_j, hi_j) and sigma_t (lo_e, hi_e) over cell id
+// and its six face neighbours that density + lighting computed. The history is clamped to
+// it: what a resample carries from across a shaft's edge or a wall, the neighbours do not
+// have, so it cannot stay.
+void neighbour_range(Texture3D<float4> source, Texture3D<float4> extinction, uint3 id, float3 j, float3 e,
+                     out float3 lo_j, out float3 hi_j, out float3 lo_e, out float3 hi_e)
+{
+    lo_j = j; hi_j = j; lo_e = e; hi_e = e;
+    const int3 offsets[6] = { int3(1, 0, 0), int3(-1, 0, 0), int3(0, 1, 0), int3(0, -1, 0), int3(0, 0, 1), int3(0, 0, -1) };
+    for (uint k = 0u; k < 6u; ++k)
+    {
+        int3 q = int3(id) + offsets[k];
+        if (any(q < 0) || any(q >= int3(fog.volume.xyz))) continue;
+        float4 qj = source.Load(int4(q, 0));
+        float3 qe = extinction.Load(int4(q, 0)).rgb;
+        bool usable = qj.a > 0.5 && all(qj == qj && abs(qj) < 3.0e38) && all(qe == qe && abs(qe) < 3.0e38);
+        if (!usable) continue;
+        lo_j = min(lo_j, qj.rgb); hi_j = max(hi_j, qj.rgb);
+        lo_e = min(lo_e, qe); hi_e = max(hi_e, qe);
+    }
+}
+#endif
