@@ -97,6 +97,9 @@ struct LocalLight
 // depth): the lights whose near field (fog_light.hlsli) can touch it, NEAR_BIN_CAPACITY
 // at most (more: NEAR_BIN_CAPACITY + 1, "test them all").
 #define NEAR_BIN_CAPACITY 16u
+// The sun columns' table (fog_sun_columns.cs.hlsl): entries a slice along each column ray
+// (slices * SUN_COLUMN_STEPS + 1 in all). 2 was better than 1 and than 4 on god_rays.
+#define SUN_COLUMN_STEPS 2u
 
 
 // Binding 0 of set 0 in every pass that includes this file: the frame constants. The

@@ -3,7 +3,8 @@
 // shadow edge narrower than a column is smeared over two of them: a pillar's shadow seen
 // along its length, the sharpest thing in a shafts scene, read as a lit ramp.
 // Where the four columns' in-scatter differs, the pixel probes the sun's shadow along its
-// own ray and along the four column rays at the same depths. Each column's share of the
+// own ray, and reads the four column rays' at the same depths from the sun columns' table
+// (fog_sun_columns.cs.hlsl, linear between its entries). Each column's share of the
 // filter is then cut by how much more (or less) sunlight its ray sees than the pixel's
 // does: a joint bilateral filter whose guide is the sun's visibility itself. The result
 // stays a blend of the four columns, so it never leaves their range.
@@ -23,6 +24,15 @@
 // they are: no probe could move the blend by more.
 #define SUN_EDGE_SPREAD 0.1
 
+[[vk::binding(23, 0)]] Texture3D<float> sun_columns;  // fog_sun_columns.cs
+
+// Column c's sun visibility between table entries k and k + 1 (weight f on k + 1).
+float column_sun(int2 c, int k, float f)
+{
+    float a = sun_columns.Load(int4(c, k, 0)), b = sun_columns.Load(int4(c, k + 1, 0));
+    return a + (b - a) * f;
+}
+
 // The apply's in-scatter s_path at uv and view depth z, rescaled by the re-weighed blend
 // of the four columns over their plain blend.
 float3 sun_edge_inscatter(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, SamplerState s, float2 uv,
@@ -37,14 +47,14 @@ float3 sun_edge_inscatter(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, Sa
     filter_columns(uv, cuv, w);
     float3 dir = ray_dir(uv);
     float sec = length(dir);
-    float3 cdir[4];
+    int2 cidx[4];  // the columns' entries in the sun columns' table
     float3 sc[4];
     float3 blend = 0.0;
     float lo = 1e30, hi = 0.0;
     float4 coord = fog_coord(uv, view_depth);  // the depth part is every column's
     [unroll] for (int c = 0; c < 4; ++c)
     {
-        cdir[c] = ray_dir(cuv[c]);
+        cidx[c] = int2(cuv[c] * float2(fog.volume.xy));
         float3 q, tau;
         fog_q_tau_at(q_vol, tau_vol, s, float4(cuv[c], coord.zw), sec, q, tau);
         sc[c] = q * one_minus_exp(tau);
@@ -77,7 +87,9 @@ float3 sun_edge_inscatter(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, Sa
         float camera = exp(-fog_depth_to(tau_vol, s, uv, z, sec).g);
         float u = fog.sun_illum.g * m.scatter_sun.g * sun_transmittance_any(r, p).g * camera * step;
         float own = sun_visibility(p, z);
-        [unroll] for (int c = 0; c < 4; ++c) ds[c] += u * (own - sun_visibility(fog.cam_pos.xyz + cdir[c] * z, z));
+        float e = slice_of_depth(z) * float(SUN_COLUMN_STEPS);
+        int k0 = min(int(e), int(fog.volume.z * SUN_COLUMN_STEPS) - 1);
+        [unroll] for (int c = 0; c < 4; ++c) ds[c] += u * (own - column_sun(cidx[c], k0, e - float(k0)));
     }
     float3 sum = 0.0;
     float wsum = 0.0;

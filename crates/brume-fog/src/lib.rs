@@ -21,6 +21,7 @@
 //!    with noise or volumes, the medium sampled at four nodes of the segment);
 //!    `temporal` (when on) blends them with the reprojected history;
 //! 3. `scatter`: front-to-back march per froxel column (energy-conserving integral);
+//!    `sun_columns` (with the sun edges): the sun's visibility along each column's ray;
 //! 4. `apply`: per pixel, `target = surface·T + S` at the pixel's depth, S with each
 //!    listed light's near field along the pixel's own ray (docs/light-cores.md); a
 //!    trailing barrier to the target's declared next use.

@@ -29,6 +29,9 @@ pub enum Pass {
     Temporal,
     /// The front-to-back march of each froxel column.
     Scatter,
+    /// The sun's visibility along each froxel column's ray, which the apply's sun edges
+    /// read (`V_SUN_EDGES`).
+    SunColumns,
     /// Per pixel: the composite `target = surface·T + S`.
     Apply,
     /// The per-pixel ray march that replaces the froxel passes (`FogPlugin::set_ray_march`).
@@ -37,7 +40,7 @@ pub enum Pass {
 
 impl Pass {
     /// Every pass, in recording order.
-    pub const ALL: [Pass; 12] = [
+    pub const ALL: [Pass; 13] = [
         Pass::FogConstants,
         Pass::ShadowDownsample,
         Pass::ShadowBlurX,
@@ -48,6 +51,7 @@ impl Pass {
         Pass::DensityLighting,
         Pass::Temporal,
         Pass::Scatter,
+        Pass::SunColumns,
         Pass::Apply,
         Pass::RayMarch,
     ];
@@ -65,6 +69,7 @@ impl Pass {
             Pass::DensityLighting => "density_lighting",
             Pass::Temporal => "temporal",
             Pass::Scatter => "scatter",
+            Pass::SunColumns => "sun_columns",
             Pass::Apply => "apply",
             Pass::RayMarch => "ray_march",
         }
@@ -84,6 +89,7 @@ impl Pass {
             Pass::DensityLighting => &["density_lighting"],
             Pass::Temporal => &["temporal"],
             Pass::Scatter => &["scatter"],
+            Pass::SunColumns => &["sun_columns"],
             Pass::Apply => &["apply"],
             Pass::RayMarch => &["ray_march"],
         }

@@ -202,6 +202,12 @@ impl FramePlan {
                 plan.variant &= !V_VOLUME_SOURCE;
             }
         }
+        // The sun edges read the sun columns' table, made in the compute phase.
+        if plan.variant & V_SUN_EDGES != 0 {
+            if let Some(i) = plan.passes.iter().position(|p| *p == Pass::Apply) {
+                plan.passes.insert(i, Pass::SunColumns);
+            }
+        }
         if plan.runs(Pass::Temporal) && inputs.history_frames == 0 {
             plan.omitted.push(Omission {
                 what: "reprojection",
@@ -640,10 +646,25 @@ mod tests {
             ["sun", "sun_shadows", "sun_dimmed", "early_out", "apply_fog", "sun_edges", "closed_form_cells"]
         );
         s.settings.sun_shadow_filter = SunShadowFilter::Pcf;
+        // The sun edges' table of the columns' visibility comes right before the apply.
         assert_eq!(
             plan(&s, true).passes,
-            [Pass::FogConstants, Pass::DepthTiles, Pass::DensityLighting, Pass::Scatter, Pass::Apply]
+            [
+                Pass::FogConstants,
+                Pass::DepthTiles,
+                Pass::DensityLighting,
+                Pass::Scatter,
+                Pass::SunColumns,
+                Pass::Apply
+            ]
         );
+        // Without them, no table.
+        let off = FramePlan::for_scene(
+            &s,
+            &s.settings,
+            &PlanInputs { sun_cascades: true, no_sun_edges: true, history_frames: 1, ..Default::default() },
+        );
+        assert!(!off.runs(Pass::SunColumns) && off.runs(Pass::Apply));
         // No cascades (nothing casts shadows): no shadow path at all.
         assert_eq!(plan(&s, false).variant & V_SUN_SHADOWS, 0);
     }

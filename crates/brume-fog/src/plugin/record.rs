@@ -77,6 +77,7 @@ impl FogPlugin {
         let Pending { slot, plan, sets, advance_history, serial, .. } = p;
         let mut used = vec![sets.inject, sets.apply, sets.tiles];
         used.extend(sets.downsample);
+        used.extend(sets.sun_columns);
         used.extend(march_set);
         self.sets_in_flight.push(serial.frame, used);
         // The frame is recorded: what it uploads and initialises is now the GPU's.
@@ -356,6 +357,7 @@ impl FogPlugin {
                 Pass::DensityLighting => run(name, plan.variant, Some(&sets.inject), &[]),
                 Pass::Temporal => run(name, 0, own[1].as_ref(), &[]),
                 Pass::Scatter => run(name, 0, own[2].as_ref(), &[]),
+                Pass::SunColumns => run(name, plan.variant, sets.sun_columns.as_ref(), &[]),
                 // The apply phase: record_apply.
                 Pass::Apply | Pass::RayMarch => {}
             }

@@ -131,6 +131,8 @@ pub(crate) struct Resources {
     pub bins: (Buffer, Buffer),
     /// Early out: each column's farthest opaque depth, then its 3x3 maximum.
     pub tile_depth: (Image, Image),
+    /// The sun's visibility along each column ray (fog_sun_columns.cs, the sun edges).
+    pub sun_columns: Image,
     /// (S, T) when asked for.
     pub debug: Option<(Image, Image)>,
     /// 1×1 stand-in bound where an optional image is absent.
@@ -182,6 +184,17 @@ pub(crate) fn cluster_columns(resolution: [u32; 3]) -> u32 {
 
 /// Lights a near-field list holds (`NEAR_BIN_CAPACITY` in fog_common.hlsli).
 pub(crate) const NEAR_BIN_CAPACITY: u64 = 16;
+
+/// Entries a slice in the sun columns' table (`SUN_COLUMN_STEPS` in fog_common.hlsli).
+pub(crate) const SUN_COLUMN_STEPS: u32 = 2;
+
+/// The sun columns' table of a volume of `resolution` froxels: each column's visibility at
+/// every slice boundary and between them.
+fn sun_columns(device: &Arc<Device>, [x, y, z]: [u32; 3]) -> Result<Image> {
+    let usage = vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED;
+    let extent = [x, y, z * SUN_COLUMN_STEPS + 1];
+    Ok(Image::new(device, &ImageDesc::d3("fog sun columns", extent, vk::Format::R32_SFLOAT, usage))?)
+}
 
 /// The debug S and T images of an output of `[w, h]` pixels.
 pub(crate) fn debug_images(device: &Arc<Device>, [w, h]: [u32; 2]) -> Result<(Image, Image)> {
@@ -267,6 +280,7 @@ impl Resources {
             storage_image(device, "fog column depth", [r[0], r[1], 1], vk::Format::R32_SFLOAT)?,
             storage_image(device, "fog tile depth", [r[0], r[1], 1], vk::Format::R32_SFLOAT)?,
         );
+        let sun_columns = sun_columns(device, r)?;
         let debug = if desc.debug_outputs { Some(debug_images(device, desc.output_size)?) } else { None };
         let stand_in = storage_image(device, "fog stand-in", [1, 1, 1], vk::Format::R32_SFLOAT)?;
         let mut res = Resources {
@@ -281,6 +295,7 @@ impl Resources {
             esm,
             bins: (bin_counts, bin_lights),
             tile_depth,
+            sun_columns,
             debug,
             stand_in,
             retired: InFlight::default(),
@@ -331,6 +346,7 @@ impl Resources {
         let mut v = vec![
             &self.tile_depth.0,
             &self.tile_depth.1,
+            &self.sun_columns,
             &self.volumes.source,
             &self.volumes.extinction,
             &self.stand_in,
@@ -353,6 +369,7 @@ impl Resources {
                 &self.volumes.extinction,
                 &self.tile_depth.0,
                 &self.tile_depth.1,
+                &self.sun_columns,
                 &self.media.grid.0,
                 &self.media.grid.1,
                 &self.stand_in,
@@ -394,5 +411,6 @@ mod tests {
         let [x, y, z] = BIN_SIZE;
         assert!(hlsl.contains(&format!("#define BIN_SIZE uint3({x}u, {y}u, {z}u)")));
         assert!(hlsl.contains(&format!("#define BIN_CAPACITY {BIN_CAPACITY}u")));
+        assert!(hlsl.contains(&format!("#define SUN_COLUMN_STEPS {SUN_COLUMN_STEPS}u")));
     }
 }

@@ -12,6 +12,8 @@ pub(crate) struct FrameSets {
     pub tiles: DescriptorSet,
     pub downsample: Option<DescriptorSet>,
     pub inject: DescriptorSet,
+    /// The sun columns' (when the plan runs them).
+    pub sun_columns: Option<DescriptorSet>,
     pub apply: DescriptorSet,
 }
 
@@ -68,6 +70,17 @@ impl FogPlugin {
             ("column_depth", Resource::Image(&r.tile_depth.0, GENERAL)),
             ("tile_depth", Resource::Image(&r.tile_depth.1, GENERAL)),
         ])?;
+        let sun_columns = if plan.runs(Pass::SunColumns) {
+            Some(self.pipelines.get(Pass::SunColumns, variant)?.set(&[
+                ("fog_constants", constants),
+                ("esm_atlas", esm),
+                ("sun_cascades", sun_raw),
+                ("tile_depth", Resource::Image(&r.tile_depth.1, GENERAL)),
+                ("out_sun_columns", Resource::Image(&r.sun_columns, GENERAL)),
+            ])?)
+        } else {
+            None
+        };
         let (s, t) = self.debug_or_stand_ins();
         let blended = self.blended_volumes(plan);
         let apply = self.pipelines.get(Pass::Apply, variant)?.set(&[
@@ -94,12 +107,13 @@ impl FogPlugin {
             ("grid_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
             ("esm_atlas", esm),
             ("sun_cascades", sun_raw),
+            ("sun_columns", Resource::Image(&r.sun_columns, GENERAL)),
             // The volume edges' local source (fog_volume_edges.hlsli): the frame's J and
             // sigma_t as scatter read them (blended under temporal reprojection).
             ("source_volume", Resource::Image(blended.0, GENERAL)),
             ("extinction_volume", Resource::Image(blended.1, GENERAL)),
         ])?;
-        Ok(FrameSets { downsample, inject, apply, tiles })
+        Ok(FrameSets { downsample, inject, sun_columns, apply, tiles })
     }
 
     /// The debug S and T images, or the stand-in where there are none.
