@@ -67,8 +67,6 @@ float lum(float3 c) { return dot(c, float3(0.2126, 0.7152, 0.0722)); }
 // values measured.
 static const float MOTION_K = 2.0;
 
-bool finite4(float4 v) { return all(v == v) && all(abs(v) < 3.0e38); }
-
 [numthreads(8, 8, 1)]
 void main(uint3 id : SV_DispatchThreadID)
 {
@@ -77,7 +75,7 @@ void main(uint3 id : SV_DispatchThreadID)
     float4 j = this_source.Load(int4(id, 0));
     float3 e = this_extinction.Load(int4(id, 0)).rgb;
     bool computed = j.a > 0.5;  // not skipped by the early out
-    if (!finite4(j) || !all(e == e && abs(e) < 3.0e38)) { j = float4(0.0, 0.0, 0.0, 1.0); e = 0.0; }
+    if (!finite4(j) || !finite4(float4(e, 0.0))) { j = float4(0.0, 0.0, 0.0, 1.0); e = 0.0; }
     float weight = 0.0;
     float3 hj = 0.0, he = 0.0;
     // The cell's centre in the world, then in last frame's froxel coordinates.

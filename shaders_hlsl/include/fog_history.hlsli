@@ -4,6 +4,9 @@
 #define FOG_HISTORY_HLSLI
 #include "fog_common.hlsli"
 
+// Whether v can enter a blend: no NaN and nothing at or near infinity.
+bool finite4(float4 v) { return all(v == v) && all(abs(v) < 3.0e38); }
+
 // The history at c (normalised froxel coordinates) through a Catmull-Rom filter across the
 // slice (five trilinear taps, the four corner ones left out) and linear in depth. A moving
 // view lands a cell between last frame's texel centres, and the trilinear fetch blurs it by
@@ -46,7 +49,7 @@ void neighbour_range(Texture3D<float4> source, Texture3D<float4> extinction, uin
         if (any(q < 0) || any(q >= int3(fog.volume.xyz))) continue;
         float4 qj = source.Load(int4(q, 0));
         float3 qe = extinction.Load(int4(q, 0)).rgb;
-        bool usable = qj.a > 0.5 && all(qj == qj && abs(qj) < 3.0e38) && all(qe == qe && abs(qe) < 3.0e38);
+        bool usable = qj.a > 0.5 && finite4(qj) && finite4(float4(qe, 0.0));
         if (!usable) continue;
         lo_j = min(lo_j, qj.rgb); hi_j = max(hi_j, qj.rgb);
         lo_e = min(lo_e, qe); hi_e = max(hi_e, qe);

@@ -199,7 +199,9 @@ impl FogPlugin {
 
         self.walk_compute_passes(exec, inputs, &plan, &sets, &own, &constants, slot);
         self.slot_serials[slot] = serial.frame;
-        self.sets_in_flight.push(serial.frame, own.into_iter().flatten().collect());
+        let OwnSets { extinction, temporal: blend, scatter } = own;
+        self.sets_in_flight
+            .push(serial.frame, extinction.into_iter().chain(blend).chain([scatter]).collect());
         let advance_history = temporal.then(|| constants.camera_rows());
         self.pending = Some(Pending { slot, plan, sets, advance_history, march: self.ray_march, serial });
         Ok(())
@@ -228,8 +230,8 @@ impl FogPlugin {
     }
 
     /// The sets of the passes that bind only the plugin's own resources and change per
-    /// frame: (extinction volume, temporal, scatter).
-    fn own_sets(&self, plan: &FramePlan, slot: usize) -> Result<[Option<DescriptorSet>; 3]> {
+    /// frame.
+    fn own_sets(&self, plan: &FramePlan, slot: usize) -> Result<OwnSets> {
         let s = &self.res.slots[slot];
         let media = if plan.runs(Pass::ExtinctionVolume) {
             // Density noise only: the fog volumes' paths are closed forms (volume_paths).
@@ -263,14 +265,14 @@ impl FogPlugin {
             None
         };
         let (source, extinction) = self.blended_volumes(plan);
-        let scatter = Some(self.pipelines.get(Pass::Scatter, 0)?.set(&[
+        let scatter = self.pipelines.get(Pass::Scatter, 0)?.set(&[
             ("fog_constants", Resource::Buffer(&s.constants)),
             ("in_source", Resource::Image(source, GENERAL)),
             ("in_extinction", Resource::Image(extinction, GENERAL)),
             ("out_q", Resource::Image(&s.q, GENERAL)),
             ("out_tau", Resource::Image(&s.tau, GENERAL)),
-        ])?);
-        Ok([media, temporal, scatter])
+        ])?;
+        Ok(OwnSets { extinction: media, temporal, scatter })
     }
 
     /// The (J, σt) volumes scatter and apply read: under temporal reprojection the history
@@ -324,7 +326,7 @@ impl FogPlugin {
         inputs: &FrameInputs,
         plan: &FramePlan,
         sets: &super::sets::FrameSets,
-        own: &[Option<DescriptorSet>; 3],
+        own: &OwnSets,
         constants: &FogConstants,
         slot: usize,
     ) {
@@ -346,7 +348,7 @@ impl FogPlugin {
                         run(name, 0, Some(set), &push_words([dx, dy, tile_width, 0]));
                     }
                 }
-                Pass::ExtinctionVolume => run(name, 0, own[0].as_ref(), &[]),
+                Pass::ExtinctionVolume => run(name, 0, own.extinction.as_ref(), &[]),
                 Pass::DepthTiles => {
                     // Mode 0 reduces each column's depth, mode 1 takes its 3×3 maximum.
                     for (mode, scope) in pass.scopes().iter().enumerate() {
@@ -355,8 +357,8 @@ impl FogPlugin {
                 }
                 Pass::LightBins => run(name, 0, Some(&s.bins_set), &[]),
                 Pass::DensityLighting => run(name, plan.variant, Some(&sets.inject), &[]),
-                Pass::Temporal => run(name, 0, own[1].as_ref(), &[]),
-                Pass::Scatter => run(name, 0, own[2].as_ref(), &[]),
+                Pass::Temporal => run(name, 0, own.temporal.as_ref(), &[]),
+                Pass::Scatter => run(name, 0, Some(&own.scatter), &[]),
                 Pass::SunColumns => run(name, plan.variant, sets.sun_columns.as_ref(), &[]),
                 // The apply phase: record_apply.
                 Pass::Apply | Pass::RayMarch => {}
@@ -404,6 +406,14 @@ impl FogPlugin {
             (next.0 | vk::PipelineStageFlags2::COPY, next.1 | vk::AccessFlags2::TRANSFER_READ),
         );
     }
+}
+
+/// The per-frame sets of the passes that bind only the plugin's own resources: the
+/// extinction volume's and temporal's when the plan runs them, and scatter's.
+struct OwnSets {
+    extinction: Option<DescriptorSet>,
+    temporal: Option<DescriptorSet>,
+    scatter: DescriptorSet,
 }
 
 /// The node offset of frame `frame` in [0, 1): the base-2 Halton (van der Corput) point,
