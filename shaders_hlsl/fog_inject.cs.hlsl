@@ -122,7 +122,9 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
         for (uint pc = 0u; pc < pieces; ++pc)
         {
             float pa = pieces > 1u ? PIECE_Z[pc] : a, pb = pieces > 1u ? PIECE_Z[pc + 1u] : b;
-            float tpa = pa * sec, tpb = pb * sec;
+            // A spot's nodes go only where its cone is (its part of the piece).
+            float2 lit = spot_cone_clip(light, fog.cam_pos.xyz, view, pa * sec, pb * sec);
+            float tpa = lit.x, tpb = max(lit.y, lit.x);
             // The segment's angle, as one atan2 so a far segment keeps its digits.
             float th_a = atan((tpa - tc) / h);
             float width = atan2((tpb - tpa) * h, h * h + (tpa - tc) * (tpb - tc));

@@ -1,8 +1,8 @@
 //! Temporal reprojection when lights or the camera change (docs/temporal.md): a light
 //! switched off leaves at most 10% of its contribution after 2 frames, a light moving
 //! 0.5 m a frame leaves no trail (its error against the reference at the last frame stays
-//! near the still error), and so does a camera on the report's two paths. All against the
-//! CPU reference, validation on.
+//! near the still error), and so does a camera on the report's two paths and a flashlight
+//! carried by a moving camera. All against the CPU reference, validation on.
 use brume_cli::compare::{comparison, stats};
 use brume_cli::image_io::RgbImage;
 use brume_cli::render::{render, RenderOptions};
@@ -71,6 +71,30 @@ fn temporal_a_moving_light_leaves_no_trail() {
     // The issue's bound: at most 1.3x the still error (measured 1.01x; 86% error before
     // changed lights rejected their cells' history).
     assert!(e_moving < 1.3 * e_still, "{e_moving} vs {e_still}");
+}
+
+/// A flashlight: a spot 1.5 m ahead of a camera moving 0.2 m and turning 1° a frame, carried
+/// along (`follow_camera`). Near its apex the cone is narrower than a froxel column: the
+/// nodes clipped to the cone and a spot's larger near field take it (docs/light-cores.md,
+/// "Spots near their apex"; at this size 24% outside the cores before, 2.2% now).
+#[test]
+fn temporal_a_flashlight_near_the_camera_matches_the_reference() {
+    let camera =
+        BASE.replace("width = 96\n", "motion = { translate = [0.2, 0.0, 0.0], yaw_deg = 1.0 }\nwidth = 96\n");
+    let s = scene(&format!(
+        "{camera}[[light]]\nkind = \"spot\"\nposition = [0.8, 1.4, 4.5]\ndirection = [0.0, -0.1, -1.0]\n\
+         inner_angle_deg = 12.0\nouter_angle_deg = 22.0\nintensity = [200.0, 180.0, 150.0]\nrange = 40.0\n\
+         follow_camera = true\n"
+    ));
+    let at = s.at_frame(16);
+    let truth = reference(&at);
+    let mut exact = s.clone();
+    exact.fog.settings.temporal = None;
+    let e_exact = error(&at, &frames(&exact, 17), &truth);
+    let e_temporal = error(&at, &frames(&s, 17), &truth);
+    eprintln!("flashlight at frame 16: exact frame {e_exact:.4}, temporal {e_temporal:.4}");
+    assert!(e_exact < 0.05, "exact frame {e_exact}");
+    assert!(e_temporal < 1.3 * e_exact, "temporal {e_temporal} against exact {e_exact}");
 }
 
 /// `name` (an asset scene, temporal on as its file says) at 320×180, as `brume report`

@@ -134,12 +134,24 @@ static const float PI = 3.14159265358979;
 // The radius of a light's near field (fog_light.hlsli: the split into near and far).
 // R is NEAR_COLUMNS froxel column widths at the light's view depth (the near plane's for
 // a light behind it); 0 without V_NEAR_LIGHTS, where the froxels take the whole light.
+// A spot's cone is narrower than a column near its apex, and the froxels blur it there
+// (a flashlight 1.5 m ahead: 22% S error outside the light cores with R = 5 columns, 2.6%
+// with this): its R reaches to where the cone is NEAR_CONE_ACROSS columns wide, up to
+// NEAR_SPOT_COLUMNS (docs/light-cores.md, "Spots near their apex").
 #define NEAR_COLUMNS 5.0
+#define NEAR_CONE_ACROSS 32.0
+#define NEAR_SPOT_COLUMNS 40.0
 float near_radius(LocalLight light)
 {
     if (!HAS(V_NEAR_LIGHTS)) return 0.0;
     float z = max(dot(light.pos_range.xyz - fog.cam_pos.xyz, fog.cam_fwd.xyz), fog.cam_pos.w);
-    return NEAR_COLUMNS * 2.0 * z * length(fog.cam_right.xyz) / float(fog.volume.x);
+    float columns = NEAR_COLUMNS;
+    if (HAS(V_SPOT_LIGHTS) && light.intensity.w > 0.5)
+    {
+        float c = clamp(light.spot_dir.w, 1e-3, 1.0 - 1e-6);  // cos(outer angle)
+        columns = clamp(0.5 * NEAR_CONE_ACROSS * c / sqrt(1.0 - c * c), NEAR_COLUMNS, NEAR_SPOT_COLUMNS);
+    }
+    return columns * 2.0 * z * length(fog.cam_right.xyz) / float(fog.volume.x);
 }
 
 // Per-component choice that never mixes the two sides arithmetically (so an inf or NaN on

@@ -38,6 +38,48 @@ float3 light_factor(LocalLight light, float3 p)
     return att * transmittance;
 }
 
+// The part of [t0, t1] of the ray o + v t (v unit) inside a spot light's outer cone, where
+// light_factor's cone is not 0: integrating over only that part puts every node where the
+// light is, where nodes spread over the whole segment mostly missed a narrow cone near its
+// apex (a flashlight seen from behind). A cone is convex, so the part is one interval. Its
+// ends are t0, t1 or roots of (d.a)^2 = cos^2 |d|^2, d = o + v t - light; which pieces
+// between them are inside is tested at their midpoints, which also tells the cone from its
+// mirror image (the squared equation has both). Returned as (start, end): [t0, t1] for a
+// point light, end <= start when the ray misses the cone there.
+float2 spot_cone_clip(LocalLight light, float3 o, float3 v, float t0, float t1)
+{
+    if (!HAS(V_SPOT_LIGHTS) || light.intensity.w < 0.5 || !(t1 > t0)) return float2(t0, t1);
+    float3 a = light.spot_dir.xyz;
+    float c = light.spot_dir.w;
+    float3 w = o - light.pos_range.xyz;
+    float wa = dot(w, a), va = dot(v, a);
+    float A = va * va - c * c, B = 2.0 * (wa * va - c * c * dot(w, v)), C = wa * wa - c * c * dot(w, w);
+    float disc = B * B - 4.0 * A * C;
+    float r1 = t0, r2 = t0;
+    if (abs(A) > 1e-8 && disc > 0.0)
+    {
+        // The two roots without cancellation: q / A and C / q.
+        float q = -0.5 * (B + (B < 0.0 ? -sqrt(disc) : sqrt(disc)));
+        r1 = q / A;
+        r2 = q != 0.0 ? C / q : r1;
+    }
+    else if (abs(A) <= 1e-8 && B != 0.0)
+    {
+        r1 = -C / B;  // the ray parallel to the cone's side: one root
+        r2 = r1;
+    }
+    float e[4] = { t0, clamp(min(r1, r2), t0, t1), clamp(max(r1, r2), t0, t1), t1 };
+    float lo = t1, hi = t0;
+    [unroll] for (int k = 0; k < 3; ++k)
+    {
+        float3 d = w + v * (0.5 * (e[k] + e[k + 1]));
+        bool inside = e[k + 1] > e[k] && dot(d, a) >= c * length(d);
+        lo = inside ? min(lo, e[k]) : lo;
+        hi = inside ? max(hi, e[k + 1]) : hi;
+    }
+    return float2(lo, hi);
+}
+
 // Each light's in-scatter is split by the distance r from it into a near field, weight
 // w(r) = (1 - r^2 / R^2)^2 inside the radius R, and a far field, weight 1 - w. The froxels
 // integrate the far field, which is smooth at their scale (its 1/r^2 times 1 - w stays

@@ -33,7 +33,9 @@ float3 near_light_along(LocalLight light, float3 view, float sec, float2 uv, flo
     float h2 = dot(off, off);
     if (!(h2 < R * R)) return 0.0;
     float half_chord = sqrt(R * R - h2);
-    float t0 = max(tc - half_chord, 0.0), t1 = min(tc + half_chord, t_end);
+    float2 inside = spot_cone_clip(light, fog.cam_pos.xyz, view, max(tc - half_chord, 0.0),
+                                   min(tc + half_chord, t_end));
+    float t0 = inside.x, t1 = inside.y;
     if (!(t1 > t0)) return 0.0;
     // t = tc + h tan(theta): dt / r^2 = dtheta / h. A ray through the light itself is
     // infinitely bright, as the reference's pixel-centre ray is; h is kept off 0.

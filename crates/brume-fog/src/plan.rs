@@ -62,6 +62,21 @@ pub const V_VOLUME_TEXTURES: u32 = 1 << 23;
 /// The near field's radius in froxel column widths at the light's view depth
 /// (`NEAR_COLUMNS` in fog_common.hlsli).
 pub const NEAR_COLUMNS: f32 = 5.0;
+/// A spot's near field reaches to where its cone is this many columns wide
+/// (`NEAR_CONE_ACROSS` in fog_common.hlsli)...
+pub const NEAR_CONE_ACROSS: f32 = 32.0;
+/// ...and no further than this many columns (`NEAR_SPOT_COLUMNS`).
+pub const NEAR_SPOT_COLUMNS: f32 = 40.0;
+
+/// The near field's radius of `l` in column widths: the shader's near_radius.
+pub fn near_columns(l: &crate::LocalLight) -> f32 {
+    match l.kind {
+        crate::LightKind::Spot { outer_angle_deg, .. } => (0.5 * NEAR_CONE_ACROSS
+            / outer_angle_deg.to_radians().tan().max(1e-6))
+        .clamp(NEAR_COLUMNS, NEAR_SPOT_COLUMNS),
+        _ => NEAR_COLUMNS,
+    }
+}
 /// The spot cone: some light slot is a spot (without it every light is a point light,
 /// and the cone's test and its buffer loads are compiled out).
 pub const V_SPOT_LIGHTS: u32 = 1 << 15;
@@ -486,7 +501,7 @@ impl ViewVolume {
         }
     }
 
-    /// Whether a light lights the fog and its near field (the sphere of [`NEAR_COLUMNS`]
+    /// Whether a light lights the fog and its near field (the sphere of [`near_columns`]
     /// froxel column widths at its view depth, of `columns` across) reaches this volume.
     pub fn near_field_touches(&self, l: &crate::LocalLight, columns: u32) -> bool {
         if !l.lights_fog() {
@@ -495,7 +510,7 @@ impl ViewVolume {
         let p = l.position - self.eye;
         let z = p.dot(self.fwd);
         // The shader's near_radius: the near plane's column width for a light behind it.
-        let radius = NEAR_COLUMNS * 2.0 * z.max(self.near) * self.tan_x / columns.max(1) as f32;
+        let radius = near_columns(l) * 2.0 * z.max(self.near) * self.tan_x / columns.max(1) as f32;
         z > -radius && z < self.far + radius && self.sides.iter().all(|n| p.dot(*n) > -radius)
     }
 
@@ -583,11 +598,14 @@ mod tests {
         ] {
             assert_eq!(bit(name), value, "{name}");
         }
-        let columns = hlsl
-            .lines()
-            .find_map(|l| l.strip_prefix("#define NEAR_COLUMNS "))
-            .and_then(|v| v.trim().parse::<f32>().ok());
-        assert_eq!(columns, Some(NEAR_COLUMNS), "NEAR_COLUMNS in fog_common.hlsli");
+        let define = |name: &str| {
+            hlsl.lines()
+                .find_map(|l| l.strip_prefix(&format!("#define {name} ")))
+                .and_then(|v| v.trim().parse::<f32>().ok())
+        };
+        assert_eq!(define("NEAR_COLUMNS"), Some(NEAR_COLUMNS), "NEAR_COLUMNS in fog_common.hlsli");
+        assert_eq!(define("NEAR_CONE_ACROSS"), Some(NEAR_CONE_ACROSS));
+        assert_eq!(define("NEAR_SPOT_COLUMNS"), Some(NEAR_SPOT_COLUMNS));
     }
 
     #[test]
