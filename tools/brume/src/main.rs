@@ -177,6 +177,10 @@ enum Command {
         /// and the last good pipelines keep running.
         #[arg(long)]
         shaders: Option<PathBuf>,
+        /// Fly the camera along a named path (pan_turn, forward: `render --motion`'s) that
+        /// ends on the scene's own view at the last of --frames, instead of by the keys.
+        #[arg(long)]
+        fly: Option<String>,
     },
     /// Render the CPU float64 reference of a scene (S and T, with an error estimate).
     Reference {
@@ -421,11 +425,22 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             );
             Ok(ExitCode::SUCCESS)
         }
-        Command::Demo { scene, screenshot, window_screenshot, frames, size, validation, shaders } => {
+        Command::Demo { scene, screenshot, window_screenshot, frames, size, validation, shaders, fly } => {
             let path = scene.unwrap_or_else(|| PathBuf::from("assets/scenes/colonnade.toml"));
-            let scene = brume_scene::Scene::load(&path)?;
+            let mut scene = brume_scene::Scene::load(&path)?;
+            let flight = match (&fly, frames) {
+                (None, _) => None,
+                (Some(_), None) => return Err(CliError::Usage("--fly needs --frames".into())),
+                (Some(m), Some(n)) => Some(brume_cli::motion::along(&scene, m, n).ok_or_else(|| {
+                    CliError::Usage(format!("--fly {m:?}: the paths are {:?}", brume_cli::motion::PATHS))
+                })?),
+            };
+            if let Some(f) = &flight {
+                scene = f.clone();
+            }
             let r = brume_cli::demo::run(brume_cli::demo::DemoOptions {
                 scene,
+                flight,
                 size: [size[0].max(1), size[1].max(1)],
                 screenshot: screenshot.clone(),
                 window_screenshot: window_screenshot.clone(),
@@ -435,6 +450,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             })?;
             println!("{} frames presented, {} validation errors", r.frames, r.validation_errors);
             println!("overlay: {} vertices in the last frame (F1 toggles it)", r.overlay_vertices);
+            println!("camera: {:.2} m from where it started", r.flown_m);
             for p in screenshot.iter().chain(&window_screenshot) {
                 println!("wrote {}", p.display());
             }

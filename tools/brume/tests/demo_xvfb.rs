@@ -1,5 +1,7 @@
 //! `brume demo` in a real window under Xvfb: it starts, presents frames with zero
-//! validation errors (synchronization validation on) and the screenshot is not blank.
+//! validation errors (synchronization validation on) and the screenshot is not blank; and
+//! after a flight (`--fly forward`, temporal on as colonnade.toml has it) its last frame is
+//! the still camera's, with no ghost of the way there.
 //! `cargo test demo` runs it; .ci/apt-packages.sh installs xvfb.
 use std::process::Command;
 
@@ -67,4 +69,49 @@ fn demo_under_xvfb_presents_frames_clean_and_the_screenshot_is_not_blank() {
     );
     let _ = std::fs::remove_file(&shot);
     let _ = std::fs::remove_file(&window);
+}
+
+/// `brume demo colonnade.toml` under Xvfb for `frames` frames at 320×180 with `extra`
+/// arguments: the screenshot's RGB bytes and what it printed.
+fn demo_screenshot(frames: u32, extra: &[&str], name: &str) -> (Vec<u8>, String) {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let shot = std::env::temp_dir().join(format!("brume-demo-{name}-{}.png", std::process::id()));
+    let runtime = std::env::temp_dir().join("brume-xdg");
+    std::fs::create_dir_all(&runtime).expect("runtime dir");
+    let out = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x720x24", env!("CARGO_BIN_EXE_brume"), "demo"])
+        .args(["assets/scenes/colonnade.toml", "--size", "320", "180", "--validation"])
+        .args(["--frames", &frames.to_string()])
+        .args(extra)
+        .arg("--screenshot")
+        .arg(&shot)
+        .env("XDG_RUNTIME_DIR", &runtime)
+        .current_dir(root)
+        .output()
+        .expect("runs");
+    let text = String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{text}");
+    assert!(text.contains(&format!("{frames} frames presented, 0 validation errors")), "{text}");
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).expect("screenshot")));
+    let mut reader = decoder.read_info().expect("png");
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).expect("frame");
+    buf.truncate(info.buffer_size());
+    let _ = std::fs::remove_file(&shot);
+    (buf, text)
+}
+
+#[test]
+fn demo_flying_forward_leaves_no_ghost_on_the_last_frame() {
+    // 16 frames of 0.3 m a frame along the view, ending on the scene's own view, against
+    // 17 frames held there. A history that smeared would leave the pillars' edges and the
+    // shafts where they were (docs/temporal.md, "The demo in flight").
+    let (flown, text) = demo_screenshot(17, &["--fly", "forward"], "flown");
+    assert!(text.contains("camera: 4.80 m from where it started"), "the camera did not fly: {text}");
+    let (still, _) = demo_screenshot(17, &[], "still");
+    let largest = flown.iter().zip(&still).map(|(x, y)| x.abs_diff(*y)).max().unwrap_or(0);
+    let mean = flown.iter().zip(&still).map(|(x, y)| x.abs_diff(*y) as f64).sum::<f64>() / still.len() as f64;
+    eprintln!("flown against still: mean {mean:.3}, max {largest} of 255");
+    assert_eq!(flown.len(), still.len());
+    assert!(largest <= 4 && mean < 0.5, "a ghost of the flight is left: mean {mean}, max {largest}");
 }

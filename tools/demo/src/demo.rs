@@ -41,6 +41,9 @@ pub struct DemoOptions {
     pub validation: bool,
     /// Watch this shaders_hlsl/ folder and reload the fog's shaders when it changes.
     pub shader_dir: Option<PathBuf>,
+    /// Fly along this scene's motion instead of by the keys: frame k shows its
+    /// `fog_at(k)` (`brume demo --fly PATH`).
+    pub flight: Option<Scene>,
 }
 
 /// What a demo run did.
@@ -52,6 +55,8 @@ pub struct DemoResult {
     pub validation_errors: u32,
     /// Vertices the overlay drew in the last frame.
     pub overlay_vertices: usize,
+    /// Metres between the camera's first and last positions (flown or by the keys).
+    pub flown_m: f32,
 }
 
 const IN_FLIGHT: usize = 2;
@@ -95,6 +100,8 @@ struct Demo {
     speed: f32,
     last: std::time::Instant,
     resized: bool,
+    /// Where the camera was on the first frame.
+    first_position: Vec3,
 }
 
 fn err(e: impl std::fmt::Display) -> LabError {
@@ -226,6 +233,11 @@ impl Demo {
     fn fly(&mut self) {
         let dt = self.last.elapsed().as_secs_f32().min(0.1);
         self.last = std::time::Instant::now();
+        if let Some(flight) = &self.opts.flight {
+            self.opts.scene.fog = flight.fog_at(self.result.frames);
+            self.result.flown_m = (self.opts.scene.fog.camera.position - self.first_position).length();
+            return;
+        }
         let cam = &mut self.opts.scene.fog.camera;
         let (yaw, pitch) = self.yaw_pitch;
         let fwd = Vec3::new(yaw.sin() * pitch.cos(), pitch.sin(), -yaw.cos() * pitch.cos());
@@ -245,6 +257,7 @@ impl Demo {
         }
         cam.position += v * self.speed * dt;
         cam.look_at = cam.position + fwd;
+        self.result.flown_m = (cam.position - self.first_position).length();
     }
 
     fn frame(&mut self) -> Result<bool> {
@@ -571,6 +584,7 @@ impl ApplicationHandler for Demo {
 /// Runs the demo until the window closes (or `frames` are done).
 pub fn run(opts: DemoOptions) -> Result<DemoResult> {
     let cam = &opts.scene.fog.camera;
+    let opts_position = cam.position;
     let d = (cam.look_at - cam.position).normalize_or_zero();
     let yaw_pitch = (d.x.atan2(-d.z), d.y.asin());
     let event_loop = EventLoop::new().map_err(err)?;
@@ -586,6 +600,7 @@ pub fn run(opts: DemoOptions) -> Result<DemoResult> {
         speed: 4.0,
         last: std::time::Instant::now(),
         resized: false,
+        first_position: opts_position,
     };
     event_loop.run_app(&mut demo).map_err(err)?;
     let log = demo.gpu.as_ref().map(|g| g.device.validation_log());
