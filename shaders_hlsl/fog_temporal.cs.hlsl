@@ -12,7 +12,7 @@
 // n / (n + 1) until it reaches the set weight. History that falls outside last frame's
 // volume, or is not finite, is dropped; nothing non-finite is ever written into it.
 //
-// A moving view (FLAG_VIEW_MOVED) lands each cell between last frame's texel centres. Where
+// A moving view (V_VIEW_MOVED, its own pipeline) lands each cell between last frame's texel centres. Where
 // the history moved by more than HISTORY_MOVED cells, it is resampled with a Catmull-Rom
 // filter across the slice, which does not blur it the way the trilinear fetch does every
 // frame, then clamped to the range of this frame's J and sigma_t over the cell and its six
@@ -111,7 +111,9 @@ void main(uint3 id : SV_DispatchThreadID)
     // 10 calibration dispatches (docs/temporal.md).
     // A moving view, in a cell whose history moved as far as density + lighting's centred
     // node takes (fog_inject.cs).
-    if ((fog.screen.z & FLAG_VIEW_MOVED) != 0u)
+    // A specialization constant, not the frame's flag: lavapipe runs an if's block whatever
+    // its condition (docs/toolchain.md), so a still frame gets a pipeline without it.
+    if (HAS(V_VIEW_MOVED))
     {
         if (weight > 0.0 && moved > HISTORY_MOVED)
         {

@@ -87,6 +87,9 @@ struct LocalLight
 #define V_VOLUME_SOURCE 2097152u
 #define V_CLOSED_FORM_CELLS 4194304u
 #define V_VOLUME_TEXTURES 8388608u
+// Not a plan bit: temporal's switch for a frame whose camera moved (every other bit is on
+// in its pipelines, plan.rs V_VIEW_MOVED).
+#define V_VIEW_MOVED 16777216u
 #define HAS(bit) ((VARIANT & (bit)) != 0u)
 
 // Light clusters (fog_light_bins.cs.hlsl): BIN_SIZE froxels (8 x 8 columns, 4 slices)

@@ -200,6 +200,11 @@ impl FogConstants {
         self.screen[2] |= flag;
     }
 
+    /// Whether the camera moved since the frame the history was written from.
+    pub(crate) fn view_moved(&self) -> bool {
+        self.screen[2] & FLAG_VIEW_MOVED != 0
+    }
+
     /// A device-local uniform buffer sized for the constants, written with
     /// `vkCmdUpdateBuffer` in the command stream.
     pub fn create_buffer(

@@ -59,6 +59,10 @@ pub const V_CLOSED_FORM_CELLS: u32 = 1 << 22;
 /// The fog volumes' density textures: some uploaded volume has one. Without it each
 /// density evaluation (a chord's quadrature, a stratum's medium) has no trilinear fetch.
 pub const V_VOLUME_TEXTURES: u32 = 1 << 23;
+/// Not a plan bit: temporal's own switch, on in a frame whose camera moved since the
+/// history's (`V_VIEW_MOVED` in fog_common.hlsli). Its two pipelines are both made at
+/// creation, so a camera that starts or stops moving builds nothing.
+pub const V_VIEW_MOVED: u32 = 1 << 24;
 /// The near field's radius in froxel column widths at the light's view depth
 /// (`NEAR_COLUMNS` in fog_common.hlsli).
 pub const NEAR_COLUMNS: f32 = 5.0;
@@ -595,6 +599,7 @@ mod tests {
             ("V_VOLUME_SOURCE", V_VOLUME_SOURCE),
             ("V_CLOSED_FORM_CELLS", V_CLOSED_FORM_CELLS),
             ("V_VOLUME_TEXTURES", V_VOLUME_TEXTURES),
+            ("V_VIEW_MOVED", V_VIEW_MOVED),
         ] {
             assert_eq!(bit(name), value, "{name}");
         }

@@ -7,8 +7,8 @@
 //! and its arm in the recorder (record.rs), which says what it binds. A pass reads and
 //! writes only what its descriptor set names; the executor adds the barrier after it.
 use crate::plan::{
-    V_APPLY_FOG, V_CHROMATIC, V_EARLY_OUT, V_NEAR_LIGHTS, V_SUN_EDGES, V_SUN_SHADOWS, V_VOLUMES,
-    V_VOLUME_SOURCE, V_VOLUME_TEXTURES,
+    V_APPLY_FOG, V_CHROMATIC, V_EARLY_OUT, V_NEAR_LIGHTS, V_SUN_EDGES, V_SUN_SHADOWS, V_VIEW_MOVED,
+    V_VOLUMES, V_VOLUME_SOURCE, V_VOLUME_TEXTURES,
 };
 use crate::{FogError, Pass, Result};
 use brume_shaders::ShaderSet;
@@ -76,6 +76,9 @@ pub(crate) struct PassDecl {
     pub whole_variant_with: u32,
     /// Writes its storage images in whatever format the host's view has.
     pub any_storage_format: bool,
+    /// A bit outside the plan that switches code in or out, every other `HAS` bit on
+    /// (temporal's `V_VIEW_MOVED`): two pipelines, both made at creation; 0: none.
+    pub switch_bit: u32,
     pub groups: Groups,
 }
 
@@ -87,6 +90,7 @@ const fn decl(pass: Pass, shader: &'static str, groups: Groups) -> PassDecl {
         variant_bits: 0,
         whole_variant_with: 0,
         any_storage_format: false,
+        switch_bit: 0,
         groups,
     }
 }
@@ -104,12 +108,16 @@ impl PassDecl {
         self.whole_variant_with = bit;
         self
     }
+    const fn switch(mut self, bit: u32) -> Self {
+        self.switch_bit = bit;
+        self
+    }
     /// The bits of `variant` that pick this shader's pipeline.
     pub(crate) const fn key_bits(&self, variant: u32) -> u32 {
         if variant & self.whole_variant_with != 0 {
             variant
         } else {
-            variant & self.variant_bits
+            variant & (self.variant_bits | self.switch_bit)
         }
     }
     const fn any_storage_format(mut self) -> Self {
@@ -127,7 +135,7 @@ pub(crate) const PASSES: &[PassDecl] = &[
     decl(Pass::DepthTiles, "fog_depth_tiles.cs", Groups::Columns).push(16),
     decl(Pass::LightBins, "fog_light_bins.cs", Groups::Clusters),
     decl(Pass::DensityLighting, "fog_inject.cs", Groups::Columns).variant(!V_APPLY_FOG),
-    decl(Pass::Temporal, "fog_temporal.cs", Groups::Froxels),
+    decl(Pass::Temporal, "fog_temporal.cs", Groups::Froxels).switch(V_VIEW_MOVED),
     decl(Pass::Scatter, "fog_scatter.cs", Groups::Columns),
     decl(Pass::SunColumns, "fog_sun_columns.cs", Groups::Columns).variant(V_EARLY_OUT | V_SUN_SHADOWS),
     decl(Pass::Apply, "fog_apply.cs", Groups::Pixels)
@@ -167,7 +175,13 @@ impl FogPipeline {
             spirv = brume_vk::spirv::storage_images_without_format(&spirv)?;
         }
         let layout: Vec<_> = bindings.iter().map(|b| b.binding).collect();
-        let specialization = if d.variant_bits != 0 { vec![(0, variant)] } else { Vec::new() };
+        let specialization = if d.switch_bit != 0 {
+            vec![(0, !d.switch_bit | (variant & d.switch_bit))]
+        } else if d.variant_bits != 0 {
+            vec![(0, variant)]
+        } else {
+            Vec::new()
+        };
         let pipeline = ComputePipeline::new(
             device,
             &ComputePipelineDesc {
@@ -212,6 +226,9 @@ impl Pipelines {
         let mut p = Pipelines { device: device.clone(), shaders, built: HashMap::new() };
         for d in PASSES.iter().filter(|d| d.variant_bits == 0 && d.pass != Pass::RayMarch) {
             p.prepare(d.pass, 0)?;
+            if d.switch_bit != 0 {
+                p.prepare(d.pass, d.switch_bit)?;
+            }
         }
         Ok(p)
     }

@@ -192,7 +192,7 @@ impl FogPlugin {
         // Everything that can fail is made before the first command: a failed record
         // records nothing.
         let sets = self.frame_sets(inputs, &plan, slot)?;
-        let own = self.own_sets(&plan, slot)?;
+        let own = self.own_sets(&plan, slot, constants.view_moved())?;
         for &pass in plan.passes.iter().filter(|p| **p != Pass::FogConstants) {
             self.pipelines.get(pass, plan.variant)?;
         }
@@ -231,7 +231,7 @@ impl FogPlugin {
 
     /// The sets of the passes that bind only the plugin's own resources and change per
     /// frame.
-    fn own_sets(&self, plan: &FramePlan, slot: usize) -> Result<OwnSets> {
+    fn own_sets(&self, plan: &FramePlan, slot: usize, view_moved: bool) -> Result<OwnSets> {
         let s = &self.res.slots[slot];
         let media = if plan.runs(Pass::ExtinctionVolume) {
             // Density noise only: the fog volumes' paths are closed forms (volume_paths).
@@ -250,7 +250,7 @@ impl FogPlugin {
             };
             let (read, write) = (&h.volumes[h.read], h.written());
             let v = &self.res.volumes;
-            Some(self.pipelines.get(Pass::Temporal, 0)?.set(&[
+            Some(self.pipelines.get(Pass::Temporal, temporal_key(view_moved))?.set(&[
                 ("fog_constants", Resource::Buffer(&s.constants)),
                 ("this_source", Resource::Image(&v.source, GENERAL)),
                 ("this_extinction", Resource::Image(&v.extinction, GENERAL)),
@@ -357,7 +357,7 @@ impl FogPlugin {
                 }
                 Pass::LightBins => run(name, 0, Some(&s.bins_set), &[]),
                 Pass::DensityLighting => run(name, plan.variant, Some(&sets.inject), &[]),
-                Pass::Temporal => run(name, 0, own.temporal.as_ref(), &[]),
+                Pass::Temporal => run(name, temporal_key(constants.view_moved()), own.temporal.as_ref(), &[]),
                 Pass::Scatter => run(name, 0, Some(&own.scatter), &[]),
                 Pass::SunColumns => run(name, plan.variant, sets.sun_columns.as_ref(), &[]),
                 // The apply phase: record_apply.
@@ -405,6 +405,15 @@ impl FogPlugin {
             (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE),
             (next.0 | vk::PipelineStageFlags2::COPY, next.1 | vk::AccessFlags2::TRANSFER_READ),
         );
+    }
+}
+
+/// Temporal's pipeline key: the moving view's resample and clamp only when the camera moved.
+fn temporal_key(view_moved: bool) -> u32 {
+    if view_moved {
+        crate::plan::V_VIEW_MOVED
+    } else {
+        0
     }
 }
 
