@@ -9,7 +9,9 @@
 #include "fog_sun_shadow.hlsli"
 
 [[vk::binding(11, 0)]] Texture2D<float> tile_depth;          // fog_depth_tiles.cs
-[[vk::binding(23, 0)]] RWTexture3D<float> out_sun_columns;   // visibility in [0, 1]
+// Visibility in [0, 1], entry k of column (x, y) at (k * rows + y) * columns + x
+// (sun_column_index): a buffer, since slices * 2 + 1 can pass a 3D image's depth limit.
+[[vk::binding(23, 0)]] RWStructuredBuffer<float> out_sun_columns;
 
 [numthreads(8, 8, 1)]
 void main(uint3 id : SV_DispatchThreadID)
@@ -27,6 +29,6 @@ void main(uint3 id : SV_DispatchThreadID)
     for (uint k = 0u; k < n; ++k)
     {
         float z = slice_boundary_depth(float(k) / float(SUN_COLUMN_STEPS));
-        out_sun_columns[uint3(id.xy, k)] = sun_visibility(fog.cam_pos.xyz + dir * z, z);
+        out_sun_columns[sun_column_index(id.xy, k)] = sun_visibility(fog.cam_pos.xyz + dir * z, z);
     }
 }

@@ -157,6 +157,13 @@ float near_radius(LocalLight light)
     return columns * 2.0 * z * length(fog.cam_right.xyz) / float(fog.volume.x);
 }
 
+// Entry k of column (x, y) in the sun columns' table (SUN_COLUMN_STEPS), k-major so that
+// neighbouring columns' entries are neighbours.
+uint sun_column_index(uint2 column, uint k)
+{
+    return (k * fog.volume.y + column.y) * fog.volume.x + column.x;
+}
+
 // Per-component choice that never mixes the two sides arithmetically (so an inf or NaN on
 // the side not taken cannot leak in, as it would through lerp).
 float3 choose3(bool3 c, float3 a, float3 b)

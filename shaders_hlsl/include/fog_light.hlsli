@@ -63,7 +63,14 @@ float2 spot_cone_clip(LocalLight light, float3 o, float3 v, float t0, float t1)
         r1 = q / A;
         r2 = q != 0.0 ? C / q : r1;
     }
-    else if (abs(A) <= 1e-8 && B != 0.0)
+    else if (abs(A) > 1e-8)
+    {
+        // A ray through the apex has a double root there, which rounding can turn into
+        // disc <= 0; a ray that misses has every piece outside either way.
+        r1 = -B / (2.0 * A);
+        r2 = r1;
+    }
+    else if (B != 0.0)
     {
         r1 = -C / B;  // the ray parallel to the cone's side: one root
         r2 = r1;

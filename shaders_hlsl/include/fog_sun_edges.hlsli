@@ -24,12 +24,13 @@
 // they are: no probe could move the blend by more.
 #define SUN_EDGE_SPREAD 0.1
 
-[[vk::binding(23, 0)]] Texture3D<float> sun_columns;  // fog_sun_columns.cs
+[[vk::binding(23, 0)]] StructuredBuffer<float> sun_columns;  // fog_sun_columns.cs
 
 // Column c's sun visibility between table entries k and k + 1 (weight f on k + 1).
 float column_sun(int2 c, int k, float f)
 {
-    float a = sun_columns.Load(int4(c, k, 0)), b = sun_columns.Load(int4(c, k + 1, 0));
+    uint i = sun_column_index(uint2(c), uint(k));
+    float a = sun_columns[i], b = sun_columns[i + fog.volume.x * fog.volume.y];
     return a + (b - a) * f;
 }
 

@@ -234,8 +234,14 @@ impl Demo {
         let dt = self.last.elapsed().as_secs_f32().min(0.1);
         self.last = std::time::Instant::now();
         if let Some(flight) = &self.opts.flight {
-            self.opts.scene.fog = flight.fog_at(self.result.frames);
-            self.result.flown_m = (self.opts.scene.fog.camera.position - self.first_position).length();
+            // The pose and the lights only: the aspect is the window's, the settings the
+            // overlay's.
+            let at = flight.fog_at(self.result.frames);
+            let fog = &mut self.opts.scene.fog;
+            (fog.camera.position, fog.camera.look_at, fog.camera.up) =
+                (at.camera.position, at.camera.look_at, at.camera.up);
+            fog.lights = at.lights;
+            self.result.flown_m = (fog.camera.position - self.first_position).length();
             return;
         }
         let cam = &mut self.opts.scene.fog.camera;

@@ -109,6 +109,8 @@ impl PassDecl {
         self
     }
     const fn switch(mut self, bit: u32) -> Self {
+        // Its pipelines take every plan bit on, so a plan-specialised pass cannot have one.
+        assert!(self.variant_bits == 0 && self.whole_variant_with == 0);
         self.switch_bit = bit;
         self
     }

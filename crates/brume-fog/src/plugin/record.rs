@@ -187,6 +187,10 @@ impl FogPlugin {
             h.frames = 0; // off: the next frame that turns it on starts afresh
         }
 
+        if plan.runs(Pass::SunColumns) && self.res.sun_columns.is_none() {
+            self.res.sun_columns =
+                Some(super::resources::sun_columns(&self.device, self.settings.resolution)?);
+        }
         let slot = self.free_slot(serial)?;
         self.prepare_during_record(plan.variant)?;
         // Everything that can fail is made before the first command: a failed record

@@ -131,8 +131,11 @@ pub(crate) struct Resources {
     pub bins: (Buffer, Buffer),
     /// Early out: each column's farthest opaque depth, then its 3x3 maximum.
     pub tile_depth: (Image, Image),
-    /// The sun's visibility along each column ray (fog_sun_columns.cs, the sun edges).
-    pub sun_columns: Image,
+    /// The sun's visibility along each column ray (fog_sun_columns.cs, the sun edges),
+    /// made on the first frame that plans them.
+    pub sun_columns: Option<Buffer>,
+    /// A 16-byte stand-in bound where an optional buffer is absent.
+    pub stand_in_buffer: Buffer,
     /// (S, T) when asked for.
     pub debug: Option<(Image, Image)>,
     /// 1×1 stand-in bound where an optional image is absent.
@@ -189,11 +192,10 @@ pub(crate) const NEAR_BIN_CAPACITY: u64 = 16;
 pub(crate) const SUN_COLUMN_STEPS: u32 = 2;
 
 /// The sun columns' table of a volume of `resolution` froxels: each column's visibility at
-/// every slice boundary and between them.
-fn sun_columns(device: &Arc<Device>, [x, y, z]: [u32; 3]) -> Result<Image> {
-    let usage = vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED;
-    let extent = [x, y, z * SUN_COLUMN_STEPS + 1];
-    Ok(Image::new(device, &ImageDesc::d3("fog sun columns", extent, vk::Format::R32_SFLOAT, usage))?)
+/// every slice boundary and between them, one f32 each.
+pub(crate) fn sun_columns(device: &Arc<Device>, [x, y, z]: [u32; 3]) -> Result<Buffer> {
+    let entries = x as usize * y as usize * (z * SUN_COLUMN_STEPS + 1) as usize;
+    storage_buffer(device, "fog sun columns", entries * 4)
 }
 
 /// The debug S and T images of an output of `[w, h]` pixels.
@@ -280,7 +282,6 @@ impl Resources {
             storage_image(device, "fog column depth", [r[0], r[1], 1], vk::Format::R32_SFLOAT)?,
             storage_image(device, "fog tile depth", [r[0], r[1], 1], vk::Format::R32_SFLOAT)?,
         );
-        let sun_columns = sun_columns(device, r)?;
         let debug = if desc.debug_outputs { Some(debug_images(device, desc.output_size)?) } else { None };
         let stand_in = storage_image(device, "fog stand-in", [1, 1, 1], vk::Format::R32_SFLOAT)?;
         let mut res = Resources {
@@ -295,7 +296,8 @@ impl Resources {
             esm,
             bins: (bin_counts, bin_lights),
             tile_depth,
-            sun_columns,
+            sun_columns: None,
+            stand_in_buffer: storage_buffer(device, "fog stand-in buffer", 16)?,
             debug,
             stand_in,
             retired: InFlight::default(),
@@ -346,7 +348,6 @@ impl Resources {
         let mut v = vec![
             &self.tile_depth.0,
             &self.tile_depth.1,
-            &self.sun_columns,
             &self.volumes.source,
             &self.volumes.extinction,
             &self.stand_in,
@@ -369,7 +370,6 @@ impl Resources {
                 &self.volumes.extinction,
                 &self.tile_depth.0,
                 &self.tile_depth.1,
-                &self.sun_columns,
                 &self.media.grid.0,
                 &self.media.grid.1,
                 &self.stand_in,
@@ -386,7 +386,8 @@ impl Resources {
                 &self.bins.1,
                 &self.media.volumes,
                 &self.media.texels,
-            ]),
+                &self.stand_in_buffer,
+            ]) + self.sun_columns.as_ref().map_or(0, |b| b.memory_bytes()),
             debug: self.debug.as_ref().map_or(0, |(s, t)| images(&[s, t])),
             retired: self
                 .retired

@@ -76,7 +76,7 @@ impl FogPlugin {
                 ("esm_atlas", esm),
                 ("sun_cascades", sun_raw),
                 ("tile_depth", Resource::Image(&r.tile_depth.1, GENERAL)),
-                ("out_sun_columns", Resource::Image(&r.sun_columns, GENERAL)),
+                ("out_sun_columns", Resource::Buffer(r.sun_columns.as_ref().unwrap_or(&r.stand_in_buffer))),
             ])?)
         } else {
             None
@@ -107,7 +107,7 @@ impl FogPlugin {
             ("grid_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
             ("esm_atlas", esm),
             ("sun_cascades", sun_raw),
-            ("sun_columns", Resource::Image(&r.sun_columns, GENERAL)),
+            ("sun_columns", Resource::Buffer(r.sun_columns.as_ref().unwrap_or(&r.stand_in_buffer))),
             // The volume edges' local source (fog_volume_edges.hlsli): the frame's J and
             // sigma_t as scatter read them (blended under temporal reprojection).
             ("source_volume", Resource::Image(blended.0, GENERAL)),
