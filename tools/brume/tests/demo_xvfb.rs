@@ -5,6 +5,16 @@
 //! `cargo test demo` runs it; .ci/apt-packages.sh installs xvfb.
 use std::process::Command;
 
+/// A PNG's (width, height) and its pixel bytes.
+fn read_png(path: &std::path::Path) -> ((u32, u32), Vec<u8>) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).expect("png file")));
+    let mut reader = decoder.read_info().expect("png");
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).expect("frame");
+    buf.truncate(info.buffer_size());
+    ((info.width, info.height), buf)
+}
+
 #[test]
 fn demo_under_xvfb_presents_frames_clean_and_the_screenshot_is_not_blank() {
     if Command::new("xvfb-run").arg("--help").output().is_err() {
@@ -43,22 +53,14 @@ fn demo_under_xvfb_presents_frames_clean_and_the_screenshot_is_not_blank() {
         .and_then(|n| n.parse().ok())
         .unwrap_or(0);
     assert!(vertices > 1000, "the overlay drew {vertices} vertices: {text}");
-    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).expect("screenshot")));
-    let mut reader = decoder.read_info().expect("png");
-    let mut buf = vec![0; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut buf).expect("frame");
-    let pixels = &buf[..info.buffer_size()];
+    let (size, pixels) = read_png(&shot);
     let lit = pixels.chunks(3).filter(|p| p.iter().any(|&c| c > 20)).count();
-    assert!((info.width, info.height) == (320, 180), "{}x{}", info.width, info.height);
+    assert_eq!(size, (320, 180));
     assert!(lit > pixels.len() / 3 / 4, "the screenshot is nearly blank: {lit} lit pixels");
     // The window as shown: the overlay's dark panel on the left, the scene on the right.
-    let decoder =
-        png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&window).expect("window shot")));
-    let mut reader = decoder.read_info().expect("png");
-    let mut buf = vec![0; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut buf).expect("frame");
-    assert_eq!((info.width, info.height), (320, 180));
-    let differs = buf[..info.buffer_size()]
+    let (size, shown) = read_png(&window);
+    assert_eq!(size, (320, 180));
+    let differs = shown
         .chunks(3)
         .zip(pixels.chunks(3))
         .filter(|(a, b)| a.iter().zip(b.iter()).any(|(x, y)| x.abs_diff(*y) > 40))
@@ -92,13 +94,10 @@ fn demo_screenshot(frames: u32, extra: &[&str], name: &str) -> (Vec<u8>, String)
     let text = String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{text}");
     assert!(text.contains(&format!("{frames} frames presented, 0 validation errors")), "{text}");
-    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).expect("screenshot")));
-    let mut reader = decoder.read_info().expect("png");
-    let mut buf = vec![0; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut buf).expect("frame");
-    buf.truncate(info.buffer_size());
+    let (size, pixels) = read_png(&shot);
+    assert_eq!(size, (320, 180));
     let _ = std::fs::remove_file(&shot);
-    (buf, text)
+    (pixels, text)
 }
 
 #[test]
