@@ -15,36 +15,42 @@ fn read_png(path: &std::path::Path) -> ((u32, u32), Vec<u8>) {
     ((info.width, info.height), buf)
 }
 
-#[test]
-fn demo_under_xvfb_presents_frames_clean_and_the_screenshot_is_not_blank() {
+/// `brume demo colonnade.toml` under Xvfb at 320×180 with validation on, for `frames`
+/// frames with `extra` arguments: what it printed, once it exited cleanly with every frame
+/// presented and no validation error.
+fn run_demo(frames: u32, extra: &[&str]) -> String {
     if Command::new("xvfb-run").arg("--help").output().is_err() {
         panic!("xvfb-run is missing: bash .ci/apt-packages.sh installs it");
     }
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
-    let shot = std::env::temp_dir().join(format!("brume-demo-{}.png", std::process::id()));
-    let window = std::env::temp_dir().join(format!("brume-demo-window-{}.png", std::process::id()));
     let runtime = std::env::temp_dir().join("brume-xdg");
     std::fs::create_dir_all(&runtime).expect("runtime dir");
     let out = Command::new("xvfb-run")
-        .args([
-            "-a",
-            "-s",
-            "-screen 0 1280x720x24",
-            env!("CARGO_BIN_EXE_brume"),
-            "demo",
-            "assets/scenes/colonnade.toml",
-        ])
-        .args(["--frames", "4", "--size", "320", "180", "--validation", "--screenshot"])
-        .arg(&shot)
-        .arg("--window-screenshot")
-        .arg(&window)
+        .args(["-a", "-s", "-screen 0 1280x720x24", env!("CARGO_BIN_EXE_brume"), "demo"])
+        .args(["assets/scenes/colonnade.toml", "--size", "320", "180", "--validation"])
+        .args(["--frames", &frames.to_string()])
+        .args(extra)
         .env("XDG_RUNTIME_DIR", &runtime)
         .current_dir(root)
         .output()
         .expect("runs");
     let text = String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{text}");
-    assert!(text.contains("4 frames presented, 0 validation errors"), "{text}");
+    assert!(text.contains(&format!("{frames} frames presented, 0 validation errors")), "{text}");
+    text
+}
+
+/// A path for this test process's `name`.png in the temp folder.
+fn temp_png(name: &str) -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("brume-demo-{name}-{}.png", std::process::id()))
+}
+
+#[test]
+fn demo_under_xvfb_presents_frames_clean_and_the_screenshot_is_not_blank() {
+    let (shot, window) = (temp_png("shot"), temp_png("window"));
+    let path = |p: &std::path::Path| p.to_str().expect("a UTF-8 temp path").to_string();
+    let (shot_arg, window_arg) = (path(&shot), path(&window));
+    let text = run_demo(4, &["--screenshot", &shot_arg, "--window-screenshot", &window_arg]);
     // The egui overlay (profiler, plan, fog controls) was drawn into the window.
     let vertices: usize = text
         .lines()
@@ -73,27 +79,14 @@ fn demo_under_xvfb_presents_frames_clean_and_the_screenshot_is_not_blank() {
     let _ = std::fs::remove_file(&window);
 }
 
-/// `brume demo colonnade.toml` under Xvfb for `frames` frames at 320×180 with `extra`
-/// arguments: the screenshot's RGB bytes and what it printed.
+/// The demo's screenshot after `frames` frames with `extra` arguments: its RGB bytes and
+/// what the demo printed.
 fn demo_screenshot(frames: u32, extra: &[&str], name: &str) -> (Vec<u8>, String) {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
-    let shot = std::env::temp_dir().join(format!("brume-demo-{name}-{}.png", std::process::id()));
-    let runtime = std::env::temp_dir().join("brume-xdg");
-    std::fs::create_dir_all(&runtime).expect("runtime dir");
-    let out = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1280x720x24", env!("CARGO_BIN_EXE_brume"), "demo"])
-        .args(["assets/scenes/colonnade.toml", "--size", "320", "180", "--validation"])
-        .args(["--frames", &frames.to_string()])
-        .args(extra)
-        .arg("--screenshot")
-        .arg(&shot)
-        .env("XDG_RUNTIME_DIR", &runtime)
-        .current_dir(root)
-        .output()
-        .expect("runs");
-    let text = String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{text}");
-    assert!(text.contains(&format!("{frames} frames presented, 0 validation errors")), "{text}");
+    let shot = temp_png(name);
+    let shot_arg = shot.to_str().expect("a UTF-8 temp path").to_string();
+    let mut args = extra.to_vec();
+    args.extend(["--screenshot", &shot_arg]);
+    let text = run_demo(frames, &args);
     let (size, pixels) = read_png(&shot);
     assert_eq!(size, (320, 180));
     let _ = std::fs::remove_file(&shot);
