@@ -25,11 +25,11 @@
 #include "fog_media.hlsli"
 #include "fog_cell_pieces.hlsli"
 
-[[vk::binding(1, 0)]] StructuredBuffer<LocalLight> lights;
+[[vk::binding(1, 0)]] Buffer<float4> light_table;          // four texels a light (light_from_table)
 [[vk::binding(4, 0)]] RWTexture3D<float4> out_source;     // rgb J (W/(m^3 sr)), a unused
 [[vk::binding(5, 0)]] RWTexture3D<float4> out_extinction; // rgb sigma_t (1/m)
-[[vk::binding(9, 0)]] StructuredBuffer<uint> bin_counts;  // per cluster (fog_light_bins)
-[[vk::binding(10, 0)]] StructuredBuffer<uint> bin_lights;
+[[vk::binding(9, 0)]] Buffer<uint> bin_counts;  // per cluster (fog_light_bins), as texels
+[[vk::binding(10, 0)]] Buffer<uint> bin_lights;
 [[vk::binding(11, 0)]] Texture2D<float> tile_depth;   // farthest visible depth (fog_depth_tiles)
 
 // Gauss-Legendre on [0, 1]: 4 nodes for the sun, 3 per light.
@@ -94,14 +94,14 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
         uint3 clusters = light_clusters();
         uint3 c = id / BIN_SIZE;
         bin = c.x + clusters.x * (c.y + clusters.y * c.z);
-        uint n = bin_counts[bin];
+        uint n = bin_counts.Load(int(bin));
         binned = n <= BIN_CAPACITY;  // an overflowing cluster loops over every light
         if (binned) light_count = n;
     }
     for (uint li = 0; li < light_count; ++li)
     {
-        uint i = binned ? bin_lights[bin * BIN_CAPACITY + li] : li;
-        LocalLight light = lights[i];
+        uint i = binned ? bin_lights.Load(int(bin * BIN_CAPACITY + li)) : li;
+        LocalLight light = light_from_table(light_table, i);
         float3 lp = light.pos_range.xyz;
         // An empty or unflagged slot of the host's light table (LightChanges).
         if (light.pos_range.w < 0.0) continue;
@@ -275,7 +275,7 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
         for (uint m = mask; m != 0u; m &= m - 1u)
         {
             uint i = firstbitlow(m);
-            textured = textured || (HAS(V_VOLUME_TEXTURES) && fog_volumes[i].sigma_s_tex.w >= 0.0);
+            textured = textured || (HAS(V_VOLUME_TEXTURES) && fog_volume_table.Load(int(8u * i + 4u)).w >= 0.0);
             chords += volume_depth_along(i, dir * a, dir * len, 1.0, len * sec);
         }
         // A density texture keeps the strata: its sigma_t then varies with J's own nodes,

@@ -65,8 +65,8 @@ void main(uint3 id : SV_DispatchThreadID)
     for (uint v = 0; v < fog.media.x; ++v)
     {
         // |dir z - c| = R in view depth z: (dir.dir) z^2 - 2 (dir.c) z + c.c - R^2 = 0.
-        float3 c = fog_volumes[v].center_shape.xyz;
-        float radius = fog_volumes[v].row2_radius.w;
+        float3 c = fog_volume_table.Load(int(8u * v + 0u)).xyz;
+        float radius = fog_volume_table.Load(int(8u * v + 3u)).w;
         float qa = dot(dir, dir), qb = dot(dir, c), qc = dot(c, c) - radius * radius;
         float disc = qb * qb - qa * qc;
         if (disc < 0.0) continue;

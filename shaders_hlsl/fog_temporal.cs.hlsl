@@ -23,7 +23,7 @@
 // apply read.
 //
 // Lights that changed since last frame (moved, switched, re-aimed: the plugin compares the
-// packed light table, fog.temporal.w pairs of old and new slots in changed_lights) make the
+// packed light table, fog.temporal.w pairs of old and new slots in changed_light_table) make the
 // history of the cells they light wrong. Each pair's change of in-scattering at the cell is
 // estimated unshadowed and undimmed (an upper bound, I phase window cone / (r^2 + s^2), times
 // the cell's sigma_s), and the history's weight falls as e^(-change / (0.02 J)): a cell whose
@@ -39,7 +39,10 @@
 [[vk::binding(5, 0)]] SamplerState linear_clamp;
 [[vk::binding(6, 0)]] RWTexture3D<float4> next_source;    // the blend: scatter's input, next frame's history
 [[vk::binding(7, 0)]] RWTexture3D<float4> next_extinction;
-[[vk::binding(8, 0)]] StructuredBuffer<LocalLight> changed_lights;  // (old, new) per changed slot
+// (old, new) per changed slot, four texels a light (light_from_table): a loop runs its body
+// once even with no changed light on lavapipe, and the storage buffer's lane-by-lane reads
+// there cost every still frame (docs/frame-plan.md, "Tables as texel buffers").
+[[vk::binding(8, 0)]] Buffer<float4> changed_light_table;
 
 // Unshadowed, undimmed radiance per unit sigma_s light `l` sends toward the camera from p
 // (view direction -to_camera), the lateral softening s as in density + lighting.
@@ -148,8 +151,8 @@ void main(uint3 id : SV_DispatchThreadID)
             float s = 0.5 * z * length(fog.cam_right.xyz) / float(fog.volume.x);
             float change = 0.0;
             for (uint k = 0u; k < changed; ++k)
-                change += lum(abs(light_estimate(changed_lights[2u * k + 1u], p, to_camera, s)
-                                  - light_estimate(changed_lights[2u * k], p, to_camera, s)));
+                change += lum(abs(light_estimate(light_from_table(changed_light_table, 2u * k + 1u), p, to_camera, s)
+                                  - light_estimate(light_from_table(changed_light_table, 2u * k), p, to_camera, s)));
             float source = max(max(lum(j.rgb), lum(hj)), 1e-30);
             weight *= exp(-sigma_s * change / (0.02 * source));
         }

@@ -72,7 +72,7 @@ void cut_at_volumes(float3 dir, float a, float b, uint mask)
         for (uint mm = mask; mm != 0u; mm &= mm - 1u)
         {
             uint i = firstbitlow(mm);
-            sigma += fog_volumes[i].sigma_t_nx.rgb * volume_density(fog_volumes[i], r);
+            sigma += fog_volume_table.Load(int(8u * i + 5u)).rgb * volume_density(volume_from_table(i), r);
         }
         PIECE_RHO[k] = rho;
         PIECE_SIGMA[k] = sigma;

@@ -59,6 +59,21 @@ struct LocalLight
                            // z = 1 when dimmed by the medium
 };
 
+// Light i of a light table read as four RGBA32F texels a light (a uniform texel buffer over
+// the same buffer). lavapipe reads a storage buffer inside control flow one lane at a time,
+// each component behind its own bounds check: the light record as a StructuredBuffer cost
+// density + lighting 77 of its 212 ms on default.toml (docs/frame-plan.md, "Tables as texel
+// buffers"), where a texel fetch gathers every lane at once.
+LocalLight light_from_table(Buffer<float4> table, uint i)
+{
+    LocalLight l;
+    l.pos_range = table.Load(int(4u * i));
+    l.intensity = table.Load(int(4u * i + 1u));
+    l.spot_dir = table.Load(int(4u * i + 2u));
+    l.spot_extra = table.Load(int(4u * i + 3u));
+    return l;
+}
+
 // The frame plan's variant (crates/brume-fog/src/plan.rs, V_* bits), a specialization
 // constant: a path whose bit is off is compiled out of the pipeline. Unspecialised, every
 // path is in and the runtime flags decide.

@@ -21,7 +21,24 @@ struct FogVolume
     float4 nz;             // x = texels along z
 };
 
-[[vk::binding(17, 0)]] StructuredBuffer<FogVolume> fog_volumes;   // visible ones, this frame
+// The visible fog volumes this frame, eight RGBA32F texels a volume in FogVolume's order (a
+// uniform texel buffer: on lavapipe a storage buffer read inside control flow goes lane by
+// lane, docs/frame-plan.md "Tables as texel buffers").
+[[vk::binding(17, 0)]] Buffer<float4> fog_volume_table;
+
+FogVolume volume_from_table(uint i)
+{
+    FogVolume v;
+    v.center_shape = fog_volume_table.Load(int(8u * i));
+    v.row0_fade = fog_volume_table.Load(int(8u * i + 1u));
+    v.row1_g = fog_volume_table.Load(int(8u * i + 2u));
+    v.row2_radius = fog_volume_table.Load(int(8u * i + 3u));
+    v.sigma_s_tex = fog_volume_table.Load(int(8u * i + 4u));
+    v.sigma_t_nx = fog_volume_table.Load(int(8u * i + 5u));
+    v.emission_ny = fog_volume_table.Load(int(8u * i + 6u));
+    v.nz = fog_volume_table.Load(int(8u * i + 7u));
+    return v;
+}
 [[vk::binding(18, 0)]] StructuredBuffer<float> density_texels;    // every volume's texture
 [[vk::binding(19, 0)]] Texture3D<float4> grid_sigma;        // rgb: sigma_t density noise adds (1/m)
 [[vk::binding(20, 0)]] Texture3D<float4> grid_sun_depth;    // rgb: that sigma_t's optical depth toward the sun
@@ -149,8 +166,8 @@ uint volumes_touching(float3 c, float s)
     if (!HAS(V_VOLUMES)) return mask;
     for (uint i = 0; i < min(fog.media.x, 32u); ++i)
     {
-        float3 o = fog_volumes[i].center_shape.xyz - c;
-        float r = fog_volumes[i].row2_radius.w + s;
+        float3 o = fog_volume_table.Load(int(8u * i + 0u)).xyz - c;
+        float r = fog_volume_table.Load(int(8u * i + 3u)).w + s;
         if (dot(o, o) < r * r) mask |= 1u << i;
     }
     return mask;
@@ -192,7 +209,7 @@ MediumPoint medium_at(float3 r, float3 p, float3 view, uint mask)
         for (uint i = 0; i < fog.media.x; ++i)
         {
             if (!volume_in_mask(mask, i)) continue;
-            FogVolume v = fog_volumes[i];
+            FogVolume v = volume_from_table(i);
             float d = volume_density(v, r);
             if (d <= 0.0) continue;
             float gv = v.row1_g.w;
@@ -216,7 +233,7 @@ float3 scatter_toward_rho(float rho, float3 r, float3 light_dir, float3 view, ui
         for (uint i = 0; i < fog.media.x; ++i)
         {
             if (!volume_in_mask(mask, i)) continue;
-            FogVolume v = fog_volumes[i];
+            FogVolume v = volume_from_table(i);
             float d = volume_density(v, r);
             if (d > 0.0) s += v.sigma_s_tex.rgb * d * phase_hg_dirs(v.row1_g.w, light_dir, -view);
         }
@@ -243,7 +260,7 @@ float3 extra_sigma_t(float3 r, float3 p, uint volumes)
     if (HAS(V_VOLUMES))
         for (uint i = 0; i < volumes; ++i)
         {
-            FogVolume v = fog_volumes[i];
+            FogVolume v = volume_from_table(i);
             e += v.sigma_t_nx.rgb * volume_density(v, r);
         }
     return e;
@@ -347,8 +364,8 @@ bool volume_chord(FogVolume v, float3 ua, float3 ud, float tmax, out float t0, o
 bool volume_shape_along(uint i, float3 a, float3 d, float tmax, float len, out FogVolume v,
                         out float3 ua, out float3 ud)
 {
-    v.center_shape = fog_volumes[i].center_shape;
-    v.row2_radius = fog_volumes[i].row2_radius;
+    v.center_shape = fog_volume_table.Load(int(8u * i + 0u));
+    v.row2_radius = fog_volume_table.Load(int(8u * i + 3u));
     v.row0_fade = 0.0;
     v.row1_g = 0.0;
     v.sigma_s_tex = 0.0;
@@ -361,8 +378,8 @@ bool volume_shape_along(uint i, float3 a, float3 d, float tmax, float len, out F
     float t = clamp(dot(o, d) / max(len * len, 1e-30), 0.0, tmax);
     float3 m = o - d * t;
     if (dot(m, m) >= v.row2_radius.w * v.row2_radius.w) return false;
-    v.row0_fade = fog_volumes[i].row0_fade;
-    v.row1_g = fog_volumes[i].row1_g;
+    v.row0_fade = fog_volume_table.Load(int(8u * i + 1u));
+    v.row1_g = fog_volume_table.Load(int(8u * i + 2u));
     volume_line(v, a, d, ua, ud);
     return true;
 }
@@ -374,12 +391,12 @@ float3 volume_depth_span(uint i, float3 a, float3 d, float tmax, float len, out 
     float3 ua, ud;
     if (!volume_shape_along(i, a, d, tmax, len, v, ua, ud)) return 0.0;
     // Then what the optical depth needs; a texture's sizes only for a textured volume.
-    v.sigma_t_nx = fog_volumes[i].sigma_t_nx;
-    v.sigma_s_tex = fog_volumes[i].sigma_s_tex;
+    v.sigma_t_nx = fog_volume_table.Load(int(8u * i + 5u));
+    v.sigma_s_tex = fog_volume_table.Load(int(8u * i + 4u));
     if (HAS(V_VOLUME_TEXTURES) && v.sigma_s_tex.w >= 0.0)
     {
-        v.emission_ny = fog_volumes[i].emission_ny;
-        v.nz = fog_volumes[i].nz;
+        v.emission_ny = fog_volume_table.Load(int(8u * i + 6u));
+        v.nz = fog_volume_table.Load(int(8u * i + 7u));
     }
     float t0, t1;
     if (!volume_chord(v, ua, ud, tmax, t0, t1)) return 0.0;

@@ -10,9 +10,9 @@
 #include "fog_light.hlsli"
 #include "fog_media.hlsli"
 
-[[vk::binding(1, 0)]] StructuredBuffer<LocalLight> lights;
-[[vk::binding(4, 0)]] StructuredBuffer<uint> near_bin_counts;  // fog_light_bins.cs's bin_counts
-[[vk::binding(5, 0)]] StructuredBuffer<uint> near_bin_lights;  // and bin_lights
+[[vk::binding(1, 0)]] Buffer<float4> light_table;  // four texels a light (light_from_table)
+[[vk::binding(4, 0)]] Buffer<uint> near_bin_counts;  // fog_light_bins.cs's bin_counts, as texels
+[[vk::binding(5, 0)]] Buffer<uint> near_bin_lights;  // and bin_lights
 
 // Gauss-Legendre on [0, 1], 8 nodes: the near field's weight falls to 0 at the sphere
 // with zero slope, so the integrand is smooth in the angle.
@@ -77,14 +77,14 @@ float3 near_lights_inscatter(float2 uv, float z_end, Texture3D<float4> tau_vol, 
     float t_end = min(z_end, fog.cam_fwd.w) * sec;
     uint2 c = min(uint2(uv * float2(fog.volume.xy)), fog.volume.xy - 1u) / BIN_SIZE.xy;
     uint column = c.x + light_clusters().x * c.y;
-    uint n = near_bin_counts[near_bin_count_at(column)];
+    uint n = near_bin_counts.Load(int(near_bin_count_at(column)));
     bool listed = n <= NEAR_BIN_CAPACITY;
     uint count = listed ? n : fog.volume.w;
     float3 S = 0.0;
     for (uint k = 0; k < count; ++k)
     {
-        uint i = listed ? near_bin_lights[near_bin_light_at(column, k)] : k;
-        LocalLight light = lights[i];
+        uint i = listed ? near_bin_lights.Load(int(near_bin_light_at(column, k))) : k;
+        LocalLight light = light_from_table(light_table, i);
         if (light.pos_range.w < 0.0) continue;  // an empty or unflagged slot
         S += near_light_along(light, view, sec, uv, t_end, tau_vol, s);
     }

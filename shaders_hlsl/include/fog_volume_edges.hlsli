@@ -43,8 +43,8 @@ VolumeEdge volume_edge(float2 uv, float z, float sec)
     uint near = 0u;
     for (uint i = 0; i < min(fog.media.x, 32u); ++i)
     {
-        float4 c = fog_volumes[i].center_shape;
-        float radius = fog_volumes[i].row2_radius.w;
+        float4 c = fog_volume_table.Load(int(8u * i + 0u));
+        float radius = fog_volume_table.Load(int(8u * i + 3u)).w;
         float tc = dot(c.xyz, view);
         float3 off = c.xyz - view * tc;
         float reach = radius + 2.0 * column * max(dot(c.xyz, fog.cam_fwd.xyz) + radius, 0.0);

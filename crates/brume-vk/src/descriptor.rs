@@ -1,16 +1,18 @@
 //! Descriptor layouts declared beside each shader, and descriptor sets.
-use crate::{Buffer, Device, Error, Image, Result, Sampler};
+use crate::{Buffer, Device, Error, Image, Result, Sampler, TexelView};
 use ash::vk;
 use std::sync::Arc;
 
 /// What a binding holds; matches the HLSL declaration (`cbuffer`/`ConstantBuffer`,
-/// `StructuredBuffer`/`RWStructuredBuffer`, `Texture*`, `RWTexture*`, `SamplerState`).
+/// `StructuredBuffer`/`RWStructuredBuffer`, `Buffer<T>`, `Texture*`, `RWTexture*`, `SamplerState`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BindingKind {
     /// Uniform buffer.
     UniformBuffer,
     /// Storage buffer.
     StorageBuffer,
+    /// Uniform texel buffer (`Buffer<T>`): a buffer read through a [`TexelView`].
+    UniformTexelBuffer,
     /// Sampled image (separate from its sampler).
     SampledImage,
     /// Storage image.
@@ -24,6 +26,7 @@ impl BindingKind {
         match self {
             BindingKind::UniformBuffer => vk::DescriptorType::UNIFORM_BUFFER,
             BindingKind::StorageBuffer => vk::DescriptorType::STORAGE_BUFFER,
+            BindingKind::UniformTexelBuffer => vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
             BindingKind::SampledImage => vk::DescriptorType::SAMPLED_IMAGE,
             BindingKind::StorageImage => vk::DescriptorType::STORAGE_IMAGE,
             BindingKind::Sampler => vk::DescriptorType::SAMPLER,
@@ -78,6 +81,8 @@ pub enum Resource<'a> {
     View(vk::ImageView, vk::ImageLayout),
     /// A sampler.
     Sampler(&'a Sampler),
+    /// A buffer's texel view (uniform texel buffer).
+    Texels(&'a TexelView),
 }
 
 /// A descriptor set (set 0 of one pipeline) with its own pool; destroyed on drop.
@@ -128,6 +133,7 @@ impl DescriptorSet {
     pub fn write(&self, resources: &[(u32, Resource)]) -> Result<()> {
         let mut buffers = Vec::new();
         let mut images = Vec::new();
+        let mut texels = Vec::new();
         for (index, res) in resources {
             let binding = self
                 .bindings
@@ -166,6 +172,7 @@ impl DescriptorSet {
                         image_layout: vk::ImageLayout::UNDEFINED,
                     },
                 )),
+                (BindingKind::UniformTexelBuffer, Resource::Texels(t)) => texels.push((*binding, t.raw())),
                 (kind, _) => {
                     return Err(Error::Invalid(format!(
                         "binding {index} is a {kind:?}; the resource given does not fit"
@@ -190,6 +197,15 @@ impl DescriptorSet {
                     .dst_binding(b.index)
                     .descriptor_type(b.kind.vk())
                     .image_info(std::slice::from_ref(info)),
+            );
+        }
+        for (b, view) in &texels {
+            writes.push(
+                vk::WriteDescriptorSet::default()
+                    .dst_set(self.raw)
+                    .dst_binding(b.index)
+                    .descriptor_type(b.kind.vk())
+                    .texel_buffer_view(std::slice::from_ref(view)),
             );
         }
         // SAFETY: every referenced object is live; the set is not in use by pending work

@@ -3,7 +3,7 @@
 //! Data flow: [`Instance`] (loader, validation layers, a debug messenger that counts what
 //! validation reports into a [`ValidationLog`]) → [`Device`] (physical-device choice,
 //! graphics queue plus async-compute queue where one exists, gpu-allocator memory, a
-//! pipeline cache) → resources ([`Buffer`], [`Image`], [`Sampler`]), pipelines
+//! pipeline cache) → resources ([`Buffer`], [`Image`], [`Sampler`], [`TexelView`]), pipelines
 //! ([`ComputePipeline`], [`GraphicsPipeline`]) and [`DescriptorSet`]s, all of which hold an
 //! `Arc<Device>` and destroy themselves when dropped → recording ([`CommandBuffer`],
 //! [`barrier`], debug labels) → submission ([`TimelineSemaphore`], [`FramesInFlight`],
@@ -28,6 +28,7 @@ mod sampler;
 pub mod spirv;
 mod swapchain;
 mod sync;
+mod texel_view;
 mod transfer;
 
 pub mod barrier;
@@ -51,3 +52,4 @@ pub use queues::{plan_queues, QueueFamilyDesc, QueuePlan};
 pub use sampler::{Sampler, SamplerDesc};
 pub use swapchain::{BinarySemaphore, Swapchain};
 pub use sync::{submit, FramesInFlight, TimelineSemaphore};
+pub use texel_view::TexelView;

@@ -57,7 +57,7 @@ fn literal_string(words: &[u32]) -> String {
 /// The descriptor-set-0 resources `words` declares, sorted by binding: what a pipeline
 /// layout for it needs, so the Rust side never restates the HLSL's binding numbers.
 /// Declared resources the shader does not use may be among them. Errors on what a
-/// Brume layout cannot hold (texel buffers, one binding used twice with two kinds).
+/// Brume layout cannot hold (storage texel buffers, one binding used twice with two kinds).
 pub fn reflect_bindings(words: &[u32]) -> Result<Vec<ReflectedBinding>> {
     let ins = instructions(words)?;
     let mut names: HashMap<u32, String> = HashMap::new();
@@ -106,8 +106,9 @@ pub fn reflect_bindings(words: &[u32]) -> Result<Vec<ReflectedBinding>> {
         let pointee = pointers.get(&ty).map(|p| p.1).unwrap_or(0);
         let kind = match class {
             STORAGE_UNIFORM_CONSTANT => match images.get(&pointee) {
+                Some((DIM_BUFFER, 1)) => BindingKind::UniformTexelBuffer,
                 Some((DIM_BUFFER, _)) => {
-                    return Err(Error::Invalid(format!("{name}: texel buffers are not supported")))
+                    return Err(Error::Invalid(format!("{name}: storage texel buffers are not supported")))
                 }
                 Some((_, 1)) => BindingKind::SampledImage,
                 Some((_, 2)) => BindingKind::StorageImage,
@@ -225,7 +226,8 @@ mod tests {
         m.extend(op(OP_NAME, &[[11].as_slice(), &name("out_q")].concat()));
         m.extend(op(OP_NAME, &[[12].as_slice(), &name("lights")].concat()));
         m.extend(op(OP_NAME, &[[13].as_slice(), &name("linear_clamp")].concat()));
-        for (id, b) in [(10, 12), (11, 3), (12, 1), (13, 5)] {
+        m.extend(op(OP_NAME, &[[14].as_slice(), &name("light_table")].concat()));
+        for (id, b) in [(10, 12), (11, 3), (12, 1), (13, 5), (14, 7)] {
             m.extend(op(OP_DECORATE, &[id, DECORATION_BINDING, b]));
             m.extend(op(OP_DECORATE, &[id, DECORATION_DESCRIPTOR_SET, 0]));
         }
@@ -234,10 +236,11 @@ mod tests {
         m.extend(op(OP_TYPE_IMAGE, &[21, 1, 2, 0, 0, 0, 2, 1])); // storage 3D
         m.extend(op(OP_TYPE_STRUCT, &[22, 1]));
         m.extend(op(OP_TYPE_SAMPLER, &[23]));
-        for (ptr, class, pointee) in [(30, 0, 20), (31, 0, 21), (32, 2, 22), (33, 0, 23)] {
+        m.extend(op(OP_TYPE_IMAGE, &[24, 1, DIM_BUFFER, 0, 0, 0, 1, 2])); // Buffer<float4>
+        for (ptr, class, pointee) in [(30, 0, 20), (31, 0, 21), (32, 2, 22), (33, 0, 23), (34, 0, 24)] {
             m.extend(op(OP_TYPE_POINTER, &[ptr, class, pointee]));
         }
-        for (ptr, id, class) in [(30, 10, 0), (31, 11, 0), (32, 12, 2), (33, 13, 0)] {
+        for (ptr, id, class) in [(30, 10, 0), (31, 11, 0), (32, 12, 2), (33, 13, 0), (34, 14, 0)] {
             m.extend(op(OP_VARIABLE, &[ptr, id, class]));
         }
         let r = reflect_bindings(&m).unwrap();
@@ -249,9 +252,18 @@ mod tests {
                 ("lights", 1, BindingKind::StorageBuffer),
                 ("out_q", 3, BindingKind::StorageImage),
                 ("linear_clamp", 5, BindingKind::Sampler),
+                ("light_table", 7, BindingKind::UniformTexelBuffer),
                 ("scene_depth", 12, BindingKind::SampledImage),
             ]
         );
         assert!(reflect_bindings(&[1, 2, 3]).is_err());
+        // A storage texel buffer (RWBuffer<T>) has no binding kind here: an error, not a guess.
+        let mut storage_texels = m.clone();
+        let at = storage_texels
+            .windows(8)
+            .position(|w| w == [(9 << 16) | OP_TYPE_IMAGE, 24, 1, DIM_BUFFER, 0, 0, 0, 1])
+            .expect("the texel buffer's type");
+        storage_texels[at + 7] = 2;
+        assert!(reflect_bindings(&storage_texels).is_err());
     }
 }

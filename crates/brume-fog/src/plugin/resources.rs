@@ -10,7 +10,7 @@ use crate::serial::InFlight;
 use crate::{FogConstants, FogMemory, FogSettings, GpuLight, Pass, Result, MAX_LIGHT_SHADOW_FACES};
 use brume_vk::{
     vk, Buffer, BufferDesc, DescriptorSet, Device, Image, ImageDesc, MemoryLocation, Resource, Sampler,
-    SamplerDesc,
+    SamplerDesc, TexelView,
 };
 use std::sync::Arc;
 
@@ -33,6 +33,9 @@ pub(crate) struct Volumes {
 
 /// The heterogeneous medium's GPU state (noise needs none: it is constants).
 pub(crate) struct Media {
+    /// `volumes` as RGBA32F texels, eight a volume: what the shaders read (a view: dropped
+    /// before its buffer).
+    pub volume_table: TexelView,
     /// This frame's fog volumes (`GpuVolume`), visible ones first.
     pub volumes: Buffer,
     /// Every uploaded volume's density texels, one after another.
@@ -118,8 +121,13 @@ pub(crate) struct Resources {
     pub slots: Vec<FrameSlot>,
     /// Temporal reprojection's history, made on the first frame that asks for it.
     pub history: Option<History>,
+    /// `lights` as RGBA32F texels, four a light: what density + lighting and the apply read
+    /// per cell and per pixel (a view: dropped before its buffer).
+    pub light_table: TexelView,
     /// The light table, slot for slot as `FogScene::lights` (see [`crate::LightChanges`]).
     pub lights: Buffer,
+    /// `changed_lights` as RGBA32F texels (what the temporal pass reads).
+    pub changed_table: TexelView,
     /// This frame's changed light slots as (old, new) pairs, for temporal reprojection.
     pub changed_lights: Buffer,
     pub light_faces: Buffer,
@@ -127,6 +135,8 @@ pub(crate) struct Resources {
     pub volumes: Volumes,
     pub media: Media,
     pub esm: Option<Esm>,
+    /// `bins` as R32_UINT texels, for the readers (density + lighting, the apply).
+    pub bin_texels: (TexelView, TexelView),
     /// Per-cluster light lists: (counts, indices).
     pub bins: (Buffer, Buffer),
     /// Early out: each column's farthest opaque depth, then its 3x3 maximum.
@@ -162,14 +172,17 @@ pub(crate) fn volume(device: &Arc<Device>, name: &str, extent: [u32; 3]) -> Resu
     Ok(Image::new(device, &ImageDesc::d3(name, extent, F32X4, usage))?)
 }
 
-/// A device-local storage buffer the fog uploads into.
+/// A device-local storage buffer the fog uploads into; it can also be read through a
+/// [`TexelView`] (the hot tables: docs/frame-plan.md, "Tables as texel buffers").
 pub(crate) fn storage_buffer(device: &Arc<Device>, name: &str, size: usize) -> Result<Buffer> {
     Ok(Buffer::new(
         device,
         &BufferDesc {
             name,
             size: size as u64,
-            usage: vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+            usage: vk::BufferUsageFlags::STORAGE_BUFFER
+                | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER
+                | vk::BufferUsageFlags::TRANSFER_DST,
             location: MemoryLocation::GpuOnly,
         },
     )?)
@@ -243,12 +256,19 @@ impl Resources {
             source: volume(device, "fog source J", r)?,
             extinction: volume(device, "fog extinction", r)?,
         };
+        let volume_buffer = storage_buffer(
+            device,
+            "fog volumes",
+            brume_data::MAX_FOG_VOLUMES * std::mem::size_of::<GpuVolume>(),
+        )?;
         let media = Media {
-            volumes: storage_buffer(
+            volume_table: TexelView::new(
                 device,
-                "fog volumes",
-                brume_data::MAX_FOG_VOLUMES * std::mem::size_of::<GpuVolume>(),
+                &volume_buffer,
+                vk::Format::R32G32B32A32_SFLOAT,
+                "fog volume table",
             )?,
+            volumes: volume_buffer,
             texels: storage_buffer(device, "fog density texels", 16)?,
             texel_capacity: 4,
             textures: Vec::new(),
@@ -278,6 +298,18 @@ impl Resources {
             "fog light bins",
             ((clusters * BIN_CAPACITY + columns * NEAR_BIN_CAPACITY) * 4) as usize,
         )?;
+        let bin_texels = (
+            TexelView::new(device, &bin_counts, vk::Format::R32_UINT, "fog light bin counts texels")?,
+            TexelView::new(device, &bin_lights, vk::Format::R32_UINT, "fog light bins texels")?,
+        );
+        let light_table =
+            TexelView::new(device, &lights, vk::Format::R32G32B32A32_SFLOAT, "fog light table")?;
+        let changed_table = TexelView::new(
+            device,
+            &changed_lights,
+            vk::Format::R32G32B32A32_SFLOAT,
+            "fog changed light table",
+        )?;
         let tile_depth = (
             storage_image(device, "fog column depth", [r[0], r[1], 1], vk::Format::R32_SFLOAT)?,
             storage_image(device, "fog tile depth", [r[0], r[1], 1], vk::Format::R32_SFLOAT)?,
@@ -287,13 +319,16 @@ impl Resources {
         let mut res = Resources {
             slots: Vec::new(),
             history: None,
+            light_table,
             lights,
+            changed_table,
             changed_lights,
             light_faces,
             sampler,
             volumes,
             media,
             esm,
+            bin_texels,
             bins: (bin_counts, bin_lights),
             tile_depth,
             sun_columns: None,

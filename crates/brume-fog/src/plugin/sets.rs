@@ -48,7 +48,7 @@ impl FogPlugin {
         let (v, m) = (&r.volumes, &r.media);
         let inject = self.pipelines.get(Pass::DensityLighting, variant)?.set(&[
             ("fog_constants", constants),
-            ("lights", Resource::Buffer(&r.lights)),
+            ("light_table", Resource::Texels(&r.light_table)),
             ("esm_atlas", esm),
             ("linear_clamp", Resource::Sampler(&r.sampler)),
             ("out_source", Resource::Image(&v.source, GENERAL)),
@@ -56,10 +56,10 @@ impl FogPlugin {
             ("light_faces", Resource::Buffer(&r.light_faces)),
             ("light_shadow_atlas", light_atlas),
             ("sun_cascades", sun_raw),
-            ("bin_counts", Resource::Buffer(&r.bins.0)),
-            ("bin_lights", Resource::Buffer(&r.bins.1)),
+            ("bin_counts", Resource::Texels(&r.bin_texels.0)),
+            ("bin_lights", Resource::Texels(&r.bin_texels.1)),
             ("tile_depth", Resource::Image(&r.tile_depth.1, GENERAL)),
-            ("fog_volumes", Resource::Buffer(&m.volumes)),
+            ("fog_volume_table", Resource::Texels(&m.volume_table)),
             ("density_texels", Resource::Buffer(&m.texels)),
             ("grid_sigma", Resource::Image(&m.grid.0, GENERAL)),
             ("grid_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
@@ -95,12 +95,12 @@ impl FogPlugin {
             ("out_transmittance", t),
             // The near lights (fog_near_lights.hlsli): what density + lighting reads of
             // the lights and the medium.
-            ("lights", Resource::Buffer(&r.lights)),
-            ("near_bin_counts", Resource::Buffer(&r.bins.0)),
-            ("near_bin_lights", Resource::Buffer(&r.bins.1)),
+            ("light_table", Resource::Texels(&r.light_table)),
+            ("near_bin_counts", Resource::Texels(&r.bin_texels.0)),
+            ("near_bin_lights", Resource::Texels(&r.bin_texels.1)),
             ("light_faces", Resource::Buffer(&r.light_faces)),
             ("light_shadow_atlas", light_atlas),
-            ("fog_volumes", Resource::Buffer(&m.volumes)),
+            ("fog_volume_table", Resource::Texels(&m.volume_table)),
             ("density_texels", Resource::Buffer(&m.texels)),
             ("grid_sigma", Resource::Image(&m.grid.0, GENERAL)),
             // The sun edges (fog_sun_edges.hlsli): the sun's shadow and dimming per pixel.
@@ -155,7 +155,7 @@ impl FogPlugin {
             ("out_final", view(&inputs.target.image)),
             ("out_inscatter", s),
             ("out_transmittance", t),
-            ("fog_volumes", Resource::Buffer(&m.volumes)),
+            ("fog_volume_table", Resource::Texels(&m.volume_table)),
             ("density_texels", Resource::Buffer(&m.texels)),
             ("grid_sigma", Resource::Image(&m.grid.0, GENERAL)),
             ("grid_sun_depth", Resource::Image(&m.grid.1, GENERAL)),

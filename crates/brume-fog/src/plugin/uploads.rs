@@ -280,8 +280,14 @@ impl FogPlugin {
                     vk::PipelineStageFlags2::COPY | vk::PipelineStageFlags2::CLEAR,
                     vk::AccessFlags2::TRANSFER_WRITE,
                 ),
-                // Compute, and (on a graphics queue) the host's transparents reading the constants.
-                (later, vk::AccessFlags2::UNIFORM_READ | vk::AccessFlags2::SHADER_STORAGE_READ),
+                // Compute, and (on a graphics queue) the host's transparents reading the
+                // constants; the fog volumes are also read as texels (SHADER_SAMPLED_READ).
+                (
+                    later,
+                    vk::AccessFlags2::UNIFORM_READ
+                        | vk::AccessFlags2::SHADER_STORAGE_READ
+                        | vk::AccessFlags2::SHADER_SAMPLED_READ,
+                ),
             );
             Ok(())
         });
