@@ -90,8 +90,22 @@ void main(uint3 id : SV_DispatchThreadID)
         moved = cells_moved(id, c, in_front);
         if (moved < 1e29)
         {
-            float4 hs = history_source.SampleLevel(linear_clamp, c, 0);
-            float4 hx = history_extinction.SampleLevel(linear_clamp, c, 0);
+            // A still view (the camera rows equal last frame's) takes every cell back to its
+            // own texel's centre, where the trilinear fetch returns that texel: it is loaded
+            // instead: lavapipe's two trilinear 3D fetches were a third of this pass (default
+            // 640x360: 55-63 -> 37.5 ms), and with its 8-bit filter weights a fetch at a texel
+            // centre also mixed in a little of the neighbours every frame (docs/temporal.md).
+            float4 hs, hx;
+            if (HAS(V_VIEW_MOVED))
+            {
+                hs = history_source.SampleLevel(linear_clamp, c, 0);
+                hx = history_extinction.SampleLevel(linear_clamp, c, 0);
+            }
+            else
+            {
+                hs = history_source.Load(int4(id, 0));
+                hx = history_extinction.Load(int4(id, 0));
+            }
             // The stability suite's test hook: every fetch meets NaN, as one from a history
             // with NaN in every other texel does through the trilinear filter.
             if ((fog.screen.z & FLAG_POISON_HISTORY) != 0u) { hs = asfloat(0x7fc00000u).xxxx; hx = hs; }
