@@ -139,6 +139,20 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
             int nodes = (width < 0.1 || z0 > fog.bounds_max.w) ? 1 : 3;
             bool jitter = strata && HAS(V_LIGHT_SHADOWS) && light.spot_extra.y >= 0.0;
             float3 sum = 0.0;
+            // The fog volumes' optical depth on the light's path, once per light and piece: at
+            // the segment's middle angle (the one node's own point when it takes one), scaled
+            // by each node's distance to the light, which is exact in a uniform medium around
+            // the light. Per node it was three chord evaluations of every volume where a cell
+            // near a light takes three nodes: lamp_volumes 651-654 -> 585 ms, its S error
+            // 2.6360% -> 2.6363%, lamp_in_smoke 1.4024% -> 1.4038% (docs/richer-media.md).
+            float3 paths_mid = 0.0;
+            float r_mid = 1.0;
+            if (HAS(V_VOLUME_PATHS) && HAS(V_LIGHT_DIMMING))
+            {
+                float3 pm = fog.cam_pos.xyz + view * (tc + h * tan(th_a + 0.5 * width));
+                paths_mid = volumes_depth_along(lp - fog.cam_pos.xyz, pm - lp, 1.0);
+                r_mid = max(length(pm - lp), 1e-6);
+            }
             for (int k = 0; k < nodes; ++k)
             {
                 float xk = jitter ? (float(k) + offset) / float(nodes) : (nodes == 1 ? 0.5 : LIGHT_X[k]);
@@ -149,6 +163,7 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
                 float3 to_light = lp - p;
                 float3 l = to_light / max(length(to_light), 1e-20);  // a node on the light: no NaN
                 if (R > 0.0) wk *= far_over_r2(dot(to_light, to_light), R) * (h * h + (t - tc) * (t - tc));
+                float3 node_paths = paths_mid * (length(to_light) / r_mid);
                 float x = clamp(t / sec, a, b) - a;
                 if (pieces > 1u)
                 {
@@ -156,7 +171,7 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
                     // a is exact, and the node's own scattering is the piece's.
                     float3 tau = PIECE_TAU[pc] + PIECE_SIGMA[pc] * (clamp(t / sec, pa, pb) - pa);
                     float3 ph = scatter_toward_rho(PIECE_RHO[pc], view * t, -l, view, mask);
-                    sum += wk * ph * exp(-tau * sec) * light_factor(light, p);
+                    sum += wk * ph * exp(-tau * sec) * light_factor_paths(light, p, true, node_paths);
                 }
                 else if (het)
                 {
@@ -167,12 +182,12 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
                     for (int j = 0; j < 4; ++j) tau += strata_sigma[j] * clamp(q - float(j), 0.0, 1.0);
                     // The global density of the node's stratum (noise is not evaluated again).
                     float3 ph = scatter_toward_rho(strata_rho[min(int(q), 3)], view * t, -l, view, mask);
-                    sum += wk * ph * exp(-tau * (0.25 * (b - a) * sec)) * light_factor(light, p);
+                    sum += wk * ph * exp(-tau * (0.25 * (b - a) * sec)) * light_factor_paths(light, p, true, node_paths);
                 }
                 else
                 {
                     float3 w = wk * density_unbounded(p.y) * exp_depth(-ext_a * x * falloff_mean(k_rho * x));
-                    sum += w * phase_hg_dirs(g, -l, -view) * light_factor(light, p);
+                    sum += w * phase_hg_dirs(g, -l, -view) * light_factor_paths(light, p, true, node_paths);
                 }
             }
             // (1/dz) * integral over z = (1 / (dz sec)) * integral over t = width / (h dz sec) * mean.
