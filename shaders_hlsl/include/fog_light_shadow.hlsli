@@ -7,8 +7,10 @@
 #define BRUME_FOG_LIGHT_SHADOW
 #include "fog_common.hlsli"
 
-// Per face, 5 float4s: 4 rows of world -> clip, then (tile x, tile y, tile size, near).
-[[vk::binding(6, 0)]] StructuredBuffer<float4> light_faces;
+// Per face, 5 RGBA32F texels: 4 rows of world -> clip, then (tile x, tile y, tile size,
+// near). A uniform texel buffer: read per node, a storage buffer went lane by lane
+// (docs/frame-plan.md, "Tables as texel buffers").
+[[vk::binding(6, 0)]] Buffer<float4> light_face_table;
 [[vk::binding(7, 0)]] Texture2D<float> light_shadow_atlas;  // D32, reversed-Z
 
 float light_visibility(LocalLight light, float3 p)
@@ -25,12 +27,13 @@ float light_visibility(LocalLight light, float3 p)
         else face += v.z > 0.0 ? 4u : 5u;
     }
     float4 p1 = float4(p, 1.0);
-    float4 clip = float4(dot(light_faces[5 * face], p1), dot(light_faces[5 * face + 1], p1),
-                         dot(light_faces[5 * face + 2], p1), dot(light_faces[5 * face + 3], p1));
+    int row = int(5u * face);
+    float4 clip = float4(dot(light_face_table.Load(row), p1), dot(light_face_table.Load(row + 1), p1),
+                         dot(light_face_table.Load(row + 2), p1), dot(light_face_table.Load(row + 3), p1));
     if (clip.w <= 1e-6) return 1.0;  // behind a spot: its cone has no light there
     float2 uv = clip.xy / clip.w * 0.5 + 0.5;
     if (any(uv < 0.0) || any(uv > 1.0)) return 1.0;
-    float4 tile = light_faces[5 * face + 4];
+    float4 tile = light_face_table.Load(row + 4);
     int2 lo = int2(tile.xy);
     int2 hi = lo + int(tile.z) - 1;
     float2 pos = tile.xy + uv * tile.z - 0.5;

@@ -24,13 +24,13 @@
 // they are: no probe could move the blend by more.
 #define SUN_EDGE_SPREAD 0.1
 
-[[vk::binding(23, 0)]] StructuredBuffer<float> sun_columns;  // fog_sun_columns.cs
+[[vk::binding(23, 0)]] Buffer<float> sun_columns;  // fog_sun_columns.cs's table, as R32F texels
 
 // Column c's sun visibility between table entries k and k + 1 (weight f on k + 1).
 float column_sun(int2 c, int k, float f)
 {
     uint i = sun_column_index(uint2(c), uint(k));
-    float a = sun_columns[i], b = sun_columns[i + fog.volume.x * fog.volume.y];
+    float a = sun_columns.Load(int(i)), b = sun_columns.Load(int(i + fog.volume.x * fog.volume.y));
     return a + (b - a) * f;
 }
 

@@ -130,6 +130,8 @@ pub(crate) struct Resources {
     pub changed_table: TexelView,
     /// This frame's changed light slots as (old, new) pairs, for temporal reprojection.
     pub changed_lights: Buffer,
+    /// `light_faces` as RGBA32F texels, five a face (what the shaders read).
+    pub light_face_table: TexelView,
     pub light_faces: Buffer,
     pub sampler: Sampler,
     pub volumes: Volumes,
@@ -143,7 +145,9 @@ pub(crate) struct Resources {
     pub tile_depth: (Image, Image),
     /// The sun's visibility along each column ray (fog_sun_columns.cs, the sun edges),
     /// made on the first frame that plans them.
-    pub sun_columns: Option<Buffer>,
+    pub sun_columns: Option<(TexelView, Buffer)>,
+    /// `stand_in_buffer` as R32F texels, bound where `sun_columns` is absent.
+    pub stand_in_texels: TexelView,
     /// A 16-byte stand-in bound where an optional buffer is absent.
     pub stand_in_buffer: Buffer,
     /// (S, T) when asked for.
@@ -205,10 +209,11 @@ pub(crate) const NEAR_BIN_CAPACITY: u64 = 16;
 pub(crate) const SUN_COLUMN_STEPS: u32 = 2;
 
 /// The sun columns' table of a volume of `resolution` froxels: each column's visibility at
-/// every slice boundary and between them, one f32 each.
-pub(crate) fn sun_columns(device: &Arc<Device>, [x, y, z]: [u32; 3]) -> Result<Buffer> {
+/// every slice boundary and between them, one f32 each; the apply reads it as R32F texels.
+pub(crate) fn sun_columns(device: &Arc<Device>, [x, y, z]: [u32; 3]) -> Result<(TexelView, Buffer)> {
     let entries = x as usize * y as usize * (z * SUN_COLUMN_STEPS + 1) as usize;
-    storage_buffer(device, "fog sun columns", entries * 4)
+    let buffer = storage_buffer(device, "fog sun columns", entries * 4)?;
+    Ok((TexelView::new(device, &buffer, vk::Format::R32_SFLOAT, "fog sun columns texels")?, buffer))
 }
 
 /// The debug S and T images of an output of `[w, h]` pixels.
@@ -243,6 +248,11 @@ impl Resources {
             2 * super::uploads::MAX_CHANGED_LIGHTS * std::mem::size_of::<GpuLight>(),
         )?;
         let light_faces = storage_buffer(device, "fog light shadow faces", MAX_LIGHT_SHADOW_FACES * 80)?;
+        let light_face_table =
+            TexelView::new(device, &light_faces, vk::Format::R32G32B32A32_SFLOAT, "fog light face table")?;
+        let stand_in_buffer = storage_buffer(device, "fog stand-in buffer", 16)?;
+        let stand_in_texels =
+            TexelView::new(device, &stand_in_buffer, vk::Format::R32_SFLOAT, "fog stand-in texels")?;
         let sampler = Sampler::new(
             device,
             &SamplerDesc {
@@ -323,6 +333,7 @@ impl Resources {
             lights,
             changed_table,
             changed_lights,
+            light_face_table,
             light_faces,
             sampler,
             volumes,
@@ -332,7 +343,8 @@ impl Resources {
             bins: (bin_counts, bin_lights),
             tile_depth,
             sun_columns: None,
-            stand_in_buffer: storage_buffer(device, "fog stand-in buffer", 16)?,
+            stand_in_texels,
+            stand_in_buffer,
             debug,
             stand_in,
             retired: InFlight::default(),
@@ -422,7 +434,7 @@ impl Resources {
                 &self.media.volumes,
                 &self.media.texels,
                 &self.stand_in_buffer,
-            ]) + self.sun_columns.as_ref().map_or(0, |b| b.memory_bytes()),
+            ]) + self.sun_columns.as_ref().map_or(0, |(_, b)| b.memory_bytes()),
             debug: self.debug.as_ref().map_or(0, |(s, t)| images(&[s, t])),
             retired: self
                 .retired

@@ -53,7 +53,7 @@ impl FogPlugin {
             ("linear_clamp", Resource::Sampler(&r.sampler)),
             ("out_source", Resource::Image(&v.source, GENERAL)),
             ("out_extinction", Resource::Image(&v.extinction, GENERAL)),
-            ("light_faces", Resource::Buffer(&r.light_faces)),
+            ("light_face_table", Resource::Texels(&r.light_face_table)),
             ("light_shadow_atlas", light_atlas),
             ("sun_cascades", sun_raw),
             ("bin_counts", Resource::Texels(&r.bin_texels.0)),
@@ -76,7 +76,10 @@ impl FogPlugin {
                 ("esm_atlas", esm),
                 ("sun_cascades", sun_raw),
                 ("tile_depth", Resource::Image(&r.tile_depth.1, GENERAL)),
-                ("out_sun_columns", Resource::Buffer(r.sun_columns.as_ref().unwrap_or(&r.stand_in_buffer))),
+                (
+                    "out_sun_columns",
+                    Resource::Buffer(r.sun_columns.as_ref().map_or(&r.stand_in_buffer, |c| &c.1)),
+                ),
             ])?)
         } else {
             None
@@ -98,7 +101,7 @@ impl FogPlugin {
             ("light_table", Resource::Texels(&r.light_table)),
             ("near_bin_counts", Resource::Texels(&r.bin_texels.0)),
             ("near_bin_lights", Resource::Texels(&r.bin_texels.1)),
-            ("light_faces", Resource::Buffer(&r.light_faces)),
+            ("light_face_table", Resource::Texels(&r.light_face_table)),
             ("light_shadow_atlas", light_atlas),
             ("fog_volume_table", Resource::Texels(&m.volume_table)),
             ("density_texels", Resource::Buffer(&m.texels)),
@@ -107,7 +110,7 @@ impl FogPlugin {
             ("grid_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
             ("esm_atlas", esm),
             ("sun_cascades", sun_raw),
-            ("sun_columns", Resource::Buffer(r.sun_columns.as_ref().unwrap_or(&r.stand_in_buffer))),
+            ("sun_columns", Resource::Texels(r.sun_columns.as_ref().map_or(&r.stand_in_texels, |c| &c.0))),
             // The volume edges' local source (fog_volume_edges.hlsli): the frame's J and
             // sigma_t as scatter read them (blended under temporal reprojection).
             ("source_volume", Resource::Image(blended.0, GENERAL)),
@@ -147,7 +150,7 @@ impl FogPlugin {
             ("lights", Resource::Buffer(&r.lights)),
             ("esm_atlas", esm),
             ("linear_clamp", Resource::Sampler(&r.sampler)),
-            ("light_faces", Resource::Buffer(&r.light_faces)),
+            ("light_face_table", Resource::Texels(&r.light_face_table)),
             ("light_shadow_atlas", inputs.light_atlas.as_ref().map(view).unwrap_or(stand_in)),
             ("sun_cascades", inputs.sun_atlas.as_ref().map(view).unwrap_or(stand_in)),
             ("scene_depth", view(&inputs.depth)),
