@@ -39,7 +39,7 @@ FogVolume volume_from_table(uint i)
     v.nz = fog_volume_table.Load(int(8u * i + 7u));
     return v;
 }
-[[vk::binding(18, 0)]] StructuredBuffer<float> density_texels;    // every volume's texture
+[[vk::binding(18, 0)]] Buffer<float> density_texels;    // every volume's texture, R32F texels
 [[vk::binding(19, 0)]] Texture3D<float4> grid_sigma;        // rgb: sigma_t density noise adds (1/m)
 [[vk::binding(20, 0)]] Texture3D<float4> grid_sun_depth;    // rgb: that sigma_t's optical depth toward the sun
 
@@ -116,7 +116,7 @@ float smooth_fade(float e, float x)
 
 float texel(uint first, uint3 n, uint3 i)
 {
-    return density_texels[first + i.x + n.x * (i.y + n.y * i.z)];
+    return density_texels.Load(int(first + i.x + n.x * (i.y + n.y * i.z)));
 }
 
 // Relative density of volume v at camera-relative r: shape, edge fade, texture.

@@ -38,6 +38,8 @@ pub(crate) struct Media {
     pub volume_table: TexelView,
     /// This frame's fog volumes (`GpuVolume`), visible ones first.
     pub volumes: Buffer,
+    /// `texels` as R32F texels (what the shaders read; replaced with it).
+    pub texel_view: TexelView,
     /// Every uploaded volume's density texels, one after another.
     pub texels: Buffer,
     /// f32s `texels` holds.
@@ -111,6 +113,9 @@ pub(crate) struct Esm {
 /// use it.
 pub(crate) struct Retired {
     pub images: Vec<Image>,
+    /// Views of `buffers` (declared first: dropped before them); only held.
+    #[allow(dead_code)]
+    pub views: Vec<TexelView>,
     pub buffers: Vec<Buffer>,
 }
 
@@ -271,6 +276,7 @@ impl Resources {
             "fog volumes",
             brume_data::MAX_FOG_VOLUMES * std::mem::size_of::<GpuVolume>(),
         )?;
+        let texel_buffer = storage_buffer(device, "fog density texels", 16)?;
         let media = Media {
             volume_table: TexelView::new(
                 device,
@@ -279,7 +285,13 @@ impl Resources {
                 "fog volume table",
             )?,
             volumes: volume_buffer,
-            texels: storage_buffer(device, "fog density texels", 16)?,
+            texel_view: TexelView::new(
+                device,
+                &texel_buffer,
+                vk::Format::R32_SFLOAT,
+                "fog density texels view",
+            )?,
+            texels: texel_buffer,
             texel_capacity: 4,
             textures: Vec::new(),
             textures_current: false,

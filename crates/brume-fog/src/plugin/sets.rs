@@ -60,7 +60,7 @@ impl FogPlugin {
             ("bin_lights", Resource::Texels(&r.bin_texels.1)),
             ("tile_depth", Resource::Image(&r.tile_depth.1, GENERAL)),
             ("fog_volume_table", Resource::Texels(&m.volume_table)),
-            ("density_texels", Resource::Buffer(&m.texels)),
+            ("density_texels", Resource::Texels(&m.texel_view)),
             ("grid_sigma", Resource::Image(&m.grid.0, GENERAL)),
             ("grid_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
         ])?;
@@ -104,7 +104,7 @@ impl FogPlugin {
             ("light_face_table", Resource::Texels(&r.light_face_table)),
             ("light_shadow_atlas", light_atlas),
             ("fog_volume_table", Resource::Texels(&m.volume_table)),
-            ("density_texels", Resource::Buffer(&m.texels)),
+            ("density_texels", Resource::Texels(&m.texel_view)),
             ("grid_sigma", Resource::Image(&m.grid.0, GENERAL)),
             // The sun edges (fog_sun_edges.hlsli): the sun's shadow and dimming per pixel.
             ("grid_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
@@ -159,7 +159,7 @@ impl FogPlugin {
             ("out_inscatter", s),
             ("out_transmittance", t),
             ("fog_volume_table", Resource::Texels(&m.volume_table)),
-            ("density_texels", Resource::Buffer(&m.texels)),
+            ("density_texels", Resource::Texels(&m.texel_view)),
             ("grid_sigma", Resource::Image(&m.grid.0, GENERAL)),
             ("grid_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
         ])

@@ -10,7 +10,7 @@ use crate::{
     Executor, FogConstants, FogError, FogScene, FrameInputs, GpuLight, LightChanges, LightShadows, Pass,
     Result,
 };
-use brume_vk::{barrier, vk, Image};
+use brume_vk::{barrier, vk, Image, TexelView};
 use std::sync::Arc;
 
 /// Slots per vkCmdUpdateBuffer, which takes at most 64 KiB.
@@ -146,8 +146,13 @@ impl FogPlugin {
             if total > media.texel_capacity {
                 let capacity = total.next_power_of_two();
                 let texels = storage_buffer(&self.device, "fog density texels", capacity * 4)?;
+                let view =
+                    TexelView::new(&self.device, &texels, vk::Format::R32_SFLOAT, "fog density texels view")?;
+                let old_view = std::mem::replace(&mut media.texel_view, view);
                 let old = std::mem::replace(&mut media.texels, texels);
-                self.res.retired.push(serial, Retired { images: Vec::new(), buffers: vec![old] });
+                self.res
+                    .retired
+                    .push(serial, Retired { images: Vec::new(), views: vec![old_view], buffers: vec![old] });
                 media.texel_capacity = capacity;
             }
             for t in &textures {
