@@ -15,10 +15,29 @@ pub struct TexelView {
 }
 
 impl TexelView {
-    /// Views all of `buffer` as `format` texels (e.g. `R32G32B32A32_SFLOAT`).
+    /// Views all of `buffer` as `format` texels: `R32_SFLOAT`, `R32_UINT` or
+    /// `R32G32B32A32_SFLOAT`, the formats every Vulkan device reads as uniform texels. A
+    /// buffer of more texels than the device's `maxTexelBufferElements` is an error that
+    /// names the view (the spec's minimum is 65 536).
     pub fn new(device: &Arc<Device>, buffer: &Buffer, format: vk::Format, name: &str) -> Result<TexelView> {
+        let texel = match format {
+            vk::Format::R32_SFLOAT | vk::Format::R32_UINT => 4,
+            vk::Format::R32G32B32A32_SFLOAT => 16,
+            _ => {
+                return Err(Error::Invalid(format!(
+                    "texel view {name:?}: format {format:?} is not supported"
+                )))
+            }
+        };
         if buffer.size() == 0 {
             return Err(Error::Invalid(format!("texel view {name:?} of an empty buffer")));
+        }
+        let texels = buffer.size() / texel;
+        let max = u64::from(device.limits().max_texel_buffer_elements);
+        if texels > max {
+            return Err(Error::Invalid(format!(
+                "texel view {name:?}: {texels} texels, and this device reads at most {max} (maxTexelBufferElements)"
+            )));
         }
         let info = vk::BufferViewCreateInfo::default()
             .buffer(buffer.raw())

@@ -2,7 +2,7 @@
 //! validation on. Each test owns its device, so each validation log is its own.
 use brume_vk::{
     barrier, vk, Binding, BindingKind, Buffer, BufferDesc, ComputePipeline, ComputePipelineDesc, Device,
-    MemoryLocation, Resource,
+    MemoryLocation, Resource, TexelView,
 };
 use std::sync::Arc;
 
@@ -265,4 +265,32 @@ fn a_leaked_object_shows_up_in_the_leak_report() {
         "{:?}",
         log.messages()
     );
+}
+
+#[test]
+fn a_texel_view_is_made_checked_and_destroyed() {
+    let device = Device::new_validated().expect("device");
+    let log = device.validation_log();
+    {
+        let buffer = Buffer::new(
+            &device,
+            &BufferDesc {
+                name: "texel table",
+                size: 256,
+                usage: vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER,
+                location: MemoryLocation::GpuOnly,
+            },
+        )
+        .expect("buffer");
+        let view = TexelView::new(&device, &buffer, vk::Format::R32G32B32A32_SFLOAT, "table").expect("view");
+        assert_ne!(view.raw(), vk::BufferView::null());
+        // A format outside the three every device reads as uniform texels: an error naming the view.
+        let err = TexelView::new(&device, &buffer, vk::Format::R8G8B8A8_UNORM, "bytes")
+            .err()
+            .expect("an unsupported format is an error");
+        assert!(err.to_string().contains("bytes"), "{err}");
+        drop(view);
+    }
+    drop(device); // the leak report: the view was destroyed
+    log.assert_clean();
 }
