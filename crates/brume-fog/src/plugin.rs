@@ -261,9 +261,7 @@ impl FogPlugin {
             let new = debug_images(&self.device, output_size)?;
             if let Some((s, t)) = self.res.debug.replace(new) {
                 let serial = self.last_serial.map_or(0, |l| l.frame);
-                self.res
-                    .retired
-                    .push(serial, Retired { images: vec![s, t], views: Vec::new(), buffers: Vec::new() });
+                self.res.retired.push(serial, Retired { images: vec![s, t], tables: Vec::new() });
             }
             self.debug_uninitialised = true;
         }

@@ -263,7 +263,7 @@ impl FogPlugin {
                 ("linear_clamp", Resource::Sampler(&self.res.sampler)),
                 ("next_source", Resource::Image(&write.0, GENERAL)),
                 ("next_extinction", Resource::Image(&write.1, GENERAL)),
-                ("changed_light_table", Resource::Texels(&self.res.changed_table)),
+                ("changed_light_table", self.res.changed_lights.read()),
             ])?)
         } else {
             None

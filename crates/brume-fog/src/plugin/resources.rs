@@ -33,15 +33,10 @@ pub(crate) struct Volumes {
 
 /// The heterogeneous medium's GPU state (noise needs none: it is constants).
 pub(crate) struct Media {
-    /// `volumes` as RGBA32F texels, eight a volume: what the shaders read (a view: dropped
-    /// before its buffer).
-    pub volume_table: TexelView,
-    /// This frame's fog volumes (`GpuVolume`), visible ones first.
-    pub volumes: Buffer,
-    /// `texels` as R32F texels (what the shaders read; replaced with it).
-    pub texel_view: TexelView,
-    /// Every uploaded volume's density texels, one after another.
-    pub texels: Buffer,
+    /// This frame's fog volumes (`GpuVolume`), visible ones first: RGBA32F, eight a volume.
+    pub volumes: Table,
+    /// Every uploaded volume's density texels, one after another (R32F).
+    pub texels: Table,
     /// f32s `texels` holds.
     pub texel_capacity: usize,
     /// The textures in `texels`, in upload order: held, so that an `Arc` the host drops
@@ -113,11 +108,38 @@ pub(crate) struct Esm {
 /// use it.
 pub(crate) struct Retired {
     pub images: Vec<Image>,
-    /// Views of `buffers` (declared first: dropped before them); only held.
-    #[allow(dead_code)]
-    pub views: Vec<TexelView>,
-    pub buffers: Vec<Buffer>,
+    pub tables: Vec<Table>,
 }
+
+/// A buffer the fog uploads into (or a pass writes as a storage buffer) and its texel view,
+/// which is how the shaders read it per cell, light and pixel: on lavapipe a storage buffer
+/// read inside a loop goes lane by lane (docs/frame-plan.md, "Tables as texel buffers").
+pub(crate) struct Table {
+    /// Declared first: dropped before its buffer.
+    pub texels: TexelView,
+    pub buffer: Buffer,
+}
+
+impl Table {
+    /// A device-local buffer of `bytes` bytes read as `format` texels.
+    pub(crate) fn new(device: &Arc<Device>, name: &str, bytes: usize, format: vk::Format) -> Result<Table> {
+        let buffer = storage_buffer(device, name, bytes)?;
+        Ok(Table { texels: TexelView::new(device, &buffer, format, name)?, buffer })
+    }
+
+    /// The view, bound as a uniform texel buffer.
+    pub(crate) fn read(&self) -> Resource<'_> {
+        Resource::Texels(&self.texels)
+    }
+
+    /// The buffer, bound as a storage buffer (what writes it).
+    pub(crate) fn write(&self) -> Resource<'_> {
+        Resource::Buffer(&self.buffer)
+    }
+}
+
+/// RGBA32F texels: four a light, five a light shadow face, eight a fog volume.
+pub(crate) const TABLE_F32X4: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 
 /// Everything the passes read and write that the plugin owns.
 pub(crate) struct Resources {
@@ -126,35 +148,24 @@ pub(crate) struct Resources {
     pub slots: Vec<FrameSlot>,
     /// Temporal reprojection's history, made on the first frame that asks for it.
     pub history: Option<History>,
-    /// `lights` as RGBA32F texels, four a light: what density + lighting and the apply read
-    /// per cell and per pixel (a view: dropped before its buffer).
-    pub light_table: TexelView,
     /// The light table, slot for slot as `FogScene::lights` (see [`crate::LightChanges`]).
-    pub lights: Buffer,
-    /// `changed_lights` as RGBA32F texels (what the temporal pass reads).
-    pub changed_table: TexelView,
+    pub lights: Table,
     /// This frame's changed light slots as (old, new) pairs, for temporal reprojection.
-    pub changed_lights: Buffer,
-    /// `light_faces` as RGBA32F texels, five a face (what the shaders read).
-    pub light_face_table: TexelView,
-    pub light_faces: Buffer,
+    pub changed_lights: Table,
+    pub light_faces: Table,
     pub sampler: Sampler,
     pub volumes: Volumes,
     pub media: Media,
     pub esm: Option<Esm>,
-    /// `bins` as R32_UINT texels, for the readers (density + lighting, the apply).
-    pub bin_texels: (TexelView, TexelView),
-    /// Per-cluster light lists: (counts, indices).
-    pub bins: (Buffer, Buffer),
+    /// Per-cluster light lists: (counts, indices), R32_UINT.
+    pub bins: (Table, Table),
     /// Early out: each column's farthest opaque depth, then its 3x3 maximum.
     pub tile_depth: (Image, Image),
     /// The sun's visibility along each column ray (fog_sun_columns.cs, the sun edges),
     /// made on the first frame that plans them.
-    pub sun_columns: Option<(TexelView, Buffer)>,
-    /// `stand_in_buffer` as R32F texels, bound where `sun_columns` is absent.
-    pub stand_in_texels: TexelView,
-    /// A 16-byte stand-in bound where an optional buffer is absent.
-    pub stand_in_buffer: Buffer,
+    pub sun_columns: Option<Table>,
+    /// A 16-byte stand-in bound where an optional table is absent.
+    pub stand_in_buffer: Table,
     /// (S, T) when asked for.
     pub debug: Option<(Image, Image)>,
     /// 1×1 stand-in bound where an optional image is absent.
@@ -215,10 +226,9 @@ pub(crate) const SUN_COLUMN_STEPS: u32 = 2;
 
 /// The sun columns' table of a volume of `resolution` froxels: each column's visibility at
 /// every slice boundary and between them, one f32 each; the apply reads it as R32F texels.
-pub(crate) fn sun_columns(device: &Arc<Device>, [x, y, z]: [u32; 3]) -> Result<(TexelView, Buffer)> {
+pub(crate) fn sun_columns(device: &Arc<Device>, [x, y, z]: [u32; 3]) -> Result<Table> {
     let entries = x as usize * y as usize * (z * SUN_COLUMN_STEPS + 1) as usize;
-    let buffer = storage_buffer(device, "fog sun columns", entries * 4)?;
-    Ok((TexelView::new(device, &buffer, vk::Format::R32_SFLOAT, "fog sun columns texels")?, buffer))
+    Table::new(device, "fog sun columns", entries * 4, vk::Format::R32_SFLOAT)
 }
 
 /// The debug S and T images of an output of `[w, h]` pixels.
@@ -246,18 +256,16 @@ impl Resources {
         pipelines: &Pipelines,
         desc: &ResourcesDesc,
     ) -> Result<Resources> {
-        let lights = storage_buffer(device, "fog lights", MAX_LIGHTS * std::mem::size_of::<GpuLight>())?;
-        let changed_lights = storage_buffer(
+        let lights =
+            Table::new(device, "fog lights", MAX_LIGHTS * std::mem::size_of::<GpuLight>(), TABLE_F32X4)?;
+        let changed_lights = Table::new(
             device,
             "fog changed lights",
             2 * super::uploads::MAX_CHANGED_LIGHTS * std::mem::size_of::<GpuLight>(),
+            TABLE_F32X4,
         )?;
-        let light_faces = storage_buffer(device, "fog light shadow faces", MAX_LIGHT_SHADOW_FACES * 80)?;
-        let light_face_table =
-            TexelView::new(device, &light_faces, vk::Format::R32G32B32A32_SFLOAT, "fog light face table")?;
-        let stand_in_buffer = storage_buffer(device, "fog stand-in buffer", 16)?;
-        let stand_in_texels =
-            TexelView::new(device, &stand_in_buffer, vk::Format::R32_SFLOAT, "fog stand-in texels")?;
+        let light_faces =
+            Table::new(device, "fog light shadow faces", MAX_LIGHT_SHADOW_FACES * 80, TABLE_F32X4)?;
         let sampler = Sampler::new(
             device,
             &SamplerDesc {
@@ -271,27 +279,14 @@ impl Resources {
             source: volume(device, "fog source J", r)?,
             extinction: volume(device, "fog extinction", r)?,
         };
-        let volume_buffer = storage_buffer(
-            device,
-            "fog volumes",
-            brume_data::MAX_FOG_VOLUMES * std::mem::size_of::<GpuVolume>(),
-        )?;
-        let texel_buffer = storage_buffer(device, "fog density texels", 16)?;
         let media = Media {
-            volume_table: TexelView::new(
+            volumes: Table::new(
                 device,
-                &volume_buffer,
-                vk::Format::R32G32B32A32_SFLOAT,
-                "fog volume table",
+                "fog volumes",
+                brume_data::MAX_FOG_VOLUMES * std::mem::size_of::<GpuVolume>(),
+                TABLE_F32X4,
             )?,
-            volumes: volume_buffer,
-            texel_view: TexelView::new(
-                device,
-                &texel_buffer,
-                vk::Format::R32_SFLOAT,
-                "fog density texels view",
-            )?,
-            texels: texel_buffer,
+            texels: Table::new(device, "fog density texels", 16, vk::Format::R32_SFLOAT)?,
             texel_capacity: 4,
             textures: Vec::new(),
             textures_current: false,
@@ -314,23 +309,17 @@ impl Resources {
         // The clusters' lists, then one near-field list per column of clusters (apply's
         // near lights: fog_light_bins.cs).
         let (clusters, columns) = (cluster_count(r) as u64, cluster_columns(r) as u64);
-        let bin_counts = storage_buffer(device, "fog light bin counts", ((clusters + columns) * 4) as usize)?;
-        let bin_lights = storage_buffer(
+        let bin_counts = Table::new(
+            device,
+            "fog light bin counts",
+            ((clusters + columns) * 4) as usize,
+            vk::Format::R32_UINT,
+        )?;
+        let bin_lights = Table::new(
             device,
             "fog light bins",
             ((clusters * BIN_CAPACITY + columns * NEAR_BIN_CAPACITY) * 4) as usize,
-        )?;
-        let bin_texels = (
-            TexelView::new(device, &bin_counts, vk::Format::R32_UINT, "fog light bin counts texels")?,
-            TexelView::new(device, &bin_lights, vk::Format::R32_UINT, "fog light bins texels")?,
-        );
-        let light_table =
-            TexelView::new(device, &lights, vk::Format::R32G32B32A32_SFLOAT, "fog light table")?;
-        let changed_table = TexelView::new(
-            device,
-            &changed_lights,
-            vk::Format::R32G32B32A32_SFLOAT,
-            "fog changed light table",
+            vk::Format::R32_UINT,
         )?;
         let tile_depth = (
             storage_image(device, "fog column depth", [r[0], r[1], 1], vk::Format::R32_SFLOAT)?,
@@ -341,22 +330,17 @@ impl Resources {
         let mut res = Resources {
             slots: Vec::new(),
             history: None,
-            light_table,
             lights,
-            changed_table,
             changed_lights,
-            light_face_table,
             light_faces,
             sampler,
             volumes,
             media,
             esm,
-            bin_texels,
             bins: (bin_counts, bin_lights),
             tile_depth,
             sun_columns: None,
-            stand_in_texels,
-            stand_in_buffer,
+            stand_in_buffer: Table::new(device, "fog stand-in buffer", 16, vk::Format::R32_SFLOAT)?,
             debug,
             stand_in,
             retired: InFlight::default(),
@@ -378,9 +362,9 @@ impl Resources {
         let tau = volume(device, &format!("fog scatter tau {i}"), r)?;
         let bins_set = bins.set(&[
             ("fog_constants", Resource::Buffer(&constants)),
-            ("lights", Resource::Buffer(&self.lights)),
-            ("bin_counts", Resource::Buffer(&self.bins.0)),
-            ("bin_lights", Resource::Buffer(&self.bins.1)),
+            ("lights", self.lights.write()),
+            ("bin_counts", self.bins.0.write()),
+            ("bin_lights", self.bins.1.write()),
         ])?;
         let blur = match &self.esm {
             Some(e) => Some((
@@ -439,21 +423,21 @@ impl Resources {
                 .map_or(0, |h| h.volumes.iter().map(|(j, sigma)| images(&[j, sigma])).sum()),
             per_frame: self.slots.iter().map(|s| buffers(&[&s.constants]) + images(&[&s.q, &s.tau])).sum(),
             buffers: buffers(&[
-                &self.lights,
-                &self.light_faces,
-                &self.bins.0,
-                &self.bins.1,
-                &self.media.volumes,
-                &self.media.texels,
-                &self.stand_in_buffer,
-            ]) + self.sun_columns.as_ref().map_or(0, |(_, b)| b.memory_bytes()),
+                &self.lights.buffer,
+                &self.light_faces.buffer,
+                &self.bins.0.buffer,
+                &self.bins.1.buffer,
+                &self.media.volumes.buffer,
+                &self.media.texels.buffer,
+                &self.stand_in_buffer.buffer,
+            ]) + self.sun_columns.as_ref().map_or(0, |t| t.buffer.memory_bytes()),
             debug: self.debug.as_ref().map_or(0, |(s, t)| images(&[s, t])),
             retired: self
                 .retired
                 .iter()
                 .map(|r| {
                     r.images.iter().map(Image::memory_bytes).sum::<u64>()
-                        + r.buffers.iter().map(Buffer::memory_bytes).sum::<u64>()
+                        + r.tables.iter().map(|t| t.buffer.memory_bytes()).sum::<u64>()
                 })
                 .sum(),
             descriptor_sets: sets + self.slots.iter().map(|s| 2 + 2 * s.blur.is_some() as u64).sum::<u64>(),

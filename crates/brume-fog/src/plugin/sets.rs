@@ -48,19 +48,19 @@ impl FogPlugin {
         let (v, m) = (&r.volumes, &r.media);
         let inject = self.pipelines.get(Pass::DensityLighting, variant)?.set(&[
             ("fog_constants", constants),
-            ("light_table", Resource::Texels(&r.light_table)),
+            ("light_table", r.lights.read()),
             ("esm_atlas", esm),
             ("linear_clamp", Resource::Sampler(&r.sampler)),
             ("out_source", Resource::Image(&v.source, GENERAL)),
             ("out_extinction", Resource::Image(&v.extinction, GENERAL)),
-            ("light_face_table", Resource::Texels(&r.light_face_table)),
+            ("light_face_table", r.light_faces.read()),
             ("light_shadow_atlas", light_atlas),
             ("sun_cascades", sun_raw),
-            ("bin_counts", Resource::Texels(&r.bin_texels.0)),
-            ("bin_lights", Resource::Texels(&r.bin_texels.1)),
+            ("bin_counts", r.bins.0.read()),
+            ("bin_lights", r.bins.1.read()),
             ("tile_depth", Resource::Image(&r.tile_depth.1, GENERAL)),
-            ("fog_volume_table", Resource::Texels(&m.volume_table)),
-            ("density_texels", Resource::Texels(&m.texel_view)),
+            ("fog_volume_table", m.volumes.read()),
+            ("density_texels", m.texels.read()),
             ("grid_sigma", Resource::Image(&m.grid.0, GENERAL)),
             ("grid_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
         ])?;
@@ -76,10 +76,7 @@ impl FogPlugin {
                 ("esm_atlas", esm),
                 ("sun_cascades", sun_raw),
                 ("tile_depth", Resource::Image(&r.tile_depth.1, GENERAL)),
-                (
-                    "out_sun_columns",
-                    Resource::Buffer(r.sun_columns.as_ref().map_or(&r.stand_in_buffer, |c| &c.1)),
-                ),
+                ("out_sun_columns", r.sun_columns.as_ref().unwrap_or(&r.stand_in_buffer).write()),
             ])?)
         } else {
             None
@@ -98,19 +95,19 @@ impl FogPlugin {
             ("out_transmittance", t),
             // The near lights (fog_near_lights.hlsli): what density + lighting reads of
             // the lights and the medium.
-            ("light_table", Resource::Texels(&r.light_table)),
-            ("near_bin_counts", Resource::Texels(&r.bin_texels.0)),
-            ("near_bin_lights", Resource::Texels(&r.bin_texels.1)),
-            ("light_face_table", Resource::Texels(&r.light_face_table)),
+            ("light_table", r.lights.read()),
+            ("near_bin_counts", r.bins.0.read()),
+            ("near_bin_lights", r.bins.1.read()),
+            ("light_face_table", r.light_faces.read()),
             ("light_shadow_atlas", light_atlas),
-            ("fog_volume_table", Resource::Texels(&m.volume_table)),
-            ("density_texels", Resource::Texels(&m.texel_view)),
+            ("fog_volume_table", m.volumes.read()),
+            ("density_texels", m.texels.read()),
             ("grid_sigma", Resource::Image(&m.grid.0, GENERAL)),
             // The sun edges (fog_sun_edges.hlsli): the sun's shadow and dimming per pixel.
             ("grid_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
             ("esm_atlas", esm),
             ("sun_cascades", sun_raw),
-            ("sun_columns", Resource::Texels(r.sun_columns.as_ref().map_or(&r.stand_in_texels, |c| &c.0))),
+            ("sun_columns", r.sun_columns.as_ref().unwrap_or(&r.stand_in_buffer).read()),
             // The volume edges' local source (fog_volume_edges.hlsli): the frame's J and
             // sigma_t as scatter read them (blended under temporal reprojection).
             ("source_volume", Resource::Image(blended.0, GENERAL)),
@@ -147,10 +144,10 @@ impl FogPlugin {
         let m = &r.media;
         self.pipelines.get(Pass::RayMarch, 0)?.set(&[
             ("fog_constants", Resource::Buffer(&r.slots[slot].constants)),
-            ("lights", Resource::Buffer(&r.lights)),
+            ("lights", r.lights.write()),
             ("esm_atlas", esm),
             ("linear_clamp", Resource::Sampler(&r.sampler)),
-            ("light_face_table", Resource::Texels(&r.light_face_table)),
+            ("light_face_table", r.light_faces.read()),
             ("light_shadow_atlas", inputs.light_atlas.as_ref().map(view).unwrap_or(stand_in)),
             ("sun_cascades", inputs.sun_atlas.as_ref().map(view).unwrap_or(stand_in)),
             ("scene_depth", view(&inputs.depth)),
@@ -158,8 +155,8 @@ impl FogPlugin {
             ("out_final", view(&inputs.target.image)),
             ("out_inscatter", s),
             ("out_transmittance", t),
-            ("fog_volume_table", Resource::Texels(&m.volume_table)),
-            ("density_texels", Resource::Texels(&m.texel_view)),
+            ("fog_volume_table", m.volumes.read()),
+            ("density_texels", m.texels.read()),
             ("grid_sigma", Resource::Image(&m.grid.0, GENERAL)),
             ("grid_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
         ])

@@ -2,7 +2,7 @@
 //! barrier, first-use layout moves, then the constants, the changed light slots, the
 //! light shadow faces, the fog volumes and (when they changed) the density texels, all by
 //! vkCmdUpdateBuffer in the command stream, so no staging memory is allocated per frame.
-use super::resources::{storage_buffer, Retired, GENERAL};
+use super::resources::{Retired, Table, GENERAL};
 use super::FogPlugin;
 use crate::media::{ExtinctionGrid, GpuVolume};
 use crate::plan::{FramePlan, V_MEDIA_GRID, V_VOLUMES, V_VOLUME_PATHS};
@@ -10,7 +10,7 @@ use crate::{
     Executor, FogConstants, FogError, FogScene, FrameInputs, GpuLight, LightChanges, LightShadows, Pass,
     Result,
 };
-use brume_vk::{barrier, vk, Image, TexelView};
+use brume_vk::{barrier, vk, Image};
 use std::sync::Arc;
 
 /// Slots per vkCmdUpdateBuffer, which takes at most 64 KiB.
@@ -145,14 +145,10 @@ impl FogPlugin {
         if !same {
             if total > media.texel_capacity {
                 let capacity = total.next_power_of_two();
-                let texels = storage_buffer(&self.device, "fog density texels", capacity * 4)?;
-                let view =
-                    TexelView::new(&self.device, &texels, vk::Format::R32_SFLOAT, "fog density texels view")?;
-                let old_view = std::mem::replace(&mut media.texel_view, view);
+                let texels =
+                    Table::new(&self.device, "fog density texels", capacity * 4, vk::Format::R32_SFLOAT)?;
                 let old = std::mem::replace(&mut media.texels, texels);
-                self.res
-                    .retired
-                    .push(serial, Retired { images: Vec::new(), views: vec![old_view], buffers: vec![old] });
+                self.res.retired.push(serial, Retired { images: Vec::new(), tables: vec![old] });
                 media.texel_capacity = capacity;
             }
             for t in &textures {
@@ -203,12 +199,15 @@ impl FogPlugin {
             .flatten()
             .flat_map(|x| x.to_le_bytes())
             .collect();
-        let (cbuf, lbuf, fbuf) =
-            (self.res.slots[slot].constants.raw(), self.res.lights.raw(), self.res.light_faces.raw());
-        let (vbuf, tbuf) = (self.res.media.volumes.raw(), self.res.media.texels.raw());
+        let (cbuf, lbuf, fbuf) = (
+            self.res.slots[slot].constants.raw(),
+            self.res.lights.buffer.raw(),
+            self.res.light_faces.buffer.raw(),
+        );
+        let (vbuf, tbuf) = (self.res.media.volumes.buffer.raw(), self.res.media.texels.buffer.raw());
         let (volume_bytes, texel_bytes) = (&self.res.media.volume_bytes, &self.res.media.texel_bytes);
         let slot_bytes = std::mem::size_of::<GpuLight>();
-        let changed_buf = self.res.changed_lights.raw();
+        let changed_buf = self.res.changed_lights.buffer.raw();
         let mut changed = Vec::with_capacity(self.lights.changed.len() * 2 * slot_bytes);
         for (old, new) in &self.lights.changed {
             old.write(&mut changed);
