@@ -32,11 +32,13 @@
 [[vk::binding(10, 0)]] Buffer<uint> bin_lights;
 [[vk::binding(11, 0)]] Texture2D<float> tile_depth;   // farthest visible depth (fog_depth_tiles)
 
-// Gauss-Legendre on [0, 1]: 4 nodes for the sun, 3 per light.
-static const float SUN_X[4] = { 0.0694318442, 0.3300094782, 0.6699905218, 0.9305681558 };
-static const float SUN_W[4] = { 0.1739274226, 0.3260725774, 0.3260725774, 0.1739274226 };
-static const float LIGHT_X[3] = { 0.1127016654, 0.5, 0.8872983346 };
-static const float LIGHT_W[3] = { 0.2777777778, 0.4444444444, 0.2777777778 };
+// Gauss-Legendre on [0, 1]: 4 nodes for the sun, 3 per light. Selects, not tables: lavapipe
+// turns a table read at a loop's index into a branch per entry, every one run masked
+// (LIGHT_X[k] cost 13 of default.toml's 133 ms; docs/toolchain.md).
+float sun_node(int k) { return k == 0 ? 0.0694318442 : (k == 1 ? 0.3300094782 : (k == 2 ? 0.6699905218 : 0.9305681558)); }
+float sun_weight(int k) { return (k == 0 || k == 3) ? 0.1739274226 : 0.3260725774; }
+float light_node(int k) { return k == 0 ? 0.1127016654 : (k == 1 ? 0.5 : 0.8872983346); }
+float light_weight(int k) { return k == 1 ? 0.4444444444 : 0.2777777778; }
 
 // The cell's history moved (cell_offset took the centred node): the sun takes 2 nodes, at
 // the segment's quarter points, where a still cell's 1 jittered node is averaged over
@@ -118,10 +120,14 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
         float R = near_radius(light);
         float h = sqrt(h_geo * h_geo + max(s * s, 0.5 * R * R));
         // A cell cut at volume faces (fog_cell_pieces.hlsli) integrates each piece on its own.
-        uint pieces = (het && PIECES > 0u) ? PIECES : 1u;
+        uint pieces = (het && HAS(V_VOLUMES) && PIECES > 0u) ? PIECES : 1u;
         for (uint pc = 0u; pc < pieces; ++pc)
         {
+            // The piece's bounds and medium, read once (an array read at pc is a branch per
+            // entry on lavapipe, docs/toolchain.md).
             float pa = pieces > 1u ? PIECE_Z[pc] : a, pb = pieces > 1u ? PIECE_Z[pc + 1u] : b;
+            float3 piece_tau = pieces > 1u ? PIECE_TAU[pc] : 0.0, piece_sigma = pieces > 1u ? PIECE_SIGMA[pc] : 0.0;
+            float piece_rho = pieces > 1u ? PIECE_RHO[pc] : 0.0;
             // A spot's nodes go only where its cone is (its part of the piece).
             float2 lit = spot_cone_clip(light, fog.cam_pos.xyz, view, pa * sec, pb * sec);
             float tpa = lit.x, tpb = max(lit.y, lit.x);
@@ -145,49 +151,64 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
             // the light. Per node it was three chord evaluations of every volume where a cell
             // near a light takes three nodes: lamp_volumes 651-654 -> 585 ms, its S error
             // 2.6360% -> 2.6363%, lamp_in_smoke 1.4024% -> 1.4038% (docs/richer-media.md).
-            float3 paths_mid = 0.0;
+            // The same for what density noise adds there, from the extinction volume at 2 points
+            // of the path: each fetch is a trilinear sample, 4 a light and cell were a quarter
+            // of noise_fog's density + lighting, and 2 moved its S error 0.8665% -> 0.8672%
+            // (docs/frame-plan.md). A light's in-scatter comes mostly from short paths.
+            float3 paths_mid = 0.0, grid_mid = 0.0;
             float r_mid = 1.0;
-            if (HAS(V_VOLUME_PATHS) && HAS(V_LIGHT_DIMMING))
+            if ((HAS(V_VOLUME_PATHS) || HAS(V_MEDIA_GRID)) && HAS(V_LIGHT_DIMMING))
             {
                 float3 pm = fog.cam_pos.xyz + view * (tc + h * tan(th_a + 0.5 * width));
-                paths_mid = volumes_depth_along(lp - fog.cam_pos.xyz, pm - lp, 1.0);
+                if (HAS(V_VOLUME_PATHS)) paths_mid = volumes_depth_along(lp - fog.cam_pos.xyz, pm - lp, 1.0);
+                if (HAS(V_MEDIA_GRID)) grid_mid = grid_depth_between_n(lp - fog.cam_pos.xyz, pm - fog.cam_pos.xyz, 2);
                 r_mid = max(length(pm - lp), 1e-6);
             }
             for (int k = 0; k < nodes; ++k)
             {
-                float xk = jitter ? (float(k) + offset) / float(nodes) : (nodes == 1 ? 0.5 : LIGHT_X[k]);
-                float wk = jitter ? 1.0 / float(nodes) : (nodes == 1 ? 1.0 : LIGHT_W[k]);
+                float xk = jitter ? (float(k) + offset) / float(nodes) : (nodes == 1 ? 0.5 : light_node(k));
+                float wk = jitter ? 1.0 / float(nodes) : (nodes == 1 ? 1.0 : light_weight(k));
                 float th = th_a + width * xk;
                 float t = tc + h * tan(th);
                 float3 p = fog.cam_pos.xyz + view * t;
                 float3 to_light = lp - p;
                 float3 l = to_light / max(length(to_light), 1e-20);  // a node on the light: no NaN
                 if (R > 0.0) wk *= far_over_r2(dot(to_light, to_light), R) * (h * h + (t - tc) * (t - tc));
-                float3 node_paths = paths_mid * (length(to_light) / r_mid);
+                float node_scale = length(to_light) / r_mid;
+                float3 node_paths = paths_mid * node_scale, node_grid = grid_mid * node_scale;
                 float x = clamp(t / sec, a, b) - a;
-                if (pieces > 1u)
+                if (het)
                 {
-                    // Inside one piece the medium is constant: the camera's optical depth from
-                    // a is exact, and the node's own scattering is the piece's.
-                    float3 tau = PIECE_TAU[pc] + PIECE_SIGMA[pc] * (clamp(t / sec, pa, pb) - pa);
-                    float3 ph = scatter_toward_rho(PIECE_RHO[pc], view * t, -l, view, mask);
-                    sum += wk * ph * exp(-tau * sec) * light_factor_paths(light, p, true, node_paths);
-                }
-                else if (het)
-                {
-                    // Camera optical depth from a through the strata over [a, b] (sigma_t
-                    // constant in each).
-                    float q = x * 4.0 / max(b - a, 1e-30);
-                    float3 tau = 0.0;
-                    for (int j = 0; j < 4; ++j) tau += strata_sigma[j] * clamp(q - float(j), 0.0, 1.0);
-                    // The global density of the node's stratum (noise is not evaluated again).
-                    float3 ph = scatter_toward_rho(strata_rho[min(int(q), 3)], view * t, -l, view, mask);
-                    sum += wk * ph * exp(-tau * (0.25 * (b - a) * sec)) * light_factor_paths(light, p, true, node_paths);
+                    // The camera's optical depth to the node and the node's global density,
+                    // then one scattering and one light factor: lavapipe runs every call site
+                    // of a branch, so a call in each of the two cases ran both.
+                    float3 camera_tau;
+                    float rho_node;
+                    if (pieces > 1u)
+                    {
+                        // Inside one piece the medium is constant: the camera's optical depth
+                        // from a is exact, and the node's own scattering is the piece's.
+                        camera_tau = (piece_tau + piece_sigma * (clamp(t / sec, pa, pb) - pa)) * sec;
+                        rho_node = piece_rho;
+                    }
+                    else
+                    {
+                        // Through the strata over [a, b] (sigma_t constant in each).
+                        float q = x * 4.0 / max(b - a, 1e-30);
+                        float3 tau = 0.0;
+                        [unroll] for (int j = 0; j < 4; ++j) tau += strata_sigma[j] * clamp(q - float(j), 0.0, 1.0);
+                        camera_tau = tau * (0.25 * (b - a) * sec);
+                        // The global density of the node's stratum (noise is not evaluated again).
+                        int sq = min(int(q), 3);
+                        rho_node = sq == 0 ? strata_rho[0] : (sq == 1 ? strata_rho[1] : (sq == 2 ? strata_rho[2] : strata_rho[3]));
+                    }
+                    float3 ph = scatter_toward_rho(rho_node, view * t, -l, view, mask);
+                    sum += wk * ph * exp(-camera_tau) * light_factor_paths(light, p, true, node_paths, node_grid);
                 }
                 else
                 {
                     float3 w = wk * density_unbounded(p.y) * exp_depth(-ext_a * x * falloff_mean(k_rho * x));
-                    sum += w * phase_hg_dirs(g, -l, -view) * light_factor_paths(light, p, true, node_paths);
+                    sum += w * phase_hg_dirs(g, -l, -view) * light_factor_paths(light, p, true, node_paths, node_grid);
                 }
             }
             // (1/dz) * integral over z = (1 / (dz sec)) * integral over t = width / (h dz sec) * mean.
@@ -222,8 +243,9 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
         }
     }
     float len = b - a;
-    float3 sigma[4];
-    float rho[4];
+    // Written at constant indices (selects against k): see sun_node.
+    float3 sigma[4] = { 0.0, 0.0, 0.0, 0.0 };
+    float rho[4] = { 0.0, 0.0, 0.0, 0.0 };
     float3 sum = 0.0;
     float3 tau = 0.0;  // optical depth of the strata before this one, per unit of 0.25 len sec
     bool strata = fog.temporal.y > 0.5;
@@ -239,7 +261,6 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
     int n_strata = one_node ? 1 : 4;
     float frac_k = one_node ? CELL_OFFSET : 0.5;
     float part = 1.0 / float(n_strata);
-    float3 sun_visible = 0.0;
     for (int k = 0; k < n_strata; ++k)
     {
         float z = a + len * (float(k) + frac_k) * part;
@@ -248,23 +269,20 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
         MediumPoint m = medium_at(r, p, view, mask);
         float3 src = m.emission + m.scatter_sky;
         // Distance LOD: the sun's shadow and dimming looked up once per cell, at its first node.
+        // One shadow lookup and one dimming a stratum, at selected points: lavapipe runs every
+        // call site of a branch, and the four here ran at every stratum.
         if (HAS(V_SUN) && (fog.screen.z & FLAG_SUN) != 0u)
         {
-            if (!lod || k == 0)
-            {
-                if (strata && !one_node)
-                {
-                    float zn = a + len * CELL_OFFSET;
-                    if (k == 0) sun_visible = sun_visibility(fog.cam_pos.xyz + dir * zn, zn);
-                    sun_light = sun_visible * sun_transmittance_any(r, p);
-                }
-                else
-                    sun_light = sun_visibility(p, z) * sun_transmittance_any(r, p);
-            }
+            float zv = (strata && !one_node) ? a + len * CELL_OFFSET : z;
+            float3 now = sun_visibility(fog.cam_pos.xyz + dir * zv, zv) * sun_transmittance_any(r, p);
+            sun_light = (!lod || k == 0) ? now : sun_light;
             src += fog.sun_illum.rgb * m.scatter_sun * sun_light;
         }
-        sigma[k] = m.sigma_t;
-        rho[k] = m.rho;
+        [unroll] for (int q = 0; q < 4; ++q)
+        {
+            sigma[q] = q == k ? m.sigma_t : sigma[q];
+            rho[q] = q == k ? m.rho : rho[q];
+        }
         sum += src * exp(-(tau + m.sigma_t * frac_k) * (part * len * sec));
         tau += m.sigma_t;
     }
@@ -313,27 +331,34 @@ void heterogeneous_cell(uint3 id, float3 dir, float sec, float3 view, float z0, 
     out_extinction[id] = float4(sigma_t, 0.0);
 }
 
-// One cell: the segment [z0, z1] of column ray dir (view = dir / sec).
-void froxel_cell(uint3 id, float3 dir, float sec, float3 view, float z0, float z1)
+// The per-cell statics start afresh in each cell (the column's thread walks its cells).
+void begin_cell(uint3 id)
 {
-    // The column's thread walks its cells: the per-cell statics start afresh in each.
     PIECES = 0u;
     CELL_MOVED = false;
     CELL_OFFSET = fog.temporal.y > 0.5 ? cell_offset(id) : 0.5;
-    if (HAS(V_NOISE) || HAS(V_VOLUMES))
-    {
-        // The volumes this cell's segment can touch: a sphere around it (its depth
-        // half-length and its lateral half-diagonal at the far end). A cell that touches
-        // none, without noise, is the global medium alone: the closed forms below (compiled
-        // out under noise, V_CLOSED_FORM_CELLS, where no cell is).
-        float lateral = z1 * length(fog.cam_right.xyz / float(fog.volume.x) + fog.cam_up.xyz / float(fog.volume.y));
-        uint mask = volumes_touching(dir * (0.5 * (z0 + z1)), 0.5 * (z1 - z0) * sec + lateral);
-        if (!HAS(V_CLOSED_FORM_CELLS) || fog.media.y != 0u || mask != 0u || fog.media.x > 32u)
-        {
-            heterogeneous_cell(id, dir, sec, view, z0, max(z1, z0 + 1e-30), mask);
-            return;
-        }
-    }
+}
+
+// The fog volumes the segment [z0, z1] of column ray dir can touch: a sphere around it (its
+// depth half-length and its lateral half-diagonal at the far end).
+uint cell_volumes(float3 dir, float sec, float z0, float z1)
+{
+    if (!HAS(V_VOLUMES)) return 0u;
+    float lateral = z1 * length(fog.cam_right.xyz / float(fog.volume.x) + fog.cam_up.xyz / float(fog.volume.y));
+    return volumes_touching(dir * (0.5 * (z0 + z1)), 0.5 * (z1 - z0) * sec + lateral);
+}
+
+// A cell the closed forms below cannot take: noise (every cell), a fog volume near it, or
+// more volumes in view than the mask holds.
+bool cell_is_heterogeneous(uint mask)
+{
+    return !HAS(V_CLOSED_FORM_CELLS) || fog.media.y != 0u || mask != 0u || fog.media.x > 32u;
+}
+
+// A cell of the global medium alone, in closed form: the segment [z0, z1] of column ray dir
+// (view = dir / sec).
+void closed_form_cell(uint3 id, float3 dir, float sec, float3 view, float z0, float z1)
+{
     float dz = max(z1 - z0, 1e-30);
     // The part of the segment inside the medium.
     float a = z0, b = z1;
@@ -389,10 +414,14 @@ void froxel_cell(uint3 id, float3 dir, float sec, float3 view, float z0, float z
         // so frames average to many shadow samples along the segment; otherwise
         // Gauss-Legendre.
         bool strata = fog.temporal.y > 0.5;
-        int sun_nodes = lod ? 1 : (strata ? (CELL_MOVED ? 2 : 1) : 4);
+        // Under the checkerboard a cell takes a node every other frame: two strata at its
+        // offset keep the nodes a cell gathers per frame of the history what they were.
+        bool checker = (fog.screen.z & FLAG_CHECKERBOARD) != 0u;
+        int sun_nodes = lod ? 1 : (strata ? ((CELL_MOVED || checker) ? 2 : 1) : 4);
         for (int k = 0; k < sun_nodes; ++k)
         {
-            float xk = strata ? (CELL_MOVED ? 0.25 + 0.5 * float(k) : CELL_OFFSET) : (lod ? 0.5 : SUN_X[k]);
+            float xs = checker ? 0.5 * (CELL_OFFSET + float(k)) : CELL_OFFSET;
+            float xk = strata ? (CELL_MOVED ? 0.25 + 0.5 * float(k) : xs) : (lod ? 0.5 : sun_node(k));
             float x;  // metres of z past a
             if (tau_cell > 1e-4)
             {
@@ -407,7 +436,7 @@ void froxel_cell(uint3 id, float3 dir, float sec, float3 view, float z0, float z
             float3 p = fog.cam_pos.xyz + dir * z;
             float tau_mean = (ext_a.x + ext_a.y + ext_a.z) / 3.0 * x * falloff_mean(k_rho * x);
             float3 tau_c = ext_a * x * falloff_mean(k_rho * x);
-            float3 w = (sun_nodes == 4 ? SUN_W[k] : 1.0) * exp_depth(tau_mean - tau_c);
+            float3 w = (sun_nodes == 4 ? sun_weight(k) : 1.0) * exp_depth(tau_mean - tau_c);
             // Exact at every node: interpolating the sun's optical depth between the
             // segment's ends saves 14 ms here but misses the kinks where the sun's exit
             // face changes (box scene 0.92% -> 1.38%).
@@ -427,30 +456,89 @@ void froxel_cell(uint3 id, float3 dir, float sec, float3 view, float z0, float z
 
 // One thread per column, walking its slices front to back: what a column shares (its ray,
 // its farthest depth) is found once, and past the farthest depth the walk stops, so the
-// early out's cells cost no more than their two stores.
+// early out's cells cost no more than their two stores. Cells of the global medium alone
+// and heterogeneous ones (noise, near a fog volume) are two walks: lavapipe runs both sides
+// of a branch, so one walk choosing per cell paid for the heterogeneous path in every cell
+// as soon as one fog volume was in view (lamp_volumes 82 dispatches against default's 16.5;
+// docs/frame-plan.md). The first walk takes every cell in closed form and finds the
+// column's first and last heterogeneous cell; the second walks only that stretch and
+// overwrites the heterogeneous cells, and lavapipe leaves a loop once no lane is in it.
 [numthreads(8, 8, 1)]
-void main(uint3 gid : SV_DispatchThreadID)
+void main(uint3 thread : SV_DispatchThreadID)
 {
     FOG_LOAD_CONSTANTS();
+    // Under the checkerboard half the columns, one thread each (fog_temporal.cs fills the rest).
+    uint3 gid = uint3(column_of_thread(thread.xy), 0u);
     if (any(gid.xy >= fog.volume.xy)) return;
     float2 uv = (float2(gid.xy) + 0.5) / float2(fog.volume.xy);
     float3 dir = ray_dir(uv);  // forward component 1: the ray parameter is view depth
     float sec = length(dir);
     float3 view = dir / sec;
     float far = HAS(V_EARLY_OUT) ? tile_depth.Load(int3(gid.xy, 0)) : 3.4e38;
+    // Where the column ray leaves the bounded medium: every cell that starts there or later
+    // is vacuum, which both walks would find cell by cell at a cell's whole cost (lavapipe
+    // runs a cell's code whatever it finds). Without fog volumes only, which may lie
+    // outside the bounds.
+    float medium_end = 3.4e38;
+    if (HAS(V_BOUNDED) && !HAS(V_VOLUMES) && (fog.screen.z & FLAG_BOUNDED) != 0u)
+        medium_end = ray_box(fog.cam_pos.xyz, dir, fog.bounds_min.xyz, fog.bounds_max.xyz).y;
     uint z = 0u;
+    // The column's heterogeneous stretch [het_lo, het_hi).
+    uint het_lo = 0u, het_hi = 0u;
     float z0 = slice_boundary_depth(0.0);
-    for (; z < fog.volume.z; ++z)
+    if (HAS(V_CLOSED_FORM_CELLS))
     {
-        // Early out: nothing the camera sees lies beyond this column's farthest opaque depth.
-        if (z0 > far) break;
-        float z1 = slice_boundary_depth(float(z) + 1.0);  // the next cell's z0
-        froxel_cell(uint3(gid.xy, z), dir, sec, view, z0, z1);
-        z0 = z1;
+        bool any_het = false;
+        for (; z < fog.volume.z; ++z)
+        {
+            // Early out: nothing the camera sees lies beyond this column's farthest opaque
+            // depth; nothing scatters past the medium's end.
+            if (z0 > far || z0 >= medium_end) break;
+            float z1 = slice_boundary_depth(float(z) + 1.0);  // the next cell's z0
+            begin_cell(uint3(gid.xy, z));
+            closed_form_cell(uint3(gid.xy, z), dir, sec, view, z0, z1);
+            if (HAS(V_NOISE) || HAS(V_VOLUMES))
+            {
+                bool het = cell_is_heterogeneous(cell_volumes(dir, sec, z0, z1));
+                het_lo = (het && !any_het) ? z : het_lo;
+                het_hi = het ? z + 1u : het_hi;
+                any_het = any_het || het;
+            }
+            z0 = z1;
+        }
     }
+    else
+    {
+        // Every cell is heterogeneous (noise): the second walk takes the column up to its
+        // farthest depth.
+        for (; z < fog.volume.z; ++z)
+        {
+            float zb = slice_boundary_depth(float(z));
+            if (zb > far || zb >= medium_end) break;
+        }
+        het_hi = z;
+    }
+    if (HAS(V_NOISE) || HAS(V_VOLUMES))
+    {
+        float h0 = slice_boundary_depth(float(het_lo));
+        for (uint k = het_lo; k < het_hi; ++k)
+        {
+            float h1 = slice_boundary_depth(float(k) + 1.0);
+            uint mask = cell_volumes(dir, sec, h0, h1);
+            if (cell_is_heterogeneous(mask))
+            {
+                begin_cell(uint3(gid.xy, k));
+                heterogeneous_cell(uint3(gid.xy, k), dir, sec, view, h0, max(h1, h0 + 1e-30), mask);
+            }
+            h0 = h1;
+        }
+    }
+    // The rest of the column: vacuum up to the early out's depth (computed, alpha 1: the
+    // temporal pass's coverage), then cells the early out skipped (alpha 0).
     for (; z < fog.volume.z; ++z)
     {
-        out_source[uint3(gid.xy, z)] = 0.0;
+        float computed = slice_boundary_depth(float(z)) > far ? 0.0 : 1.0;
+        out_source[uint3(gid.xy, z)] = float4(0.0, 0.0, 0.0, computed);
         out_extinction[uint3(gid.xy, z)] = 0.0;
     }
 }

@@ -77,13 +77,27 @@ void main(uint3 id : SV_DispatchThreadID)
     if (any(id >= fog.volume.xyz)) return;
     float4 j = this_source.Load(int4(id, 0));
     float3 e = this_extinction.Load(int4(id, 0)).rgb;
+    // The checkerboard (a still view with no changed light, FogSettings::checkerboard): a
+    // cell density + lighting left out this frame keeps its history whole, and takes its
+    // neighbours' mean as this frame's estimate where it has no history to keep.
+    // Behind the frame's flag, which lavapipe skips when off (docs/toolchain.md).
+    bool computed_here = true;
+    if ((fog.screen.z & FLAG_CHECKERBOARD) != 0u)
+    {
+        computed_here = column_computed(id.xy);
+        float4 mean_j;
+        float3 mean_e;
+        slice_mean(this_source, this_extinction, id, mean_j, mean_e);
+        j = computed_here ? j : mean_j;
+        e = computed_here ? e : mean_e;
+    }
     bool computed = j.a > 0.5;  // not skipped by the early out
     if (!finite4(j) || !finite4(float4(e, 0.0))) { j = float4(0.0, 0.0, 0.0, 1.0); e = 0.0; }
     float weight = 0.0;
     float3 hj = 0.0, he = 0.0;
     // The cell's centre in the world, then in last frame's froxel coordinates.
     float3 p = 0.0, c = 0.0;
-    float z = 0.0, moved = 1e30, history_coverage = 0.0;
+    float z = 0.0, moved = 1e30, history_coverage = 0.0, held = 0.0;
     if (fog.temporal.x > 0.0 && computed)
     {
         bool in_front = previous_coords(id, p, z, c);
@@ -119,6 +133,7 @@ void main(uint3 id : SV_DispatchThreadID)
                 // The history moved by this many cells: each resample blurs it, so a moving
                 // view trusts it less (1 / (1 + MOTION_K cells moved)).
                 weight = min(fog.temporal.x, n / (n + 1.0)) * coverage / (1.0 + MOTION_K * moved);
+                held = n;
             }
         }
     }
@@ -153,6 +168,10 @@ void main(uint3 id : SV_DispatchThreadID)
             }
         }
     }
+    // A cell the checkerboard left out: its history is its own, from its last computed
+    // frame one frame ago, and is kept whole (the neighbours' mean would blur it).
+    bool kept = !computed_here && weight > 0.0;
+    weight = kept ? 1.0 : weight;
     uint changed = uint(fog.temporal.w);
     if (changed > 0u)
     {
@@ -174,7 +193,11 @@ void main(uint3 id : SV_DispatchThreadID)
     float3 js = lerp(j.rgb, hj, weight);
     e = lerp(e, he, weight);
     // The frames this cell now holds: the running mean's n + 1 at weight n / (n + 1).
-    float frames = computed ? 1.0 / (1.0 - weight) : 0.0;
+    // A left-out cell with no history to keep holds its neighbours' mean as a stand-in, not
+    // a sample of its own: 0 frames, so the next frame (which computes it) replaces it whole
+    // instead of averaging the blur in (a history lost to NaN: the stability suite).
+    float frames = computed ? (weight >= 1.0 ? held : 1.0 / (1.0 - weight)) : 0.0;
+    frames = (!computed_here && weight <= 0.0) ? 0.0 : frames;
     float coverage = computed ? 1.0 : 0.0;
     // Stored with its coverage (a skipped cell holds zeros), as scatter reads it and as the
     // next frame's trilinear fetch averages it.

@@ -129,3 +129,23 @@ fn temporal_a_moving_camera_stays_near_the_still_error() {
         }
     }
 }
+
+#[test]
+fn temporal_the_checkerboard_keeps_the_still_error() {
+    // Half the columns a still frame, each cell two sun strata every other frame
+    // (docs/temporal.md, "The checkerboard"). After 8 still frames it must be on (not the
+    // image of every column every frame) and within 1.1x of every column's error (measured
+    // here 0.995x; with one sun node a cell it was 1.37x). At 160x90 a pixel is a froxel
+    // column, so nothing hides the cells' noise.
+    let s = asset("god_rays.toml").with_size(160, 90);
+    assert!(s.fog.settings.checkerboard, "on by default");
+    let truth = reference(&s);
+    let mut every_column = s.clone();
+    every_column.fog.settings.checkerboard = false;
+    let (half, every) = (frames(&s, 8), frames(&every_column, 8));
+    let (e_half, e_every) = (error(&s, &half, &truth), error(&s, &every, &truth));
+    let apart = stats(&half.0, &every.0).expect("sizes").relative_rmse;
+    eprintln!("checkerboard: {e_half:.4} against every column {e_every:.4}; apart {apart:.2e}");
+    assert!(apart > 1e-4, "the checkerboard is on: {apart}");
+    assert!(e_half < 1.1 * e_every, "{e_half} vs every column {e_every}");
+}

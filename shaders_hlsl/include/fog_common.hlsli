@@ -13,6 +13,8 @@
 #define FLAG_RIEMANN        64u   // scatter: AC4's Riemann sum instead of the exact slice integral
 #define FLAG_POISON_HISTORY 128u  // test hook: temporal meets NaN in every history fetch
 #define FLAG_VIEW_MOVED 256u      // the camera moved since the history's frame (fog_temporal.cs)
+#define FLAG_CHECKERBOARD   512u  // density + lighting computes half the columns this frame (column_computed)
+#define FLAG_CHECKER_PARITY 1024u // which half: the columns whose x + y + parity is even
 
 struct FogConstants
 {
@@ -102,6 +104,8 @@ LocalLight light_from_table(Buffer<float4> table, uint i)
 #define V_VOLUME_SOURCE 2097152u
 #define V_CLOSED_FORM_CELLS 4194304u
 #define V_VOLUME_TEXTURES 8388608u
+#define V_SUN_PCF 33554432u
+#define V_SUN_ESM 67108864u
 // Not a plan bit: temporal's switch for a frame whose camera moved (every other bit is on
 // in its pipelines, plan.rs V_VIEW_MOVED).
 #define V_VIEW_MOVED 16777216u
@@ -450,6 +454,22 @@ float cells_moved(uint3 id, float3 c, bool valid)
 {
     if (!valid || any(c < 0.0) || any(c > 1.0)) return 1e30;
     return length(c * float3(fog.volume.xyz) - (float3(id) + 0.5));
+}
+
+// The checkerboard (docs/temporal.md): under temporal reprojection with a history, density
+// + lighting computes the columns whose x + y + parity is even, half of them, and the
+// parity alternates each frame. Every column is computed when the flag is off.
+uint checker_parity() { return (fog.screen.z & FLAG_CHECKER_PARITY) != 0u ? 1u : 0u; }
+bool column_computed(uint2 xy)
+{
+    return (fog.screen.z & FLAG_CHECKERBOARD) == 0u || ((xy.x + xy.y + checker_parity()) & 1u) == 0u;
+}
+// The column density + lighting's thread t computes: t itself, or under the checkerboard
+// the t.x-th computed column of row t.y.
+uint2 column_of_thread(uint2 t)
+{
+    if ((fog.screen.z & FLAG_CHECKERBOARD) == 0u) return t;
+    return uint2(2u * t.x + ((t.y + checker_parity()) & 1u), t.y);
 }
 
 #endif

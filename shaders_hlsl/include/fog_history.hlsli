@@ -43,16 +43,45 @@ void neighbour_range(Texture3D<float4> source, Texture3D<float4> extinction, uin
 {
     lo_j = j; hi_j = j; lo_e = e; hi_e = e;
     const int3 offsets[6] = { int3(1, 0, 0), int3(-1, 0, 0), int3(0, 1, 0), int3(0, -1, 0), int3(0, 0, 1), int3(0, 0, -1) };
-    for (uint k = 0u; k < 6u; ++k)
+    // Unrolled (no early exits, which kept spirv-opt from it): offsets[k] at a loop's index
+    // was a branch per entry on lavapipe.
+    [unroll] for (uint k = 0u; k < 6u; ++k)
     {
         int3 q = int3(id) + offsets[k];
-        if (any(q < 0) || any(q >= int3(fog.volume.xyz))) continue;
-        float4 qj = source.Load(int4(q, 0));
-        float3 qe = extinction.Load(int4(q, 0)).rgb;
-        bool usable = qj.a > 0.5 && finite4(qj) && finite4(float4(qe, 0.0));
-        if (!usable) continue;
-        lo_j = min(lo_j, qj.rgb); hi_j = max(hi_j, qj.rgb);
-        lo_e = min(lo_e, qe); hi_e = max(hi_e, qe);
+        if (all(q >= 0) && all(q < int3(fog.volume.xyz)))
+        {
+            float4 qj = source.Load(int4(q, 0));
+            float3 qe = extinction.Load(int4(q, 0)).rgb;
+            if (qj.a > 0.5 && finite4(qj) && finite4(float4(qe, 0.0)))
+            {
+                lo_j = min(lo_j, qj.rgb); hi_j = max(hi_j, qj.rgb);
+                lo_e = min(lo_e, qe); hi_e = max(hi_e, qe);
+            }
+        }
     }
+}
+// This frame's estimate for a cell the checkerboard left out (column_computed): the mean of
+// its four neighbours across the slice, which density + lighting computed. Alpha is the
+// largest of theirs (2 where one is heterogeneous), 0 where the early out skipped them all.
+void slice_mean(Texture3D<float4> source, Texture3D<float4> extinction, uint3 id, out float4 j, out float3 e)
+{
+    float3 sj = 0.0, se = 0.0;
+    float n = 0.0, a = 0.0;
+    const int3 faces[4] = { int3(1, 0, 0), int3(-1, 0, 0), int3(0, 1, 0), int3(0, -1, 0) };
+    [unroll] for (uint k = 0u; k < 4u; ++k)
+    {
+        int3 q = int3(id) + faces[k];
+        if (all(q >= 0) && all(q < int3(fog.volume.xyz)))
+        {
+            float4 qj = source.Load(int4(q, 0));
+            float3 qe = extinction.Load(int4(q, 0)).rgb;
+            if (qj.a > 0.5 && finite4(qj) && finite4(float4(qe, 0.0)))
+            {
+                sj += qj.rgb; se += qe; n += 1.0; a = max(a, qj.a);
+            }
+        }
+    }
+    j = n > 0.0 ? float4(sj / n, a) : float4(0.0, 0.0, 0.0, 0.0);
+    e = n > 0.0 ? se / n : 0.0;
 }
 #endif

@@ -10,8 +10,9 @@
 // cone, shadow, and the medium's extinction between the light and p (noise through the
 // extinction volume, fog volumes in closed form), per channel. With `given`, the fog
 // volumes' optical depth between the light and p is paths_tau (density + lighting finds it
-// once per light and segment) instead of their chords.
-float3 light_factor_paths(LocalLight light, float3 p, bool given, float3 paths_tau)
+// once per light and segment) instead of their chords, and what density noise adds is
+// grid_tau instead of the extinction volume's four fetches.
+float3 light_factor_paths(LocalLight light, float3 p, bool given, float3 paths_tau, float3 grid_tau)
 {
     float3 to_light = light.pos_range.xyz - p;
     float r = length(to_light);
@@ -33,7 +34,7 @@ float3 light_factor_paths(LocalLight light, float3 p, bool given, float3 paths_t
         float3 tau = optical_depth_between(light.pos_range.xyz, p);
         float3 a = light.pos_range.xyz - fog.cam_pos.xyz;
         // What noise adds, from the extinction volume; the fog volumes' chords in closed form.
-        if (HAS(V_MEDIA_GRID)) tau = max(tau + grid_depth_between(a, p - fog.cam_pos.xyz), 0.0);
+        if (HAS(V_MEDIA_GRID)) tau = max(tau + (given ? grid_tau : grid_depth_between(a, p - fog.cam_pos.xyz)), 0.0);
         if (HAS(V_VOLUME_PATHS)) tau += given ? paths_tau : volumes_depth_along(a, p - light.pos_range.xyz, 1.0);
         transmittance = exp_depth(-tau);
     }
@@ -43,7 +44,7 @@ float3 light_factor_paths(LocalLight light, float3 p, bool given, float3 paths_t
 // light_factor_paths with the fog volumes' chords found here.
 float3 light_factor(LocalLight light, float3 p)
 {
-    return light_factor_paths(light, p, false, 0.0);
+    return light_factor_paths(light, p, false, 0.0, 0.0);
 }
 
 // The part of [t0, t1] of the ray o + v t (v unit) inside a spot light's outer cone, where

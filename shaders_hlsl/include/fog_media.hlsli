@@ -89,7 +89,16 @@ float noise_factor(float3 r)
     float sum = 0.0, total = 0.0, w = 1.0, f = fog.noise.y;
     for (uint o = 0; o < fog.media.y; ++o)
     {
-        sum += w * perlin(fog.noise_cell[o].xyz, fog.noise_frac[o].xyz + r * f);
+        // The octave's lattice cell and fraction picked with selects: read at the loop's index,
+        // lavapipe ran a branch per octave for each (the frame constants are a local copy).
+        uint3 cell = fog.noise_cell[0].xyz;
+        float3 frac0 = fog.noise_frac[0].xyz;
+        [unroll] for (uint q = 1; q < 8; ++q)
+        {
+            cell = o == q ? fog.noise_cell[q].xyz : cell;
+            frac0 = o == q ? fog.noise_frac[q].xyz : frac0;
+        }
+        sum += w * perlin(cell, frac0 + r * f);
         total += w;
         w *= 0.5;
         f *= 2.0;
@@ -119,12 +128,10 @@ float texel(uint first, uint3 n, uint3 i)
     return density_texels.Load(int(first + i.x + n.x * (i.y + n.y * i.z)));
 }
 
-// Relative density of volume v at camera-relative r: shape, edge fade, texture.
-float volume_density(FogVolume v, float3 r)
+// Relative density of volume v at its local coordinates u (volume_line): shape, edge fade,
+// texture.
+float volume_density_u(FogVolume v, float3 u)
 {
-    float3 o = r - v.center_shape.xyz;
-    if (dot(o, o) >= v.row2_radius.w * v.row2_radius.w) return 0.0;
-    float3 u = float3(dot(v.row0_fade.xyz, o), dot(v.row1_g.xyz, o), dot(v.row2_radius.xyz, o));
     float fade = v.row0_fade.w;
     float d;
     if (v.center_shape.w < 0.5)
@@ -156,6 +163,14 @@ float volume_density(FogVolume v, float3 r)
         d *= lerp(lerp(c00, c10, f.y), lerp(c01, c11, f.y), f.z);
     }
     return d;
+}
+
+// Relative density of volume v at camera-relative r.
+float volume_density(FogVolume v, float3 r)
+{
+    float3 o = r - v.center_shape.xyz;
+    if (dot(o, o) >= v.row2_radius.w * v.row2_radius.w) return 0.0;
+    return volume_density_u(v, float3(dot(v.row0_fade.xyz, o), dot(v.row1_g.xyz, o), dot(v.row2_radius.xyz, o)));
 }
 
 // Which of the first 32 visible volumes a sphere (camera-relative centre c, radius s) may
@@ -282,17 +297,23 @@ float3 grid_sun_tau(float3 r)
 }
 
 // Optical depth that density noise adds between camera-relative points a and b, from the
-// extinction volume at 4 points (0 outside it).
-float3 grid_depth_between(float3 a, float3 b)
+// extinction volume at n midpoints (0 outside it).
+float3 grid_depth_between_n(float3 a, float3 b, int n)
 {
     if (!HAS(V_MEDIA_GRID) || fog.media.z == 0u) return 0.0;
     float3 sum = 0.0;
-    for (int k = 0; k < 4; ++k)
+    [unroll] for (int k = 0; k < n; ++k)
     {
-        float3 c = grid_coord(lerp(a, b, (float(k) + 0.5) * 0.25));
+        float3 c = grid_coord(lerp(a, b, (float(k) + 0.5) / float(n)));
         if (all(c >= 0.0) && all(c <= 1.0)) sum += grid_sigma.SampleLevel(linear_clamp, c, 0.0).rgb;
     }
-    return sum * 0.25 * length(b - a);
+    return sum * (length(b - a) / float(n));
+}
+
+// At 4 points: the per-pixel paths (near lights, ray march).
+float3 grid_depth_between(float3 a, float3 b)
+{
+    return grid_depth_between_n(a, b, 4);
 }
 // Volume v's local coordinates u of a + t d, as u = ua + t ud (the shape is |u| <= 1: the
 // unit cube for a box, the unit ball for an ellipsoid).
@@ -319,18 +340,15 @@ bool volume_chord(FogVolume v, float3 ua, float3 ud, float tmax, out float t0, o
     if (v.center_shape.w < 0.5)
     {
         // Slabs |u_k| <= 1; an axis the line runs parallel to is inside or out throughout.
-        [unroll] for (int k = 0; k < 3; ++k)
-        {
-            if (abs(ud[k]) < 1e-20)
-            {
-                if (abs(ua[k]) >= 1.0) return false;
-                continue;
-            }
-            float inv = 1.0 / ud[k];
-            float ta = (-1.0 - ua[k]) * inv, tb = (1.0 - ua[k]) * inv;
-            t0 = max(t0, min(ta, tb));
-            t1 = min(t1, max(ta, tb));
-        }
+        // All three axes as vectors: as a loop over components, whose exits kept spirv-opt
+        // from unrolling it, each ud[k] was a branch per component on lavapipe.
+        bool3 parallel = abs(ud) < 1e-20;
+        if (any(parallel && abs(ua) >= 1.0)) return false;
+        float3 inv = 1.0 / choose3(parallel, 1.0, ud);
+        float3 ta = (-1.0 - ua) * inv, tb = (1.0 - ua) * inv;
+        float3 lo = choose3(parallel, -3.4e38, min(ta, tb)), hi = choose3(parallel, 3.4e38, max(ta, tb));
+        t0 = max(t0, max(lo.x, max(lo.y, lo.z)));
+        t1 = min(t1, min(hi.x, min(hi.y, hi.z)));
     }
     else
     {
@@ -424,7 +442,7 @@ float3 volume_depth_span(uint i, float3 a, float3 d, float tmax, float len, out 
     {
         float p0 = t0 + h * float(j);
         [unroll] for (int k = 0; k < 4; ++k)
-            sum += w[k] * volume_density(v, a + d * (p0 + h * x[k]));
+            sum += w[k] * volume_density_u(v, ua + ud * (p0 + h * x[k]));  // on the chord: in the shape
     }
     return v.sigma_t_nx.rgb * (sum * chord / float(panels));
 }
@@ -440,7 +458,36 @@ float3 volumes_depth_along(float3 a, float3 d, float tmax)
     float3 tau = 0.0;
     if (!HAS(V_VOLUME_PATHS)) return tau;
     float len = length(d);
-    for (uint i = 0; i < fog.media.w; ++i) tau += volume_depth_along(i, a, d, tmax, len);
+    // First the bounding spheres the path comes near (volume_shape_along's own test), then
+    // the optical depth of those alone, in one loop over their bits and any volumes past
+    // the 32 a mask holds. lavapipe runs a loop's body while any lane is in it (and once
+    // masked), where a call per volume ran every volume's whole quadrature masked on every
+    // sun and light path: fog_volumes 76 -> 49 dispatches, lamp_volumes 64 -> 58
+    // (docs/frame-plan.md, "Reads at a loop's index").
+    uint near = 0u;
+    for (uint i = 0; i < min(fog.media.w, 32u); ++i)
+    {
+        float3 o = fog_volume_table.Load(int(8u * i + 0u)).xyz - a;
+        float radius = fog_volume_table.Load(int(8u * i + 3u)).w;
+        float t = clamp(dot(o, d) / max(len * len, 1e-30), 0.0, tmax);
+        float3 m = o - d * t;
+        if (dot(m, m) < radius * radius) near |= 1u << i;
+    }
+    uint next = 32u;  // the next volume past the mask's
+    for (;;)
+    {
+        uint i;
+        if (near != 0u)
+        {
+            i = firstbitlow(near);
+            near &= near - 1u;
+        }
+        else if (next < fog.media.w)
+            i = next++;
+        else
+            break;
+        tau += volume_depth_along(i, a, d, tmax, len);
+    }
     return tau;
 }
 

@@ -15,11 +15,19 @@
 [[vk::binding(5, 0)]] Buffer<uint> near_bin_lights;  // and bin_lights
 
 // Gauss-Legendre on [0, 1], 8 nodes: the near field's weight falls to 0 at the sphere
-// with zero slope, so the integrand is smooth in the angle.
-static const float NEAR_X[8] = { 0.0198550718, 0.1016667613, 0.2372337950, 0.4082826788,
-                                 0.5917173212, 0.7627662050, 0.8983332387, 0.9801449282 };
-static const float NEAR_W[8] = { 0.0506142681, 0.1111905172, 0.1568533229, 0.1813418917,
-                                 0.1813418917, 0.1568533229, 0.1111905172, 0.0506142681 };
+// with zero slope, so the integrand is smooth in the angle. Selects, not a table: the node
+// loop holds loops (the volumes' bits), so spirv-opt leaves it rolled, and lavapipe turned a
+// table read at its index into a branch per entry.
+float near_node(int k)
+{
+    return k == 0 ? 0.0198550718 : (k == 1 ? 0.1016667613 : (k == 2 ? 0.2372337950 : (k == 3 ? 0.4082826788
+         : (k == 4 ? 0.5917173212 : (k == 5 ? 0.7627662050 : (k == 6 ? 0.8983332387 : 0.9801449282))))));
+}
+float near_weight_gl(int k)
+{
+    int j = k < 4 ? k : 7 - k;  // symmetric
+    return j == 0 ? 0.0506142681 : (j == 1 ? 0.1111905172 : (j == 2 ? 0.1568533229 : 0.1813418917));
+}
 
 // One light's near field along the pixel ray (unit view, secant sec, screen point uv) over
 // ray distances [0, t_end].
@@ -50,7 +58,7 @@ float3 near_light_along(LocalLight light, float3 view, float sec, float2 uv, flo
     float3 sum = 0.0;
     [unroll] for (int k = 0; k < 8; ++k)
     {
-        float t = tc + h * tan(lerp(th0, th1, NEAR_X[k]));
+        float t = tc + h * tan(lerp(th0, th1, near_node(k)));
         float3 r = view * t;
         float3 p = fog.cam_pos.xyz + r;
         float3 to_light = light.pos_range.xyz - p;
@@ -60,7 +68,7 @@ float3 near_light_along(LocalLight light, float3 view, float sec, float2 uv, flo
         float3 l = to_light * rsqrt(max(r2, 1e-30));
         float3 scatter = scatter_toward_rho(global_density(r, p), r, -l, view, mask);
         float3 camera = exp_depth(-lerp(tau0, tau1, saturate((t - t0) / (t1 - t0))));
-        sum += NEAR_W[k] * w * scatter * light_factor(light, p) * camera;
+        sum += near_weight_gl(k) * w * scatter * light_factor(light, p) * camera;
     }
     return light.intensity.rgb * sum * ((th1 - th0) / h);
 }

@@ -27,12 +27,12 @@ void bilinear_taps(float2 pos, int2 lo, int2 hi, out int2 t[4], out float w[4])
     w[3] = f.x * f.y;
 }
 
-float sun_visibility_esm(uint i, float3 s)
+float sun_visibility_esm(uint i, float3 s, float3 depth_row)
 {
     // Bilinear filtering in the exponential domain, like the downsample and blur: the
     // four filtered depths o are combined as visibility = sum w e^(c (o - receiver)),
     // evaluated around their maximum so nothing overflows.
-    float c = esm_exponent(i);
+    float c = fog.ambient.w / length(depth_row);  // esm_exponent(i), its row given
     int tile_w = int(fog.shadow_atlas.x) / int(fog.screen.w);
     int2 lo = int2(int(i) * tile_w, 0);
     int2 hi = int2(int(i) * tile_w + tile_w - 1, int(fog.shadow_atlas.y) - 1);
@@ -49,7 +49,9 @@ float sun_visibility_esm(uint i, float3 s)
     return saturate(exp(min(c * (m - min(s.z, 1.0)), 80.0)) * sum);
 }
 
-float sun_visibility_pcf(uint i, float3 s)
+// bias_row: the cascade's light-depth row (fog.cascade_rows[3 i + 2]), which sun_visibility
+// picked with its cascade (read at a varying index, it was a branch per row on lavapipe).
+float sun_visibility_pcf(uint i, float3 s, float3 bias_row)
 {
     uint aw, ah;
     sun_cascades.GetDimensions(aw, ah);
@@ -60,7 +62,7 @@ float sun_visibility_pcf(uint i, float3 s)
     float w[4];
     bilinear_taps(float2((float(i) + s.x) * float(tile_w), s.y * float(ah)), lo, hi, t, w);
     // 5 cm along the sun, in the cascade's [0, 1] depth units (the row is direction / range).
-    float bias = 0.05 * length(fog.cascade_rows[3 * i + 2].xyz);
+    float bias = 0.05 * length(bias_row);
     float v = 0.0;
     [unroll] for (int k = 0; k < 4; ++k) v += sun_cascades.Load(int3(t[k], 0)) + bias >= s.z ? w[k] : 0.0;
     return v;
@@ -75,6 +77,7 @@ float sun_visibility(float3 p, float z)
     if (!HAS(V_SUN_SHADOWS) || (fog.screen.z & FLAG_SUN_SHADOWS) == 0u) return 1.0;
     uint found = 4u;
     float3 s_found = 0.0;
+    float3 row_found = fog.cascade_rows[2].xyz;
     float4 p1 = float4(p, 1.0);
     [unroll] for (uint i = 0; i < 4; ++i)
     {
@@ -84,10 +87,19 @@ float sun_visibility(float3 p, float z)
                       && all(s.xy >= 0.0) && all(s.xy <= 1.0);
         found = covers ? i : found;
         s_found = covers ? s : s_found;
+        row_found = covers ? fog.cascade_rows[3 * i + 2].xyz : row_found;
     }
     // Lanes that no cascade covers look up cascade 0 and discard it.
     uint c = found == 4u ? 0u : found;
-    float v = (fog.screen.z & FLAG_SUN_PCF) != 0u ? sun_visibility_pcf(c, s_found) : sun_visibility_esm(c, s_found);
+    // One filter compiled in where the plan picked it (V_SUN_PCF, V_SUN_ESM); both where
+    // the pipeline is not specialised, the frame's flag choosing.
+    float v;
+    if (HAS(V_SUN_PCF) && HAS(V_SUN_ESM))
+        v = (fog.screen.z & FLAG_SUN_PCF) != 0u ? sun_visibility_pcf(c, s_found, row_found) : sun_visibility_esm(c, s_found, row_found);
+    else if (HAS(V_SUN_PCF))
+        v = sun_visibility_pcf(c, s_found, row_found);
+    else
+        v = sun_visibility_esm(c, s_found, row_found);
     return found == 4u ? 1.0 : v;
 }
 #endif

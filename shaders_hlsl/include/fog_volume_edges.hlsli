@@ -62,10 +62,14 @@ VolumeEdge volume_edge(float2 uv, float z, float sec)
         range = float2(min(range.x, span.x), max(range.y, span.y));
         [unroll] for (int k = 0; k < 4; ++k)
         {
-            float3 dc = ray_dir(cuv[k]) * z;
+            // cuv[k] and w[k] by selects: this loop holds loops, so it stays rolled, and
+            // lavapipe reads an array at a loop's index with a branch per entry.
+            float2 ck = k == 0 ? cuv[0] : (k == 1 ? cuv[1] : (k == 2 ? cuv[2] : cuv[3]));
+            float wk = k == 0 ? w[0] : (k == 1 ? w[1] : (k == 2 ? w[2] : w[3]));
+            float3 dc = ray_dir(ck) * z;
             float len_c = length(dc);
             // The froxels store depth per metre of view depth; the pixel reads it times its secant.
-            e.correction -= w[k] * (sec * z / max(len_c, 1e-30)) * volume_depth_span(i, 0.0, dc, 1.0, len_c, span);
+            e.correction -= wk * (sec * z / max(len_c, 1e-30)) * volume_depth_span(i, 0.0, dc, 1.0, len_c, span);
             range = float2(min(range.x, span.x), max(range.y, span.y));
         }
     }

@@ -38,6 +38,14 @@ pub struct FogSettings {
     /// frame stands alone with the deterministic nodes (4 for the sun, up to 3 per light,
     /// 4 strata in a heterogeneous cell): what a tool wanting one exact frame sets.
     pub temporal: Option<f32>,
+    /// Under temporal reprojection and while the view and the lights hold still, density +
+    /// lighting computes half of the froxel columns a frame, in a checkerboard whose parity
+    /// alternates, and the temporal pass keeps the other half's history (or, where there is
+    /// none, takes their four computed neighbours' mean). Each cell then takes a node every
+    /// other frame. A moving view, a changed light, the first frame of a history and any
+    /// frame temporal starts afresh compute every column; ignored with temporal off.
+    /// Default `true` (docs/temporal.md, "The checkerboard").
+    pub checkerboard: bool,
     /// Texels of the extinction volume: a world-space grid, aligned with the sun, over the
     /// froxel frustum, that holds what density noise and fog volumes add to σt and the
     /// optical depth from each texel toward the sun. The sun and the dimmed local lights
@@ -81,6 +89,7 @@ impl Default for FogSettings {
             integration: Integration::default(),
             lod_distance: None,
             temporal: Some(DEFAULT_TEMPORAL_WEIGHT),
+            checkerboard: true,
             extinction_volume: [64, 64, 64],
         }
     }

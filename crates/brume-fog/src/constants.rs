@@ -55,6 +55,10 @@ pub(crate) const FLAG_POISON_HISTORY: u32 = 128;
 /// The camera moved since the frame the history holds: the temporal pass resamples the
 /// history with its sharp filter and clamps it (fog_temporal.cs); a still view skips both.
 const FLAG_VIEW_MOVED: u32 = 256;
+/// Density + lighting computes half the columns this frame, those whose x + y +
+/// parity (FLAG_CHECKER_PARITY) is even; the temporal pass fills the rest (docs/temporal.md).
+const FLAG_CHECKERBOARD: u32 = 512;
+const FLAG_CHECKER_PARITY: u32 = 1024;
 
 fn v4(v: glam::Vec3, w: f32) -> [f32; 4] {
     [v.x, v.y, v.z, w]
@@ -198,6 +202,16 @@ impl FogConstants {
     /// Sets a FLAG_* bit (fog_common.hlsli) in the flags word.
     pub(crate) fn set_flag(&mut self, flag: u32) {
         self.screen[2] |= flag;
+    }
+
+    /// Density + lighting computes this frame's half of the checkerboard (`parity`: which).
+    pub(crate) fn set_checkerboard(&mut self, parity: bool) {
+        self.set_flag(FLAG_CHECKERBOARD | if parity { FLAG_CHECKER_PARITY } else { 0 });
+    }
+
+    /// Whether density + lighting computes half the columns this frame.
+    pub(crate) fn checkerboard(&self) -> bool {
+        self.screen[2] & FLAG_CHECKERBOARD != 0
     }
 
     /// Whether the camera moved since the frame the history was written from.
@@ -388,6 +402,8 @@ mod tests {
             ("FLAG_RIEMANN", FLAG_RIEMANN),
             ("FLAG_POISON_HISTORY", FLAG_POISON_HISTORY),
             ("FLAG_VIEW_MOVED", FLAG_VIEW_MOVED),
+            ("FLAG_CHECKERBOARD", FLAG_CHECKERBOARD),
+            ("FLAG_CHECKER_PARITY", FLAG_CHECKER_PARITY),
         ] {
             assert_eq!(hlsl_define(name), value, "{name}");
         }

@@ -19,7 +19,9 @@
 //!    the froxel's depth segment (sun, sky SH and lights shadowed and dimmed by the medium,
 //!    with near lights planned only each light's far field;
 //!    with noise or volumes, the medium sampled at four nodes of the segment);
-//!    `temporal` (when on) blends them with the reprojected history;
+//!    `temporal` (when on) blends them with the reprojected history; with a still view
+//!    and still lights, density + lighting computes half the columns a frame (the
+//!    checkerboard) and `temporal` keeps the other half's history;
 //! 3. `scatter`: front-to-back march per froxel column (energy-conserving integral);
 //!    `sun_columns` (with the sun edges): the sun's visibility along each column's ray;
 //! 4. `apply`: per pixel, `target = surface·T + S` at the pixel's depth, S with each
@@ -99,7 +101,7 @@ pub mod variant {
     pub use crate::plan::{
         VARIANT_NAMES, V_ALL, V_AMBIENT, V_APPLY_FOG, V_BOUNDED, V_CHROMATIC, V_EARLY_OUT, V_FALLOFF,
         V_LIGHTS, V_LIGHT_BINS, V_LIGHT_DIMMING, V_LIGHT_SHADOWS, V_MEDIA_GRID, V_NOISE, V_SKY_SH,
-        V_SPOT_LIGHTS, V_SUN, V_SUN_DIMMED, V_SUN_SHADOWS, V_VOLUMES, V_VOLUME_PATHS,
+        V_SPOT_LIGHTS, V_SUN, V_SUN_DIMMED, V_SUN_ESM, V_SUN_PCF, V_SUN_SHADOWS, V_VOLUMES, V_VOLUME_PATHS,
     };
 }
 pub use brume_data::{

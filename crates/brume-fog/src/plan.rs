@@ -59,6 +59,13 @@ pub const V_CLOSED_FORM_CELLS: u32 = 1 << 22;
 /// The fog volumes' density textures: some uploaded volume has one. Without it each
 /// density evaluation (a chord's quadrature, a stratum's medium) has no trilinear fetch.
 pub const V_VOLUME_TEXTURES: u32 = 1 << 23;
+/// The sun's shadow through the percentage-closer lookup of the raw cascades
+/// (`SunShadowFilter::Pcf`); with `V_SUN_ESM` off, the ESM lookup is compiled out. lavapipe
+/// runs both sides of a branch, so a pipeline with both paid for both filters at every
+/// sun node (docs/frame-plan.md, "What lavapipe pays for").
+pub const V_SUN_PCF: u32 = 1 << 25;
+/// The sun's shadow through the filtered exponential shadow map (`SunShadowFilter::Esm`).
+pub const V_SUN_ESM: u32 = 1 << 26;
 /// Not a plan bit: temporal's own switch, on in a frame whose camera moved since the
 /// history's (`V_VIEW_MOVED` in fog_common.hlsli). Its two pipelines are both made at
 /// creation, so a camera that starts or stops moving builds nothing.
@@ -121,6 +128,8 @@ pub const VARIANT_NAMES: &[(u32, &str)] = &[
     (V_VOLUME_SOURCE, "volume_source"),
     (V_CLOSED_FORM_CELLS, "closed_form_cells"),
     (V_VOLUME_TEXTURES, "volume_textures"),
+    (V_SUN_PCF, "sun_pcf"),
+    (V_SUN_ESM, "sun_esm"),
 ];
 
 /// Something the plan leaves out, and why.
@@ -296,6 +305,10 @@ impl FramePlan {
                 v |= V_SUN;
                 if s.shadows && inputs.sun_cascades {
                     v |= V_SUN_SHADOWS;
+                    v |= match settings.sun_shadow_filter {
+                        SunShadowFilter::Pcf => V_SUN_PCF,
+                        SunShadowFilter::Esm => V_SUN_ESM,
+                    };
                     if inputs.async_compute {
                         // The next frame's shadows pass may rewrite the cascades while this
                         // frame's apply reads them (docs/async-compute.md).
@@ -600,6 +613,8 @@ mod tests {
             ("V_CLOSED_FORM_CELLS", V_CLOSED_FORM_CELLS),
             ("V_VOLUME_TEXTURES", V_VOLUME_TEXTURES),
             ("V_VIEW_MOVED", V_VIEW_MOVED),
+            ("V_SUN_PCF", V_SUN_PCF),
+            ("V_SUN_ESM", V_SUN_ESM),
         ] {
             assert_eq!(bit(name), value, "{name}");
         }
@@ -666,9 +681,21 @@ mod tests {
         assert_eq!(p.passes[1..4], ESM_PASSES);
         assert_eq!(
             p.variant_names(),
-            ["sun", "sun_shadows", "sun_dimmed", "early_out", "apply_fog", "sun_edges", "closed_form_cells"]
+            [
+                "sun",
+                "sun_shadows",
+                "sun_dimmed",
+                "early_out",
+                "apply_fog",
+                "sun_edges",
+                "closed_form_cells",
+                "sun_esm"
+            ]
         );
+        // One filter compiled in, the one the settings pick.
+        assert_eq!(plan(&s, true).variant & V_SUN_PCF, 0);
         s.settings.sun_shadow_filter = SunShadowFilter::Pcf;
+        assert_eq!(plan(&s, true).variant & (V_SUN_PCF | V_SUN_ESM), V_SUN_PCF);
         // The sun edges' table of the columns' visibility comes right before the apply.
         assert_eq!(
             plan(&s, true).passes,
@@ -726,6 +753,7 @@ mod tests {
                 & !V_SPOT_LIGHTS
                 & !V_CLOSED_FORM_CELLS
                 & !V_VOLUME_TEXTURES
+                & !V_SUN_ESM
         );
         // Noise varies every cell: none takes the closed forms.
         assert!(p.omitted.iter().any(|o| o.what == "closed_form_cells"));

@@ -104,6 +104,7 @@ pub(crate) fn scene(f: SceneFile, path: &Path) -> Result<Scene, SceneError> {
             Some(TemporalFile::On(true)) => Some(brume_data::DEFAULT_TEMPORAL_WEIGHT),
             Some(TemporalFile::Weight(v)) => Some(ck.finite("fog.temporal", v)?),
         },
+        checkerboard: f.fog.checkerboard.unwrap_or(d.checkerboard),
         extinction_volume: f.fog.extinction_volume.unwrap_or(d.extinction_volume),
         integration: match f.fog.integration.as_deref() {
             None => d.integration,

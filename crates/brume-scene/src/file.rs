@@ -94,6 +94,8 @@ pub struct FogFile {
     pub lod_distance: Option<f32>,
     /// `false`, `true` (weight 0.9) or the largest history weight; absent: on, 0.9.
     pub temporal: Option<TemporalFile>,
+    /// Half the froxel columns a frame under temporal reprojection; absent: on.
+    pub checkerboard: Option<bool>,
     pub extinction_volume: Option<[u32; 3]>,
 }
 

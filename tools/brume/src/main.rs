@@ -104,6 +104,10 @@ enum Command {
         /// on at 0.9 unless they set `fog.temporal = false`.
         #[arg(long)]
         temporal: Option<f32>,
+        /// Under temporal reprojection, compute half the froxel columns a frame (`true`,
+        /// the default) or all of them (`false`), whatever the scene says.
+        #[arg(long)]
+        checkerboard: Option<bool>,
         /// Compile this shaders_hlsl/ folder at start and render with its modules instead
         /// of the built-in ones, so a shader edit is timed without rebuilding brume.
         #[arg(long)]
@@ -274,6 +278,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             calibration,
             motion,
             temporal,
+            checkerboard,
             shaders,
         } => {
             let mut scene = brume_scene::Scene::load(&scene)?;
@@ -283,6 +288,9 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
                 })?;
             }
             override_temporal(&mut scene, temporal);
+            if let Some(c) = checkerboard {
+                scene.fog.settings.checkerboard = c;
+            }
             if let Some(f) = sun_shadow_filter {
                 scene.fog.settings.sun_shadow_filter = match f {
                     FilterArg::Pcf => brume_fog::SunShadowFilter::Pcf,

@@ -7,8 +7,8 @@
 //! and its arm in the recorder (record.rs), which says what it binds. A pass reads and
 //! writes only what its descriptor set names; the executor adds the barrier after it.
 use crate::plan::{
-    V_APPLY_FOG, V_CHROMATIC, V_EARLY_OUT, V_NEAR_LIGHTS, V_SUN_EDGES, V_SUN_SHADOWS, V_VIEW_MOVED,
-    V_VOLUMES, V_VOLUME_SOURCE, V_VOLUME_TEXTURES,
+    V_APPLY_FOG, V_CHROMATIC, V_EARLY_OUT, V_NEAR_LIGHTS, V_SUN_EDGES, V_SUN_ESM, V_SUN_PCF, V_SUN_SHADOWS,
+    V_VIEW_MOVED, V_VOLUMES, V_VOLUME_SOURCE, V_VOLUME_TEXTURES,
 };
 use crate::{FogError, Pass, Result};
 use brume_shaders::ShaderSet;
@@ -139,7 +139,8 @@ pub(crate) const PASSES: &[PassDecl] = &[
     decl(Pass::DensityLighting, "fog_inject.cs", Groups::Columns).variant(!V_APPLY_FOG),
     decl(Pass::Temporal, "fog_temporal.cs", Groups::Froxels).switch(V_VIEW_MOVED),
     decl(Pass::Scatter, "fog_scatter.cs", Groups::Columns),
-    decl(Pass::SunColumns, "fog_sun_columns.cs", Groups::Columns).variant(V_EARLY_OUT | V_SUN_SHADOWS),
+    decl(Pass::SunColumns, "fog_sun_columns.cs", Groups::Columns)
+        .variant(V_EARLY_OUT | V_SUN_SHADOWS | V_SUN_PCF | V_SUN_ESM),
     decl(Pass::Apply, "fog_apply.cs", Groups::Pixels)
         .variant(
             V_APPLY_FOG

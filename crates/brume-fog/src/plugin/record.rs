@@ -179,9 +179,21 @@ impl FogPlugin {
                 // shader is told of, and every cell does.
                 let fresh = h.frames == 0 || self.lights.changed_overflow;
                 let weight = if fresh { 0.0 } else { scene.settings.temporal.unwrap_or(0.0) };
-                let offset = if h.frames == 0 { 0.5 } else { halton(self.frame) };
+                // The checkerboard: half the columns a frame while the view and the lights
+                // hold still and there is a history to keep the other half from. Each cell
+                // takes a node every other frame, so the Halton index advances every other
+                // frame (docs/temporal.md: under a moving view it cost up to 1.8x the
+                // error, and a moving light's trail doubled).
+                let still = h.camera == constants.camera_rows() && self.lights.changed.is_empty();
+                let checker =
+                    scene.settings.checkerboard && !fresh && still && self.settings.resolution[0] >= 2;
+                let index = if checker { self.frame / 2 } else { self.frame };
+                let offset = if h.frames == 0 { 0.5 } else { halton(index) };
                 let changed = self.lights.changed.len() as u32;
                 constants.set_temporal(weight, Some(offset), h.frames > 0, changed, &h.camera);
+                if checker {
+                    constants.set_checkerboard(self.frame % 2 == 1);
+                }
             }
         } else if let Some(h) = &mut self.res.history {
             h.frames = 0; // off: the next frame that turns it on starts afresh
@@ -313,8 +325,28 @@ impl FogPlugin {
         set: &DescriptorSet,
         push: &[u8],
     ) {
+        self.dispatch_over(exec, pass, scope, variant, set, push, false);
+    }
+
+    /// [`Self::dispatch`], over the checkerboard's half of the froxel columns when `half`
+    /// (density + lighting: its thread x takes the x-th computed column of its row).
+    #[allow(clippy::too_many_arguments)]
+    fn dispatch_over(
+        &self,
+        exec: &mut Executor,
+        pass: Pass,
+        scope: &str,
+        variant: u32,
+        set: &DescriptorSet,
+        push: &[u8],
+        half: bool,
+    ) {
         let (Ok(d), Ok(p)) = (declaration(pass), self.pipelines.get(pass, variant)) else { return };
-        let groups = d.groups.count(&self.extents());
+        let mut extents = self.extents();
+        if half {
+            extents.froxels[0] = extents.froxels[0].div_ceil(2);
+        }
+        let groups = d.groups.count(&extents);
         // Only a push of another size than PASSES declares fails, before recording
         // anything; every pass runs in the tests, so that is a bug caught there.
         let pushed = exec.pass(scope).compute(&p.pipeline, set).push(push).dispatch(groups);
@@ -360,7 +392,10 @@ impl FogPlugin {
                     }
                 }
                 Pass::LightBins => run(name, 0, Some(&s.bins_set), &[]),
-                Pass::DensityLighting => run(name, plan.variant, Some(&sets.inject), &[]),
+                Pass::DensityLighting => {
+                    let half = constants.checkerboard();
+                    self.dispatch_over(exec, pass, name, plan.variant, &sets.inject, &[], half);
+                }
                 Pass::Temporal => run(name, temporal_key(constants.view_moved()), own.temporal.as_ref(), &[]),
                 Pass::Scatter => run(name, 0, Some(&own.scatter), &[]),
                 Pass::SunColumns => run(name, plan.variant, sets.sun_columns.as_ref(), &[]),
