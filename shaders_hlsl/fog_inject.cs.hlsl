@@ -24,6 +24,7 @@
 #include "fog_light.hlsli"
 #include "fog_media.hlsli"
 #include "fog_cell_pieces.hlsli"
+#include "fog_light_paths.hlsli"
 
 [[vk::binding(1, 0)]] Buffer<float4> light_table;          // four texels a light (light_from_table)
 [[vk::binding(4, 0)]] RWTexture3D<float4> out_source;     // rgb J (W/(m^3 sr)), a unused
@@ -160,7 +161,10 @@ float3 lights_over_segment(uint3 id, float3 dir, float sec, float3 view, float a
             if ((HAS(V_VOLUME_PATHS) || HAS(V_MEDIA_GRID)) && HAS(V_LIGHT_DIMMING))
             {
                 float3 pm = fog.cam_pos.xyz + view * (tc + h * tan(th_a + 0.5 * width));
-                if (HAS(V_VOLUME_PATHS)) paths_mid = volumes_depth_along(lp - fog.cam_pos.xyz, pm - lp, 1.0);
+                // From the light paths' table where the plan built one (fog_light_paths.hlsli).
+                if (HAS(V_VOLUME_PATHS))
+                    paths_mid = HAS(V_LIGHT_PATHS) ? light_path_depth(i, pm - lp)
+                                                   : volumes_depth_along(lp - fog.cam_pos.xyz, pm - lp, 1.0);
                 if (HAS(V_MEDIA_GRID)) grid_mid = grid_depth_between_n(lp - fog.cam_pos.xyz, pm - fog.cam_pos.xyz, 2);
                 r_mid = max(length(pm - lp), 1e-6);
             }

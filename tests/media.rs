@@ -251,3 +251,37 @@ fn media_the_ray_march_samples_volumes_too() {
     eprintln!("fog_volumes, ray march 128 steps: S rRMSE {e:.4}");
     assert!(e < 0.01, "{e}");
 }
+
+/// The light paths' table (each light's optical depth through the fog volumes by direction
+/// and distance, built once a frame) against the chords it replaces, both against the
+/// reference: a lamp inside a sharp, dense box is the hard case for a table (the box's
+/// faces are kinks in distance and its edges in direction).
+#[test]
+fn media_the_light_paths_table_keeps_the_chords_error() {
+    let (w, h) = (160, 90);
+    let s = asset("lamp_in_smoke.toml", w, h);
+    let r = reference(&s, w, h, &ReferenceOptions::default(), None);
+    let truth = (&to_rgb(w, h, &r.inscatter), &to_rgb(w, h, &r.transmittance));
+    let error = |no_light_paths: bool| {
+        let opts = brume_cli::render::RenderOptions {
+            width: Some(w),
+            height: Some(h),
+            frames: 1,
+            validation: true,
+            no_light_paths,
+            ..Default::default()
+        };
+        let gpu = brume_cli::render::render(&s, &opts).expect("render");
+        assert_eq!(gpu.validation_errors, 0);
+        let tabled = gpu.plan.variants.iter().any(|v| v == "light_paths");
+        assert_eq!(tabled, !no_light_paths, "{:?}", gpu.plan.variants);
+        assert_eq!(gpu.passes.iter().any(|p| p.name == "light_paths"), tabled);
+        let c = comparison(&s.fog, (&gpu.inscatter, &gpu.transmittance), truth).expect("sizes");
+        c.inscatter_outside_cores.relative_rmse
+    };
+    let (table, chords) = (error(false), error(true));
+    eprintln!(
+        "lamp_in_smoke 160x90: S rRMSE with the light paths' table {table:.5}, with the chords {chords:.5}"
+    );
+    assert!(table <= 1.1 * chords && table < 0.03, "table {table}, chords {chords}");
+}

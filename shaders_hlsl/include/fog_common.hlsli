@@ -106,6 +106,7 @@ LocalLight light_from_table(Buffer<float4> table, uint i)
 #define V_VOLUME_TEXTURES 8388608u
 #define V_SUN_PCF 33554432u
 #define V_SUN_ESM 67108864u
+#define V_LIGHT_PATHS 134217728u  // the lights' paths through the fog volumes from a table (fog_light_paths.hlsli)
 // Not a plan bit: temporal's switch for a frame whose camera moved (every other bit is on
 // in its pipelines, plan.rs V_VIEW_MOVED).
 #define V_VIEW_MOVED 16777216u

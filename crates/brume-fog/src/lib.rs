@@ -15,6 +15,8 @@
 //!    `extinction_volume` (density noise, something dimmed): what the noise adds to σt on a
 //!    sun-aligned world grid and its optical depth toward the sun ([`media`]); fog volumes
 //!    dim the sun and the lights through their chords in closed form instead;
+//!    `light_paths` (fog volumes and dimmed lights): each light's optical depth through the
+//!    volumes by direction and distance, which density + lighting reads per segment;
 //! 2. `density_lighting`: per froxel, extinction σt and in-scattered source J averaged over
 //!    the froxel's depth segment (sun, sky SH and lights shadowed and dimmed by the medium,
 //!    with near lights planned only each light's far field;
@@ -99,9 +101,10 @@ pub use plan::{FramePlan, Omission, PlanInputs, ViewVolume};
 /// The variant bits of a [`FramePlan`].
 pub mod variant {
     pub use crate::plan::{
-        VARIANT_NAMES, V_ALL, V_AMBIENT, V_APPLY_FOG, V_BOUNDED, V_CHROMATIC, V_EARLY_OUT, V_FALLOFF,
-        V_LIGHTS, V_LIGHT_BINS, V_LIGHT_DIMMING, V_LIGHT_SHADOWS, V_MEDIA_GRID, V_NOISE, V_SKY_SH,
-        V_SPOT_LIGHTS, V_SUN, V_SUN_DIMMED, V_SUN_ESM, V_SUN_PCF, V_SUN_SHADOWS, V_VOLUMES, V_VOLUME_PATHS,
+        LIGHT_PATH_SLOTS, VARIANT_NAMES, V_ALL, V_AMBIENT, V_APPLY_FOG, V_BOUNDED, V_CHROMATIC, V_EARLY_OUT,
+        V_FALLOFF, V_LIGHTS, V_LIGHT_BINS, V_LIGHT_DIMMING, V_LIGHT_PATHS, V_LIGHT_SHADOWS, V_MEDIA_GRID,
+        V_NOISE, V_SKY_SH, V_SPOT_LIGHTS, V_SUN, V_SUN_DIMMED, V_SUN_ESM, V_SUN_PCF, V_SUN_SHADOWS,
+        V_VOLUMES, V_VOLUME_PATHS,
     };
 }
 pub use brume_data::{

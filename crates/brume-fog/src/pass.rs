@@ -23,6 +23,9 @@ pub enum Pass {
     DepthTiles,
     /// Per-cluster light lists.
     LightBins,
+    /// Each light's optical depth through the fog volumes by direction and distance, which
+    /// density + lighting reads per light and segment (`V_LIGHT_PATHS`).
+    LightPaths,
     /// Per froxel: σt and in-scattered J over its depth segment.
     DensityLighting,
     /// Temporal reprojection: J and σt blended with the reprojected history.
@@ -40,7 +43,7 @@ pub enum Pass {
 
 impl Pass {
     /// Every pass, in recording order.
-    pub const ALL: [Pass; 13] = [
+    pub const ALL: [Pass; 14] = [
         Pass::FogConstants,
         Pass::ShadowDownsample,
         Pass::ShadowBlurX,
@@ -48,6 +51,7 @@ impl Pass {
         Pass::ExtinctionVolume,
         Pass::DepthTiles,
         Pass::LightBins,
+        Pass::LightPaths,
         Pass::DensityLighting,
         Pass::Temporal,
         Pass::Scatter,
@@ -66,6 +70,7 @@ impl Pass {
             Pass::ExtinctionVolume => "extinction_volume",
             Pass::DepthTiles => "depth_tiles",
             Pass::LightBins => "light_bins",
+            Pass::LightPaths => "light_paths",
             Pass::DensityLighting => "density_lighting",
             Pass::Temporal => "temporal",
             Pass::Scatter => "scatter",
@@ -86,6 +91,7 @@ impl Pass {
             Pass::ShadowBlurY => &["shadow_blur_y"],
             Pass::ExtinctionVolume => &["extinction_volume"],
             Pass::LightBins => &["light_bins"],
+            Pass::LightPaths => &["light_paths"],
             Pass::DensityLighting => &["density_lighting"],
             Pass::Temporal => &["temporal"],
             Pass::Scatter => &["scatter"],

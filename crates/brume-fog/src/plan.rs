@@ -66,6 +66,14 @@ pub const V_VOLUME_TEXTURES: u32 = 1 << 23;
 pub const V_SUN_PCF: u32 = 1 << 25;
 /// The sun's shadow through the filtered exponential shadow map (`SunShadowFilter::Esm`).
 pub const V_SUN_ESM: u32 = 1 << 26;
+/// The lights' optical depth through the fog volumes from the `light_paths` pass's table,
+/// one lookup per light and segment instead of every nearby volume's chord (with
+/// `V_VOLUME_PATHS` and `V_LIGHT_DIMMING`, and at most [`LIGHT_PATH_SLOTS`] light slots).
+pub const V_LIGHT_PATHS: u32 = 1 << 27;
+/// The most light slots the light paths' table holds (2.25 MiB a slot); with more,
+/// density and lighting take the volumes' chords (`LIGHT_PATH_DIRS`, `LIGHT_PATH_STEPS`
+/// in fog_light_paths.hlsli).
+pub const LIGHT_PATH_SLOTS: usize = 16;
 /// Not a plan bit: temporal's own switch, on in a frame whose camera moved since the
 /// history's (`V_VIEW_MOVED` in fog_common.hlsli). Its two pipelines are both made at
 /// creation, so a camera that starts or stops moving builds nothing.
@@ -130,6 +138,7 @@ pub const VARIANT_NAMES: &[(u32, &str)] = &[
     (V_VOLUME_TEXTURES, "volume_textures"),
     (V_SUN_PCF, "sun_pcf"),
     (V_SUN_ESM, "sun_esm"),
+    (V_LIGHT_PATHS, "light_paths"),
 ];
 
 /// Something the plan leaves out, and why.
@@ -162,6 +171,8 @@ pub struct PlanInputs {
     pub no_near_lights: bool,
     /// The sun edges switched off (`FogPlugin::set_sun_edges`).
     pub no_sun_edges: bool,
+    /// The light paths' table switched off (`FogPlugin::set_light_paths`).
+    pub no_light_paths: bool,
     /// Frames accumulated in the temporal history (0: none yet, or just reset).
     pub history_frames: u32,
 }
@@ -228,6 +239,20 @@ impl FramePlan {
             }
             if inputs.async_compute {
                 plan.variant &= !V_VOLUME_SOURCE;
+            }
+        }
+        // The full plan takes the light paths' table where it holds every slot; the ray
+        // march, which has no density + lighting, never does.
+        if plan.full
+            && (scene.lights.len() > LIGHT_PATH_SLOTS
+                || !plan.runs(Pass::DensityLighting)
+                || inputs.no_light_paths)
+        {
+            plan.variant &= !V_LIGHT_PATHS;
+        }
+        if plan.variant & V_LIGHT_PATHS != 0 {
+            if let Some(i) = plan.passes.iter().position(|p| *p == Pass::DensityLighting) {
+                plan.passes.insert(i, Pass::LightPaths);
             }
         }
         // The sun edges read the sun columns' table, made in the compute phase.
@@ -399,6 +424,17 @@ impl FramePlan {
             omit("volume_paths", "no fog volume in view or between it and the sun");
         } else {
             omit("volume_paths", "neither the sun nor a light is dimmed by the medium");
+        }
+        if v & V_VOLUME_PATHS != 0 && v & V_LIGHT_DIMMING != 0 {
+            if inputs.no_light_paths {
+                omit("light_paths", "switched off (FogPlugin::set_light_paths)");
+            } else if scene.lights.len() <= LIGHT_PATH_SLOTS {
+                v |= V_LIGHT_PATHS;
+            } else {
+                omit("light_paths", "more light slots than its table holds: the volumes' chords per cell");
+            }
+        } else {
+            omit("light_paths", "no dimmed light's path crosses a fog volume");
         }
         if scene.ambient.max_element() > 0.0 && scatters {
             v |= V_AMBIENT;
@@ -615,6 +651,7 @@ mod tests {
             ("V_VIEW_MOVED", V_VIEW_MOVED),
             ("V_SUN_PCF", V_SUN_PCF),
             ("V_SUN_ESM", V_SUN_ESM),
+            ("V_LIGHT_PATHS", V_LIGHT_PATHS),
         ] {
             assert_eq!(bit(name), value, "{name}");
         }
@@ -789,6 +826,51 @@ mod tests {
             "{:?}",
             p.omitted
         );
+    }
+
+    #[test]
+    fn the_light_paths_table_runs_for_dimmed_lights_through_fog_volumes_and_at_most_its_slots() {
+        let mut s = fog();
+        s.camera.look_at = Vec3::new(0.0, 0.0, -1.0);
+        s.lights.push(LocalLight {
+            position: Vec3::new(0.0, 0.0, -5.0),
+            range: Some(8.0),
+            ..Default::default()
+        });
+        // No fog volume: nothing to tabulate.
+        assert!(!plan(&s, false).runs(Pass::LightPaths));
+        s.volumes.push(crate::FogVolume { center: Vec3::new(0.0, 0.0, -5.0), ..Default::default() });
+        let p = plan(&s, false);
+        assert!(p.variant & V_LIGHT_PATHS != 0);
+        let at = |p: &FramePlan, pass| p.passes.iter().position(|q| *q == pass);
+        assert_eq!(at(&p, Pass::LightPaths).map(|i| i + 1), at(&p, Pass::DensityLighting), "right before it");
+        // A light the medium does not dim has no path to tabulate.
+        s.lights[0].dimmed_by_medium = false;
+        let p = plan(&s, false);
+        assert!(!p.runs(Pass::LightPaths) && p.omitted.iter().any(|o| o.what == "light_paths"));
+        s.lights[0].dimmed_by_medium = true;
+        // Switched off, and more slots than the table holds: the chords per cell.
+        let off =
+            FramePlan::for_scene(&s, &s.settings, &PlanInputs { no_light_paths: true, ..Default::default() });
+        assert!(!off.runs(Pass::LightPaths) && off.variant & V_LIGHT_PATHS == 0);
+        let full = |s: &FogScene| {
+            FramePlan::for_scene(s, &s.settings, &PlanInputs { full: true, ..Default::default() })
+        };
+        assert!(full(&s).runs(Pass::LightPaths) && full(&s).variant & V_LIGHT_PATHS != 0);
+        while s.lights.len() <= LIGHT_PATH_SLOTS {
+            s.lights.push(LocalLight {
+                position: Vec3::new(0.0, 1.0, -5.0),
+                range: Some(1.0),
+                ..Default::default()
+            });
+        }
+        let p = plan(&s, false);
+        assert!(!p.runs(Pass::LightPaths) && p.variant & V_LIGHT_PATHS == 0, "{:?}", p.omitted);
+        assert!(!full(&s).runs(Pass::LightPaths) && full(&s).variant & V_LIGHT_PATHS == 0);
+        // The ray march has no density + lighting to read a table.
+        let march =
+            FramePlan::for_scene(&s, &s.settings, &PlanInputs { ray_march: true, ..Default::default() });
+        assert!(!march.runs(Pass::LightPaths) && march.variant & V_LIGHT_PATHS == 0);
     }
 
     #[test]

@@ -144,6 +144,8 @@ pub struct FogPlugin {
     last_serial: Option<FrameSerial>,
     /// Frames recorded (the temporal node sequence's index).
     frame: u64,
+    /// Light slots of the frame being recorded (the light paths' dispatch).
+    light_slots: u32,
     /// The plan of the last recorded frame.
     last_plan: Option<FramePlan>,
     /// Record every pass and path whatever the scene needs (tests, comparisons).
@@ -152,6 +154,8 @@ pub struct FogPlugin {
     near_lights: bool,
     /// The sun edges in the apply (on unless [`FogPlugin::set_sun_edges`] said off).
     sun_edges: bool,
+    /// The light paths' table (on unless [`FogPlugin::set_light_paths`] said off).
+    light_paths: bool,
     /// Whether the device can store to a format, asked once per format.
     storable: std::sync::Mutex<HashMap<vk::Format, bool>>,
     /// The per-pixel ray march instead of the froxel passes (`brume report`'s peer).
@@ -220,10 +224,12 @@ impl FogPlugin {
             last_slot: 0,
             last_serial: None,
             frame: 0,
+            light_slots: 0,
             last_plan: None,
             full_plan: false,
             near_lights: true,
             sun_edges: true,
+            light_paths: true,
             storable: std::sync::Mutex::new(HashMap::new()),
             ray_march: None,
             poison_history: false,
@@ -316,6 +322,7 @@ impl FogPlugin {
                 full: self.full_plan,
                 no_near_lights: !self.near_lights,
                 no_sun_edges: !self.sun_edges,
+                no_light_paths: !self.light_paths,
             };
             if (inputs.sun_cascades && !sun_shadows) || (inputs.light_shadow_faces && !light_shadows) {
                 continue;
@@ -412,6 +419,14 @@ impl FogPlugin {
     /// the columns as they are; the async path is always without it.
     pub fn set_sun_edges(&mut self, on: bool) {
         self.sun_edges = on;
+    }
+
+    /// The light paths' table (on by default): each light's optical depth through the fog
+    /// volumes by direction and distance, built once a frame, which density + lighting
+    /// reads once per light and segment (docs/frame-plan.md, "The light paths' table").
+    /// Off, each segment takes the volumes' chords in closed form.
+    pub fn set_light_paths(&mut self, on: bool) {
+        self.light_paths = on;
     }
 
     /// The scatter volume for the host's transparents: (q, tau), both RGBA32F 3D in

@@ -48,6 +48,9 @@ pub struct RenderOptions {
     /// The sun edges off (`FogPlugin::set_sun_edges`): the apply blends the froxel columns
     /// as they are, as the async path does.
     pub no_sun_edges: bool,
+    /// The light paths' table off (`FogPlugin::set_light_paths`): density + lighting takes
+    /// the fog volumes' chords on every light path.
+    pub no_light_paths: bool,
     /// Measure apply as an engine runs it (no S and T images, which are then not read
     /// back) against a plain copy of the host's colour image of the same size, timed as
     /// `reference_copy`.
@@ -82,6 +85,7 @@ impl Default for RenderOptions {
             full_plan: false,
             no_near_lights: false,
             no_sun_edges: false,
+            no_light_paths: false,
             apply_benchmark: false,
             budgets: Budgets::default(),
             ray_march: None,
@@ -255,6 +259,7 @@ fn render_on(device: &Arc<Device>, scene: &Scene, opts: &RenderOptions) -> Resul
     fog.force_full_plan(opts.full_plan);
     fog.set_near_lights(!opts.no_near_lights);
     fog.set_sun_edges(!opts.no_sun_edges);
+    fog.set_light_paths(!opts.no_light_paths);
     fog.set_ray_march(opts.ray_march)?;
     let scratch = if opts.apply_benchmark {
         // (Sampled only because every brume-vk image gets a view.)

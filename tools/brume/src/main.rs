@@ -69,6 +69,10 @@ enum Command {
         /// path does), for comparison.
         #[arg(long)]
         no_sun_edges: bool,
+        /// The light paths' table off: density + lighting takes the fog volumes' chords on
+        /// every light path, for comparison.
+        #[arg(long)]
+        no_light_paths: bool,
         /// Time apply as an engine runs it (no S and T outputs) against a plain copy of
         /// the same size (`reference_copy`).
         #[arg(long)]
@@ -269,6 +273,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
             full_plan,
             no_near_lights,
             no_sun_edges,
+            no_light_paths,
             apply_benchmark,
             trace,
             budget,
@@ -308,6 +313,7 @@ fn run(command: Command) -> Result<ExitCode, CliError> {
                 full_plan,
                 no_near_lights,
                 no_sun_edges,
+                no_light_paths,
                 apply_benchmark,
                 budgets: brume_cli::budget::budgets(budget.as_deref())?,
                 ray_march: march.map(|steps| brume_fog::RayMarchSettings { steps, jitter }),

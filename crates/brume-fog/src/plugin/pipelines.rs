@@ -6,9 +6,10 @@
 //! To add a pass: a [`Pass`] id, a line in [`PASSES`], a place in `FramePlan::for_scene`,
 //! and its arm in the recorder (record.rs), which says what it binds. A pass reads and
 //! writes only what its descriptor set names; the executor adds the barrier after it.
+use super::resources::{LIGHT_PATH_DIRS, LIGHT_PATH_STEPS};
 use crate::plan::{
     V_APPLY_FOG, V_CHROMATIC, V_EARLY_OUT, V_NEAR_LIGHTS, V_SUN_EDGES, V_SUN_ESM, V_SUN_PCF, V_SUN_SHADOWS,
-    V_VIEW_MOVED, V_VOLUMES, V_VOLUME_SOURCE, V_VOLUME_TEXTURES,
+    V_VIEW_MOVED, V_VOLUMES, V_VOLUME_PATHS, V_VOLUME_SOURCE, V_VOLUME_TEXTURES,
 };
 use crate::{FogError, Pass, Result};
 use brume_shaders::ShaderSet;
@@ -32,6 +33,8 @@ pub(crate) enum Groups {
     ExtinctionGrid,
     /// The output pixels.
     Pixels,
+    /// The light paths' table: its directions across, its steps times the light slots deep.
+    LightPaths,
 }
 
 /// What the dispatch sizes are made from.
@@ -41,6 +44,8 @@ pub(crate) struct Extents {
     pub esm: [u32; 2],
     pub extinction_grid: [u32; 2],
     pub pixels: [u32; 2],
+    /// Light slots this frame (the light paths' table).
+    pub light_slots: u32,
 }
 
 impl Groups {
@@ -55,6 +60,10 @@ impl Groups {
             Groups::EsmAtlas => g8(e.esm),
             Groups::ExtinctionGrid => g8(e.extinction_grid),
             Groups::Pixels => g8(e.pixels),
+            Groups::LightPaths => {
+                let [across, steps] = [LIGHT_PATH_DIRS, LIGHT_PATH_STEPS];
+                [across.div_ceil(8), across.div_ceil(8), steps * e.light_slots]
+            }
         }
     }
 }
@@ -136,6 +145,8 @@ pub(crate) const PASSES: &[PassDecl] = &[
     decl(Pass::ExtinctionVolume, "fog_extinction.cs", Groups::ExtinctionGrid),
     decl(Pass::DepthTiles, "fog_depth_tiles.cs", Groups::Columns).push(16),
     decl(Pass::LightBins, "fog_light_bins.cs", Groups::Clusters),
+    decl(Pass::LightPaths, "fog_light_paths.cs", Groups::LightPaths)
+        .variant(V_VOLUME_PATHS | V_VOLUME_TEXTURES),
     decl(Pass::DensityLighting, "fog_inject.cs", Groups::Columns).variant(!V_APPLY_FOG),
     decl(Pass::Temporal, "fog_temporal.cs", Groups::Froxels).switch(V_VIEW_MOVED),
     decl(Pass::Scatter, "fog_scatter.cs", Groups::Columns),

@@ -2,7 +2,7 @@
 //! walk over the plan's passes. Each arm says what its pass binds and pushes; the
 //! executor wraps it in a debug label, a profiler scope and the barrier after it.
 use super::pipelines::{declaration, Extents};
-use super::resources::{cluster_count, History, GENERAL};
+use super::resources::{cluster_count, History, Retired, GENERAL};
 use super::{FogPlugin, Pending};
 use crate::constants::FLAG_DEBUG_OUTPUTS;
 use crate::inputs::check_scene;
@@ -78,6 +78,7 @@ impl FogPlugin {
         let mut used = vec![sets.inject, sets.apply, sets.tiles];
         used.extend(sets.downsample);
         used.extend(sets.sun_columns);
+        used.extend(sets.light_paths);
         used.extend(march_set);
         self.sets_in_flight.push(serial.frame, used);
         // The frame is recorded: what it uploads and initialises is now the GPU's.
@@ -117,6 +118,7 @@ impl FogPlugin {
             full: self.full_plan,
             no_near_lights: !self.near_lights,
             no_sun_edges: !self.sun_edges,
+            no_light_paths: !self.light_paths,
             history_frames: self.res.history.as_ref().map_or(0, |h| h.frames),
         }
     }
@@ -199,6 +201,18 @@ impl FogPlugin {
             h.frames = 0; // off: the next frame that turns it on starts afresh
         }
 
+        let slots = scene.lights.len();
+        if plan.runs(Pass::LightPaths) && self.res.light_paths.as_ref().is_none_or(|(_, n)| *n < slots) {
+            // Room for the slots rounded up to 4, so a growing light table remakes it rarely;
+            // the old one waits for the frames that may still read it.
+            let n = slots.max(1).next_multiple_of(4).min(crate::plan::LIGHT_PATH_SLOTS);
+            let table = super::resources::light_paths(&self.device, n)?;
+            if let Some((old, _)) = self.res.light_paths.replace((table, n)) {
+                let last = self.last_serial.map_or(0, |l| l.frame);
+                self.res.retired.push(last, Retired { images: Vec::new(), tables: vec![old] });
+            }
+        }
+        self.light_slots = slots as u32;
         if plan.runs(Pass::SunColumns) && self.res.sun_columns.is_none() {
             self.res.sun_columns =
                 Some(super::resources::sun_columns(&self.device, self.settings.resolution)?);
@@ -310,6 +324,7 @@ impl FogPlugin {
             esm,
             extinction_grid: [gx, gy],
             pixels: self.output_size,
+            light_slots: self.light_slots,
         }
     }
 
@@ -392,6 +407,7 @@ impl FogPlugin {
                     }
                 }
                 Pass::LightBins => run(name, 0, Some(&s.bins_set), &[]),
+                Pass::LightPaths => run(name, plan.variant, sets.light_paths.as_ref(), &[]),
                 Pass::DensityLighting => {
                     let half = constants.checkerboard();
                     self.dispatch_over(exec, pass, name, plan.variant, &sets.inject, &[], half);

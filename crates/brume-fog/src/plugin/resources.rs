@@ -164,6 +164,9 @@ pub(crate) struct Resources {
     /// The sun's visibility along each column ray (fog_sun_columns.cs, the sun edges),
     /// made on the first frame that plans them.
     pub sun_columns: Option<Table>,
+    /// The lights' optical depth through the fog volumes (fog_light_paths.cs), made on
+    /// the first frame that plans it and remade when the light slots outgrow it.
+    pub light_paths: Option<(Table, usize)>,
     /// A 16-byte stand-in bound where an optional table is absent.
     pub stand_in_buffer: Table,
     /// (S, T) when asked for.
@@ -229,6 +232,19 @@ pub(crate) const SUN_COLUMN_STEPS: u32 = 2;
 pub(crate) fn sun_columns(device: &Arc<Device>, [x, y, z]: [u32; 3]) -> Result<Table> {
     let entries = x as usize * y as usize * (z * SUN_COLUMN_STEPS + 1) as usize;
     Table::new(device, "fog sun columns", entries * 4, vk::Format::R32_SFLOAT)
+}
+
+/// Directions across the light paths' octahedral map (`LIGHT_PATH_DIRS` in
+/// fog_light_paths.hlsli).
+pub(crate) const LIGHT_PATH_DIRS: u32 = 48;
+/// Distances from each light (`LIGHT_PATH_STEPS`).
+pub(crate) const LIGHT_PATH_STEPS: u32 = 64;
+
+/// The light paths' table for `slots` light slots (at least one): an RGBA32F texel per
+/// direction and distance.
+pub(crate) fn light_paths(device: &Arc<Device>, slots: usize) -> Result<Table> {
+    let entries = slots.max(1) * (LIGHT_PATH_DIRS * LIGHT_PATH_DIRS * LIGHT_PATH_STEPS) as usize;
+    Table::new(device, "fog light paths", entries * 16, TABLE_F32X4)
 }
 
 /// The debug S and T images of an output of `[w, h]` pixels.
@@ -340,6 +356,7 @@ impl Resources {
             bins: (bin_counts, bin_lights),
             tile_depth,
             sun_columns: None,
+            light_paths: None,
             stand_in_buffer: Table::new(device, "fog stand-in buffer", 16, vk::Format::R32_SFLOAT)?,
             debug,
             stand_in,
@@ -430,7 +447,8 @@ impl Resources {
                 &self.media.volumes.buffer,
                 &self.media.texels.buffer,
                 &self.stand_in_buffer.buffer,
-            ]) + self.sun_columns.as_ref().map_or(0, |t| t.buffer.memory_bytes()),
+            ]) + self.sun_columns.as_ref().map_or(0, |t| t.buffer.memory_bytes())
+                + self.light_paths.as_ref().map_or(0, |(t, _)| t.buffer.memory_bytes()),
             debug: self.debug.as_ref().map_or(0, |(s, t)| images(&[s, t])),
             retired: self
                 .retired
@@ -456,5 +474,8 @@ mod tests {
         assert!(hlsl.contains(&format!("#define BIN_SIZE uint3({x}u, {y}u, {z}u)")));
         assert!(hlsl.contains(&format!("#define BIN_CAPACITY {BIN_CAPACITY}u")));
         assert!(hlsl.contains(&format!("#define SUN_COLUMN_STEPS {SUN_COLUMN_STEPS}u")));
+        let paths = include_str!("../../../../shaders_hlsl/include/fog_light_paths.hlsli");
+        assert!(paths.contains(&format!("#define LIGHT_PATH_DIRS  {LIGHT_PATH_DIRS}u")));
+        assert!(paths.contains(&format!("#define LIGHT_PATH_STEPS {LIGHT_PATH_STEPS}u")));
     }
 }

@@ -14,6 +14,8 @@ pub(crate) struct FrameSets {
     pub inject: DescriptorSet,
     /// The sun columns' (when the plan runs them).
     pub sun_columns: Option<DescriptorSet>,
+    /// The light paths' (when the plan runs them).
+    pub light_paths: Option<DescriptorSet>,
     pub apply: DescriptorSet,
 }
 
@@ -63,7 +65,18 @@ impl FogPlugin {
             ("density_texels", m.texels.read()),
             ("grid_sigma", Resource::Image(&m.grid.0, GENERAL)),
             ("grid_sun_depth", Resource::Image(&m.grid.1, GENERAL)),
+            ("light_paths", r.light_paths.as_ref().map_or(&r.stand_in_buffer, |(t, _)| t).read()),
         ])?;
+        let light_paths = match (plan.runs(Pass::LightPaths), r.light_paths.as_ref()) {
+            (true, Some((table, _))) => Some(self.pipelines.get(Pass::LightPaths, variant)?.set(&[
+                ("fog_constants", constants),
+                ("light_table", r.lights.read()),
+                ("fog_volume_table", m.volumes.read()),
+                ("density_texels", m.texels.read()),
+                ("out_light_paths", table.write()),
+            ])?),
+            _ => None,
+        };
         let tiles = self.pipelines.get(Pass::DepthTiles, 0)?.set(&[
             ("fog_constants", constants),
             ("scene_depth", view(&inputs.depth)),
@@ -113,7 +126,7 @@ impl FogPlugin {
             ("source_volume", Resource::Image(blended.0, GENERAL)),
             ("extinction_volume", Resource::Image(blended.1, GENERAL)),
         ])?;
-        Ok(FrameSets { downsample, inject, sun_columns, apply, tiles })
+        Ok(FrameSets { downsample, inject, sun_columns, light_paths, apply, tiles })
     }
 
     /// The debug S and T images, or the stand-in where there are none.
