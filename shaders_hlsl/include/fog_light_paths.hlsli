@@ -12,10 +12,11 @@
 #define LIGHT_PATH_DIRS  48u
 #define LIGHT_PATH_STEPS 64u
 
-// The octahedral map of unit d to [0, 1]^2.
+// The octahedral map of unit d to [0, 1]^2 (d = 0, a node on the light, maps to the
+// centre instead of NaN).
 float2 octahedral_uv(float3 d)
 {
-    float2 p = d.xy / (abs(d.x) + abs(d.y) + abs(d.z));
+    float2 p = d.xy / max(abs(d.x) + abs(d.y) + abs(d.z), 1e-30);
     if (d.z < 0.0)
         p = (1.0 - abs(p.yx)) * float2(p.x >= 0.0 ? 1.0 : -1.0, p.y >= 0.0 ? 1.0 : -1.0);
     return p * 0.5 + 0.5;
