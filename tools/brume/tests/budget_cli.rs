@@ -17,7 +17,7 @@ fn budget_exit_codes_within_over_and_error() {
     std::fs::create_dir_all(&dir).expect("dir");
     // Every scope the fog records: a table must count them all (brume_fog::check_budgets).
     let every = "'fog_constants', 'shadow_downsample', 'shadow_blur_x', 'shadow_blur_y', \
-                 'extinction_volume', 'depth_tiles', 'depth_tiles_dilate', 'light_bins', \
+                 'extinction_volume', 'depth_tiles', 'depth_tiles_dilate', 'light_bins', 'light_paths', \
                  'density_lighting', 'temporal', 'scatter', 'sun_columns', 'apply', 'ray_march'";
     let table = |ms: f64, scopes: &str| {
         format!("[[device]]\nname = 'test'\nmatch = '*'\ntotal_ms = {ms}\n[[device.pass]]\nname = 'all'\nms = {ms}\nscopes = [{scopes}]\n")
