@@ -144,8 +144,6 @@ pub struct FogPlugin {
     last_serial: Option<FrameSerial>,
     /// Frames recorded (the temporal node sequence's index).
     frame: u64,
-    /// Light slots of the frame being recorded (the light paths' dispatch).
-    light_slots: u32,
     /// The plan of the last recorded frame.
     last_plan: Option<FramePlan>,
     /// Record every pass and path whatever the scene needs (tests, comparisons).
@@ -224,7 +222,6 @@ impl FogPlugin {
             last_slot: 0,
             last_serial: None,
             frame: 0,
-            light_slots: 0,
             last_plan: None,
             full_plan: false,
             near_lights: true,

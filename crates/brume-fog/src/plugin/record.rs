@@ -212,7 +212,6 @@ impl FogPlugin {
                 self.res.retired.push(last, Retired { images: Vec::new(), tables: vec![old] });
             }
         }
-        self.light_slots = slots as u32;
         if plan.runs(Pass::SunColumns) && self.res.sun_columns.is_none() {
             self.res.sun_columns =
                 Some(super::resources::sun_columns(&self.device, self.settings.resolution)?);
@@ -324,7 +323,8 @@ impl FogPlugin {
             esm,
             extinction_grid: [gx, gy],
             pixels: self.output_size,
-            light_slots: self.light_slots,
+            // This frame's slots, as pack_light_changes left them.
+            light_slots: self.lights.packed.len() as u32,
         }
     }
 
