@@ -40,11 +40,15 @@ void main(uint3 id : SV_DispatchThreadID)
     if (HAS(V_APPLY_FOG))  // without it (no medium) the surface is copied through
     {
         float z = view_depth_of(scene_depth.Load(int3(id.xy, 0)));
+        SunEdgeColumns cols;
+        if (sun_edges_on())
+            f = sun_edge_columns(q_volume, tau_volume, uv, z, cols);  // the plain lookup, from the columns
         if (HAS(V_VOLUMES))
             f = volume_edge_fog(q_volume, tau_volume, source_volume, extinction_volume, linear_clamp, uv, z);  // exact volume edges
-        else
+        else if (!sun_edges_on())
             f = fog_lookup(q_volume, tau_volume, linear_clamp, uv, z);
-        f.inscatter = sun_edge_inscatter(q_volume, tau_volume, linear_clamp, uv, z, f.inscatter);
+        if (sun_edges_on())
+            f.inscatter = sun_edge_inscatter(cols, uv, z, f.inscatter);
         if (HAS(V_NEAR_LIGHTS))
             f.inscatter += near_lights_inscatter(uv, z, tau_volume, linear_clamp);
     }

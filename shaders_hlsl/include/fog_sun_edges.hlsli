@@ -34,34 +34,71 @@ float column_sun(int2 c, int k, float f)
     return a + (b - a) * f;
 }
 
-// The apply's in-scatter s_path at uv and view depth z, rescaled by the re-weighed blend
-// of the four columns over their plain blend.
-float3 sun_edge_inscatter(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, SamplerState s, float2 uv,
-                          float view_depth, float3 s_path)
+// The four columns the volume's linear filter blends at a pixel: their in-scatter at its
+// depth, their filter weights and their entries in the sun columns' table.
+struct SunEdgeColumns
 {
-    if (!HAS(V_SUN_EDGES) || (fog.screen.z & FLAG_SUN_SHADOWS) == 0u || (fog.screen.z & FLAG_SUN) == 0u)
-        return s_path;
-    // The four columns the volume's linear filter blends at uv, their filter weights and
-    // their own in-scatter at z.
-    float2 cuv[4];
-    float w[4];
-    filter_columns(uv, cuv, w);
-    float3 dir = ray_dir(uv);
-    float sec = length(dir);
-    int2 cidx[4];  // the columns' entries in the sun columns' table
     float3 sc[4];
-    float3 blend = 0.0;
-    float lo = 1e30, hi = 0.0;
+    float w[4];
+    int2 idx[4];
+};
+
+// Whether the sun edges run this frame (constant-buffer flags: lavapipe skips the code).
+bool sun_edges_on()
+{
+    return HAS(V_SUN_EDGES) && (fog.screen.z & FLAG_SUN_SHADOWS) != 0u && (fog.screen.z & FLAG_SUN) != 0u;
+}
+
+// The columns at uv and view depth z, read with two texel loads each (the slices either
+// side of z), and the plain lookup they make: the volumes' trilinear filter is the
+// columns' bilinear blend of q and tau, so fog_lookup's own sample is the same sum. Four
+// loads of two texels cost lavapipe less than the five emulated trilinear samples they
+// replace.
+FogSample sun_edge_columns(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, float2 uv, float view_depth,
+                           out SunEdgeColumns cols)
+{
+    float2 cuv[4];
+    filter_columns(uv, cuv, cols.w);
+    float sec = length(ray_dir(uv));
     float4 coord = fog_coord(uv, view_depth);  // the depth part is every column's
+    int n = int(fog.volume.z);
+    float pos = coord.z * float(n) - 0.5;  // between slice centres
+    int s0 = clamp(int(floor(pos)), 0, n - 1);
+    int s1 = min(s0 + 1, n - 1);
+    float f = saturate(pos - float(s0));
+    float3 q = 0.0, tau = 0.0;
     [unroll] for (int c = 0; c < 4; ++c)
     {
-        cidx[c] = int2(cuv[c] * float2(fog.volume.xy));
-        float3 q, tau;
-        fog_q_tau_at(q_vol, tau_vol, s, float4(cuv[c], coord.zw), sec, q, tau);
-        sc[c] = q * one_minus_exp(tau);
-        blend += w[c] * sc[c];
-        lo = min(lo, sc[c].g);
-        hi = max(hi, sc[c].g);
+        int2 xy = int2(cuv[c] * float2(fog.volume.xy));
+        cols.idx[c] = xy;
+        float4 a = q_vol.Load(int4(xy, s0, 0)), b = q_vol.Load(int4(xy, s1, 0));
+        float3 qc = lerp(a.rgb, b.rgb, f);
+        float3 tc = HAS(V_CHROMATIC) ? lerp(tau_vol.Load(int4(xy, s0, 0)).rgb, tau_vol.Load(int4(xy, s1, 0)).rgb, f)
+                                     : lerp(a.aaa, b.aaa, f);
+        tc *= coord.w * sec;
+        cols.sc[c] = qc * one_minus_exp(tc);
+        q += cols.w[c] * qc;
+        tau += cols.w[c] * tc;
+    }
+    FogSample r;
+    r.transmittance = exp_depth(-tau);
+    r.inscatter = q * one_minus_exp(tau);
+    return r;
+}
+
+// The apply's in-scatter s_path at uv and view depth z, rescaled by the re-weighed blend
+// of the four columns over their plain blend.
+float3 sun_edge_inscatter(SunEdgeColumns cols, float2 uv, float view_depth, float3 s_path)
+{
+    float3 dir = ray_dir(uv);
+    float sec = length(dir);
+    float3 blend = 0.0;
+    float lo = 1e30, hi = 0.0;
+    [unroll] for (int c = 0; c < 4; ++c)
+    {
+        blend += cols.w[c] * cols.sc[c];
+        lo = min(lo, cols.sc[c].g);
+        hi = max(hi, cols.sc[c].g);
     }
     // A loop of no probes where the columns agree: lavapipe runs both sides of a branch but
     // leaves a loop no lane is in.
@@ -79,26 +116,32 @@ float3 sun_edge_inscatter(Texture3D<float4> q_vol, Texture3D<float4> tau_vol, Sa
     float ds[4] = { 0.0, 0.0, 0.0, 0.0 };  // sunlit in-scatter, the pixel's minus column c's
     float scale = SUN_EDGE_SHARE * max(blend.g, 1e-30);
     float step = (z_hi - z_lo) * sec / float(SUN_EDGE_PROBES);
+    float tau_cam = 0.0;  // the camera's optical depth to the probes' stretch start (g)
     for (int k = 0; k < probes; ++k)
     {
         float z = lerp(z_lo, z_hi, (float(k) + 0.5) / float(SUN_EDGE_PROBES));
         float3 r = dir * z;
         float3 p = fog.cam_pos.xyz + r;
         MediumPoint m = medium_at(r, p, view, 0xffffffffu);
-        float camera = exp(-fog_depth_to(tau_vol, s, uv, z, sec).g);
+        // The camera's transmittance to the probe from the probes' own extinction (midpoint
+        // rule): it only weighs the guide, and a froxel lookup a probe (an emulated
+        // trilinear sample) was a quarter of god_rays' apply on lavapipe.
+        float half_depth = 0.5 * m.sigma_t.g * step;
+        float camera = exp(-(tau_cam + half_depth));
+        tau_cam += 2.0 * half_depth;
         float u = fog.sun_illum.g * m.scatter_sun.g * sun_transmittance_any(r, p).g * camera * step;
         float own = sun_visibility(p, z);
         float e = slice_of_depth(z) * float(SUN_COLUMN_STEPS);
         int k0 = min(int(e), int(fog.volume.z * SUN_COLUMN_STEPS) - 1);
-        [unroll] for (int c = 0; c < 4; ++c) ds[c] += u * (own - column_sun(cidx[c], k0, e - float(k0)));
+        [unroll] for (int c = 0; c < 4; ++c) ds[c] += u * (own - column_sun(cols.idx[c], k0, e - float(k0)));
     }
     float3 sum = 0.0;
     float wsum = 0.0;
     [unroll] for (int c2 = 0; c2 < 4; ++c2)
     {
         float x = ds[c2] / scale;
-        float wc = w[c2] / (1.0 + x * x);
-        sum += wc * sc[c2];
+        float wc = cols.w[c2] / (1.0 + x * x);
+        sum += wc * cols.sc[c2];
         wsum += wc;
     }
     float3 reweighed = sum / max(wsum, 1e-30);

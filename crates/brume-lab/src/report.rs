@@ -397,6 +397,29 @@ fn fastest<'a>(rows: &[&'a Row], threshold: f64, method: &str) -> Option<&'a Row
         .copied()
 }
 
+/// The plain march's steps and GPU ms at S error `error`, from the two march rows that
+/// bracket it: error as a power law in steps through them (the march converges as
+/// steps^-k), time linear in steps between them (each step is the same work). `None` when
+/// no two rows bracket it.
+pub fn march_at_error(rows: &[&Row], error: f64) -> Option<(f64, f64)> {
+    let mut m: Vec<(f64, f64, f64)> = rows
+        .iter()
+        .filter(|r| r.config.method == "march")
+        .filter_map(|r| r.config.steps.map(|n| (n as f64, r.inscatter.relative_rmse, r.gpu_ms)))
+        .filter(|&(_, e, t)| e > 0.0 && e.is_finite() && t.is_finite())
+        .collect();
+    m.sort_by(|a, b| a.0.total_cmp(&b.0));
+    m.windows(2).find_map(|w| {
+        let ((na, ea, ta), (nb, eb, tb)) = (w[0], w[1]);
+        if !(ea >= error && error >= eb && eb < ea) {
+            return None;
+        }
+        let k = (ea / eb).ln() / (nb / na).ln();
+        let n = na * (ea / error).powf(1.0 / k);
+        Some((n, ta + (tb - ta) * (n - na) / (nb - na)))
+    })
+}
+
 /// The printed summary: per scene, the fastest configuration under 1%, 3% and 10% S
 /// relative RMSE, and froxels against the march at equal error.
 pub fn summary(rows: &[Row], opts: &ReportOptions) -> String {
@@ -432,6 +455,25 @@ pub fn summary(rows: &[Row], opts: &ReportOptions) -> String {
                 (None, None) => String::new(),
             };
             out += &format!("  under {pct:>2.0}%: {best}; {versus}\n");
+        }
+        // The default froxels (160x90x64, one exact frame) against the march at their own
+        // error, the march's steps interpolated between the two rows that bracket it.
+        if let Some(f) = rs.iter().find(|r| r.config == froxel([160, 90, 64])) {
+            let e = f.inscatter.relative_rmse;
+            out += &match march_at_error(&rs, e) {
+                Some((n, ms)) => format!(
+                    "  at the default froxels' error ({}, {:.1} ms, {:.2}%): the march needs about {n:.0} steps, \
+                     about {ms:.0} ms; froxels {:.1}x faster than the march\n",
+                    f.label,
+                    f.gpu_ms,
+                    100.0 * e,
+                    ms / f.gpu_ms
+                ),
+                None => format!(
+                    "  at the default froxels' error ({:.2}%): no two march rows bracket it\n",
+                    100.0 * e
+                ),
+            };
         }
         // Where the froxels bottom out: below it only the march goes.
         let floor = |m: &str| {
@@ -757,6 +799,44 @@ pub fn error_estimate(table: &Calibration, want: &Config) -> Option<serde_json::
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_march_at_the_froxels_error_follows_a_power_law_between_its_rows() {
+        let stats0 = Stats {
+            relative_rmse: 0.0,
+            mean_ratio: 1.0,
+            p99_abs: 0.0,
+            max_abs: 0.0,
+            rmse: 0.0,
+            off_fraction: 0.0,
+        };
+        let row = |method: &str, steps, e: f64, ms| Row {
+            scene: "s".into(),
+            config: Config { steps: Some(steps), ..march(steps, method == "march-jittered") },
+            effective: march(steps, false),
+            label: String::new(),
+            gpu_ms: ms,
+            passes: Vec::new(),
+            inscatter: Stats { relative_rmse: e, ..stats0 },
+            transmittance: stats0,
+            pareto: false,
+            device: String::new(),
+        };
+        // error = 0.16 * steps^-0.5: 32 steps 2.83%, 128 steps 1.41%; 1.6% sits at 100 steps,
+        // and time linear in steps between 1000 ms at 32 and 4000 ms at 128 gives 3125 ms.
+        let rows = [
+            row("march", 8, 0.16 / 8f64.sqrt(), 250.0),
+            row("march", 32, 0.16 / 32f64.sqrt(), 1000.0),
+            row("march", 128, 0.16 / 128f64.sqrt(), 4000.0),
+            row("march-jittered", 64, 0.001, 1.0), // another method: left out
+        ];
+        let refs: Vec<&Row> = rows.iter().collect();
+        let (n, ms) = march_at_error(&refs, 0.016).expect("bracketed");
+        assert!((n - 100.0).abs() < 1e-9, "{n}");
+        assert!((ms - 3125.0).abs() < 1e-6, "{ms}");
+        // Below the best plain march row nothing brackets it.
+        assert!(march_at_error(&refs, 0.01).is_none());
+    }
 
     #[test]
     fn civil_dates() {
