@@ -61,14 +61,17 @@ void neighbour_range(Texture3D<float4> source, Texture3D<float4> extinction, uin
     }
 }
 // This frame's estimate for a cell the checkerboard left out (column_computed): the mean of
-// its four neighbours across the slice, which density + lighting computed. Alpha is the
+// its two neighbours along the row, which density + lighting computed. Every cell pays for
+// it (lavapipe runs an if's block, and a loop's first pass, for every lane), and the four
+// neighbours' eight loads were a third of the temporal pass (docs/temporal.md). The two
+// along the row are as near as the four. Alpha is the
 // largest of theirs (2 where one is heterogeneous), 0 where the early out skipped them all.
 void slice_mean(Texture3D<float4> source, Texture3D<float4> extinction, uint3 id, out float4 j, out float3 e)
 {
     float3 sj = 0.0, se = 0.0;
     float n = 0.0, a = 0.0;
-    const int3 faces[4] = { int3(1, 0, 0), int3(-1, 0, 0), int3(0, 1, 0), int3(0, -1, 0) };
-    [unroll] for (uint k = 0u; k < 4u; ++k)
+    const int3 faces[2] = { int3(1, 0, 0), int3(-1, 0, 0) };
+    [unroll] for (uint k = 0u; k < 2u; ++k)
     {
         int3 q = int3(id) + faces[k];
         if (all(q >= 0) && all(q < int3(fog.volume.xyz)))
