@@ -28,8 +28,14 @@
 [[vk::binding(22, 0)]] Texture3D<float4> extinction_volume;
 
 [numthreads(8, 8, 1)]
-void main(uint3 id : SV_DispatchThreadID)
+void main(uint3 group : SV_GroupID, uint3 thread : SV_GroupThreadID)
 {
+    // Each row of eight threads takes a 2x4 block of pixels, not a row of 8: lavapipe runs a
+    // workgroup 8 invocations at a time, in order, and a batch pays for any of its lanes'
+    // probes and near lights, which follow edges that are more often upright than level
+    // (a shaft's, a pillar's).
+    uint2 block = uint2(thread.y & 3u, thread.y >> 2u);
+    uint2 id = group.xy * 8u + block * uint2(2u, 4u) + uint2(thread.x & 1u, thread.x >> 1u);
     FOG_LOAD_CONSTANTS();
     if (any(id.xy >= fog.screen.xy)) return;
     float2 uv = (float2(id.xy) + 0.5) / float2(fog.screen.xy);
