@@ -87,7 +87,7 @@ void main(uint3 id : SV_DispatchThreadID)
         computed_here = column_computed(id.xy);
         float4 mean_j;
         float3 mean_e;
-        slice_mean(this_source, this_extinction, id, mean_j, mean_e);
+        row_mean(this_source, this_extinction, id, mean_j, mean_e);
         j = computed_here ? j : mean_j;
         e = computed_here ? e : mean_e;
     }

@@ -61,12 +61,12 @@ void neighbour_range(Texture3D<float4> source, Texture3D<float4> extinction, uin
     }
 }
 // This frame's estimate for a cell the checkerboard left out (column_computed): the mean of
-// its two neighbours along the row, which density + lighting computed. Every cell pays for
-// it (lavapipe runs an if's block, and a loop's first pass, for every lane), and the four
-// neighbours' eight loads were a third of the temporal pass (docs/temporal.md). The two
-// along the row are as near as the four. Alpha is the
+// its two neighbours along the row, which density + lighting computed. Alpha is the
 // largest of theirs (2 where one is heterogeneous), 0 where the early out skipped them all.
-void slice_mean(Texture3D<float4> source, Texture3D<float4> extinction, uint3 id, out float4 j, out float3 e)
+// Every cell pays for it (lavapipe runs an if's block, and a loop's first pass, for every
+// lane), and the eight loads of the four neighbours across the slice were a third of the
+// temporal pass (docs/temporal.md); the two along the row are as near.
+void row_mean(Texture3D<float4> source, Texture3D<float4> extinction, uint3 id, out float4 j, out float3 e)
 {
     float3 sj = 0.0, se = 0.0;
     float n = 0.0, a = 0.0;
