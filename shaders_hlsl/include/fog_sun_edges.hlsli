@@ -43,7 +43,8 @@ struct SunEdgeColumns
     int2 idx[4];
 };
 
-// Whether the sun edges run this frame (constant-buffer flags: lavapipe skips the code).
+// Whether the sun edges run this frame: compiled in by the plan's variant, and on by the
+// frame's flags (a GPU skips on those; lavapipe runs an if's block masked whatever they say).
 bool sun_edges_on()
 {
     return HAS(V_SUN_EDGES) && (fog.screen.z & FLAG_SUN_SHADOWS) != 0u && (fog.screen.z & FLAG_SUN) != 0u;
