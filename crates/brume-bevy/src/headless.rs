@@ -1,0 +1,94 @@
+//! A headless Bevy app rendering into an image, for the example and the tests: no
+//! window, no pipelined rendering (one `update` renders one frame), pipelines compiled
+//! synchronously, Vulkan only, validation from `WGPU_VALIDATION` (Bevy's default).
+use crate::BrumeFogPlugin;
+use bevy::asset::RenderAssetUsages;
+use bevy::camera::RenderTarget;
+use bevy::prelude::*;
+use bevy::render::render_resource::{Extent3d, PollType, TextureDimension, TextureFormat, TextureUsages};
+use bevy::render::renderer::RenderDevice;
+use bevy::render::settings::{Backends, RenderCreation, WgpuSettings};
+use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
+use bevy::render::RenderPlugin;
+use bevy::window::ExitCondition;
+use std::sync::{Arc, Mutex};
+
+/// The app and the image its camera renders into.
+pub struct Headless {
+    /// The Bevy app (finished and cleaned up: call [`Headless::frame`]).
+    pub app: App,
+    /// The render target.
+    pub target: Handle<Image>,
+}
+
+impl Headless {
+    /// An app with the fog plugin and Bevy's default plugins, and a `width`×`height`
+    /// target of `format` (`Rgba16Float` keeps the linear composite).
+    pub fn new(width: u32, height: u32, format: TextureFormat) -> Headless {
+        let mut app = App::new();
+        let render = RenderPlugin {
+            render_creation: RenderCreation::Automatic(Box::new(WgpuSettings {
+                backends: Some(Backends::VULKAN),
+                ..default()
+            })),
+            synchronous_pipeline_compilation: true,
+            ..default()
+        };
+        app.add_plugins((
+            BrumeFogPlugin,
+            DefaultPlugins
+                .set(WindowPlugin {
+                    primary_window: None,
+                    exit_condition: ExitCondition::DontExit,
+                    ..default()
+                })
+                .set(render)
+                .disable::<bevy::render::pipelined_rendering::PipelinedRenderingPlugin>(),
+        ));
+        let mut image = Image::new_uninit(
+            Extent3d { width, height, depth_or_array_layers: 1 },
+            TextureDimension::D2,
+            format,
+            RenderAssetUsages::RENDER_WORLD,
+        );
+        image.texture_descriptor.usage |=
+            TextureUsages::RENDER_ATTACHMENT | TextureUsages::COPY_SRC | TextureUsages::TEXTURE_BINDING;
+        let target = app.world_mut().resource_mut::<Assets<Image>>().add(image);
+        app.finish();
+        app.cleanup();
+        Headless { app, target }
+    }
+
+    /// The camera's render target.
+    pub fn render_target(&self) -> RenderTarget {
+        RenderTarget::Image(self.target.clone().into())
+    }
+
+    /// Runs one frame and waits for the GPU.
+    pub fn frame(&mut self) {
+        self.app.update();
+        if let Some(d) = self.app.world().get_resource::<RenderDevice>() {
+            let _ = d.wgpu_device().poll(PollType::Wait { submission_index: None, timeout: None });
+        }
+    }
+
+    /// Renders frames until a screenshot of the target arrives (at most `max` frames).
+    pub fn screenshot(&mut self, max: u32) -> Option<Image> {
+        let got: Arc<Mutex<Option<Image>>> = Arc::default();
+        let sink = got.clone();
+        self.app.world_mut().spawn(Screenshot::image(self.target.clone())).observe(
+            move |ev: On<ScreenshotCaptured>| {
+                if let Ok(mut g) = sink.lock() {
+                    *g = Some(ev.image.clone());
+                }
+            },
+        );
+        for _ in 0..max {
+            self.frame();
+            if let Some(image) = got.lock().ok().and_then(|mut g| g.take()) {
+                return Some(image);
+            }
+        }
+        None
+    }
+}
