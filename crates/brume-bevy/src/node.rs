@@ -35,6 +35,14 @@ pub struct FogRenderer {
     pub last_error: Option<String>,
 }
 
+impl FogRenderer {
+    /// Pipelines Brume created on Bevy's device so far (0 before the first fog frame).
+    pub fn pipelines_created(&self) -> u64 {
+        let live = self.live.lock().unwrap_or_else(|p| p.into_inner());
+        live.as_ref().map(|l| l.device.pipelines_created()).unwrap_or(0)
+    }
+}
+
 /// Fields drop in order: the fog (which waits for nothing itself) after the clock waited
 /// for the GPU, the device wrapper last.
 struct Live {

@@ -1,0 +1,153 @@
+//! brume-bevy in a headless Bevy app on the Vulkan device (lavapipe here), validation and
+//! synchronization validation on (wgpu turns both on in debug builds): a scene built from
+//! Bevy entities — sun with Bevy's cascaded shadows, two atmosphere-flagged point lights,
+//! one fog volume (assets/scenes/bevy_lamps.toml) — renders with no validation error, adds
+//! no pipeline after warm-up, and its fog (surfaces black and unlit, so the composite is S)
+//! matches `brume render` of the same file outside the lights' cores.
+use ash::vk;
+use bevy::core_pipeline::tonemapping::Tonemapping;
+use bevy::prelude::*;
+use bevy::render::render_resource::TextureFormat;
+use bevy::render::renderer::RenderDevice;
+use brume_bevy::headless::Headless;
+use brume_bevy::scene::{spawn, SpawnOptions, UNIT_EXPOSURE};
+use std::ffi::c_void;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::Mutex;
+
+static ERRORS: AtomicU32 = AtomicU32::new(0);
+static MESSAGES: Mutex<Vec<String>> = Mutex::new(Vec::new());
+
+unsafe extern "system" fn on_message(
+    severity: vk::DebugUtilsMessageSeverityFlagsEXT,
+    _types: vk::DebugUtilsMessageTypeFlagsEXT,
+    data: *const vk::DebugUtilsMessengerCallbackDataEXT<'_>,
+    _user: *mut c_void,
+) -> vk::Bool32 {
+    if severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::ERROR) {
+        ERRORS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: the layer passes a valid callback-data struct for the call's duration.
+        let text = unsafe { data.as_ref() }
+            .and_then(|d| unsafe { d.message_as_c_str() })
+            .map(|m| m.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        if let Ok(mut m) = MESSAGES.lock() {
+            m.push(text);
+        }
+    }
+    vk::FALSE
+}
+
+/// Our own messenger on Bevy's instance: every messenger sees every message.
+struct Messenger {
+    loader: ash::ext::debug_utils::Instance,
+    raw: vk::DebugUtilsMessengerEXT,
+}
+
+impl Messenger {
+    fn new(device: &RenderDevice) -> Messenger {
+        // SAFETY: handles copied out of wgpu's device; the messenger is destroyed before the app.
+        unsafe {
+            let hal = device.wgpu_device().as_hal::<wgpu::hal::api::Vulkan>().expect("Vulkan");
+            let shared = hal.shared_instance();
+            let loader = ash::ext::debug_utils::Instance::new(shared.entry(), shared.raw_instance());
+            let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
+                .message_severity(
+                    vk::DebugUtilsMessageSeverityFlagsEXT::ERROR
+                        | vk::DebugUtilsMessageSeverityFlagsEXT::WARNING,
+                )
+                .message_type(
+                    vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
+                        | vk::DebugUtilsMessageTypeFlagsEXT::GENERAL,
+                )
+                .pfn_user_callback(Some(on_message));
+            let raw = loader.create_debug_utils_messenger(&info, None).expect("messenger");
+            Messenger { loader, raw }
+        }
+    }
+}
+
+impl Drop for Messenger {
+    fn drop(&mut self) {
+        // SAFETY: created above, on a live instance.
+        unsafe { self.loader.destroy_debug_utils_messenger(self.raw, None) };
+    }
+}
+
+fn scene_path() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/bevy_lamps.toml")
+}
+
+#[test]
+fn bevy_app_renders_the_fog_of_the_same_scene() {
+    let scene = brume_scene::Scene::load(&scene_path()).expect("scene");
+    let (w, h) = (scene.width, scene.height);
+    let mut app = Headless::new(w, h, TextureFormat::Rgba16Float);
+    let messenger = Messenger::new(app.app.world().resource::<RenderDevice>());
+    let opts = SpawnOptions {
+        target: Some(app.render_target()),
+        exposure: UNIT_EXPOSURE,
+        black_surfaces: true,
+        tonemapping: Tonemapping::None,
+    };
+    let world = app.app.world_mut();
+    world.resource_scope(|world, mut meshes: Mut<Assets<Mesh>>| {
+        world.resource_scope(|world, mut materials: Mut<Assets<StandardMaterial>>| {
+            let mut commands = world.commands();
+            spawn(&mut commands, &mut meshes, &mut materials, &scene, opts);
+        });
+    });
+    world.flush();
+    for _ in 0..3 {
+        app.frame();
+    }
+    let fog = |app: &Headless| {
+        let r = app.app.get_sub_app(bevy::render::RenderApp).expect("render app");
+        let f = r.world().resource::<brume_bevy::FogRenderer>();
+        (f.frames, f.pipelines_created(), f.last_error.clone())
+    };
+    let (_, warm, _) = fog(&app);
+    let image = app.screenshot(8).expect("a screenshot");
+    let (frames, after, error) = fog(&app);
+    assert!(frames >= 4, "the fog was recorded into {frames} frames");
+    assert_eq!(error, None);
+    assert_eq!(warm, after, "pipelines created after warm-up");
+    drop(messenger);
+    let messages = MESSAGES.lock().map(|m| m.clone()).unwrap_or_default();
+    assert_eq!(ERRORS.load(Ordering::Relaxed), 0, "validation errors: {messages:#?}");
+
+    // The fog-only composite against `brume render` of the same file (exact frames both).
+    let bevy_s = brume_lab::image_io::RgbImage {
+        width: w,
+        height: h,
+        pixels: (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .map(|(x, y)| {
+                let c = image.get_color_at(x, y).expect("pixel").to_linear();
+                [c.red, c.green, c.blue]
+            })
+            .collect(),
+    };
+    let lab = brume_lab::render::render(
+        &scene,
+        &brume_lab::render::RenderOptions { frames: 1, validation: true, ..Default::default() },
+    )
+    .expect("brume render");
+    assert_eq!(lab.validation_errors, 0);
+    let keep: Vec<bool> = brume_lab::compare::light_cores(&scene.fog, w, h, brume_lab::compare::CORE_DEGREES)
+        .into_iter()
+        .map(|core| !core)
+        .collect();
+    let stats = brume_lab::compare::stats_where(&bevy_s, &lab.inscatter, Some(&keep)).expect("stats");
+    eprintln!(
+        "Bevy vs brume render, S outside light cores: relative RMSE {:.4}, mean ratio {:.4}, p99 {:.3e}",
+        stats.relative_rmse, stats.mean_ratio, stats.p99_abs
+    );
+    if let Ok(dir) = std::env::var("BRUME_BEVY_OUT") {
+        let d = std::path::Path::new(&dir);
+        let _ = std::fs::create_dir_all(d);
+        let _ = brume_lab::image_io::write_exr(&d.join("bevy_s.exr"), &bevy_s);
+        let _ = brume_lab::image_io::write_exr(&d.join("brume_s.exr"), &lab.inscatter);
+    }
+    assert!(stats.relative_rmse <= 0.02, "S relative RMSE {:.4} > 2%", stats.relative_rmse);
+}
