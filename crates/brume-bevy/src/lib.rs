@@ -13,6 +13,8 @@
 //!   the view's HDR colour in a raw command buffer Bevy submits with its own; a timeline
 //!   semaphore on wgpu's submit tells the fog which frames are done (frames.rs).
 //!
+//! Each pass's GPU time goes to Bevy's diagnostics as `brume/<pass>` (timings.rs).
+//!
 //! What it does not do yet, and the synchronisation rules: docs/bevy.md.
 
 #![warn(missing_docs)]
@@ -28,6 +30,7 @@ mod node;
 pub mod scene;
 mod settings;
 mod shadows;
+pub mod timings;
 
 pub use brume_ecs::{AtmosphereLight, LocalFogVolume};
 pub use extract::FogExtract;
@@ -55,17 +58,22 @@ impl Plugin for BrumeFogPlugin {
             app.insert_resource(AddedTooLate);
         }
         app.add_systems(PostUpdate, settings::prepare_fog_cameras);
+        let timings = timings::FogTimings::default();
+        app.insert_resource(timings.clone()).add_systems(Update, timings::publish);
+        timings::register(app);
     }
 
     fn finish(&self, app: &mut App) {
         if app.world().contains_resource::<AddedTooLate>() {
             error!("brume-bevy: BrumeFogPlugin was added after DefaultPlugins; add it before them (the fog is off)");
         }
+        let timings = app.world().resource::<timings::FogTimings>().clone();
         let Some(render_app) = app.get_sub_app_mut(RenderApp) else {
             warn!("brume-bevy: no render app; the fog is off");
             return;
         };
         render_app
+            .insert_resource(timings)
             .init_resource::<FogExtract>()
             .init_resource::<FogRenderer>()
             .add_systems(

@@ -48,6 +48,9 @@ impl FogRenderer {
 struct Live {
     clock: FrameClock,
     fog: FogPlugin,
+    profiler: brume_profiler::GpuProfiler,
+    /// Profiler frames recorded and not read yet: (fog serial, profiler frame).
+    pending: Vec<(u64, u64)>,
     /// The sun atlas, when the sun casts Bevy's shadows: (cascade size, cascades).
     atlas: Option<SunAtlas>,
     atlas_key: Option<(u32, u32)>,
@@ -147,9 +150,13 @@ fn start(
         debug_outputs: false,
     })
     .map_err(|e| e.to_string())?;
+    let profiler = brume_profiler::GpuProfiler::new(&device, 64, FRAMES_IN_FLIGHT as usize)
+        .map_err(|e| format!("profiler: {e}"))?;
     Ok(Live {
         clock,
         fog,
+        profiler,
+        pending: Vec::new(),
         atlas,
         atlas_key,
         resolution: scene.settings.resolution,
@@ -173,6 +180,7 @@ pub(crate) fn fog_pass(
     cascade_views: Query<&LightEntity>,
     mut extract: ResMut<FogExtract>,
     mut renderer: ResMut<FogRenderer>,
+    timings: Res<crate::timings::FogTimings>,
     queue: Res<RenderQueue>,
     features: Option<Res<AdditionalVulkanFeatures>>,
     mut ctx: RenderContext,
@@ -253,6 +261,19 @@ pub(crate) fn fog_pass(
         warn_once!("brume-bevy: the GPU is more than {FRAMES_IN_FLIGHT} frames behind; fog skipped");
         return;
     };
+    // The profiler's finished frames (their pools are reused after FRAMES_IN_FLIGHT).
+    let done = serial.completed;
+    let (ready, later): (Vec<_>, Vec<_>) = live.pending.drain(..).partition(|(s, _)| *s <= done);
+    live.pending = later;
+    for (_, f) in ready {
+        match live.profiler.resolve(f) {
+            Ok(scopes) => timings.set(scopes.into_iter().map(|t| (t.name, t.gpu_ms)).collect()),
+            Err(e) => warn_once!("brume-bevy: profiler: {e}"),
+        }
+    }
+    if let Err(e) = live.profiler.begin_frame() {
+        warn_once!("brume-bevy: profiler: {e}");
+    }
     // wgpu's tracker puts colour in STORAGE_READ_WRITE (GENERAL) and depth in RESOURCE
     // (DEPTH_STENCIL_READ_ONLY_OPTIMAL), with the barriers from the opaque pass.
     let color_tex: &wgpu::Texture = target.main_texture();
@@ -320,12 +341,16 @@ pub(crate) fn fog_pass(
                     atlas.record(&live.device, cmd, view, base, serial.frame).map_err(|e| e.to_string())?,
                 );
             }
-            let mut exec = Executor::new(&live.device, cmd, None, "graphics");
+            let mut exec = Executor::new(&live.device, cmd, Some(&mut live.profiler), "graphics");
             live.fog.record(&mut exec, scene, &frame).map_err(|e| e.to_string())
         })
     };
     ctx.add_command_buffer(encoder.finish());
     live.clock.signal_on_submit(&queue, serial.frame);
+    match live.profiler.end_frame() {
+        Ok(f) => live.pending.push((serial.frame, f)),
+        Err(e) => warn_once!("brume-bevy: profiler: {e}"),
+    }
     match recorded {
         Ok(()) => {
             extract.gathered.mark_uploaded();

@@ -112,6 +112,14 @@ fn bevy_app_renders_the_fog_of_the_same_scene() {
     assert!(frames >= 4, "the fog was recorded into {frames} frames");
     assert_eq!(error, None);
     assert_eq!(warm, after, "pipelines created after warm-up");
+    // The profiler's scopes reached Bevy's diagnostics.
+    let store = app.app.world().resource::<bevy::diagnostic::DiagnosticsStore>();
+    for pass in ["density_lighting", "scatter", "apply"] {
+        let d = store.get(&brume_bevy::timings::path(pass)).expect("registered");
+        let ms = d.value().unwrap_or(0.0);
+        eprintln!("brume/{pass}: {ms:.2} ms (Bevy diagnostics)");
+        assert!(ms > 0.0, "no GPU time for {pass} in Bevy's diagnostics");
+    }
     drop(messenger);
     let messages = MESSAGES.lock().map(|m| m.clone()).unwrap_or_default();
     assert_eq!(ERRORS.load(Ordering::Relaxed), 0, "validation errors: {messages:#?}");
