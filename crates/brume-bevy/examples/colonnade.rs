@@ -1,40 +1,70 @@
-//! A Brume scene file rendered by Bevy with the fog in Bevy's own renderer:
-//! `cargo run -p brume-bevy --example colonnade -- [SCENE.toml] --headless --frames N --screenshot out.png`
-//! (default scene: assets/scenes/colonnade.toml; headless is the only mode built so far).
+//! A Brume scene file rendered by Bevy, with the fog in Bevy's own renderer.
+//!
+//! `cargo run -p brume-bevy --example colonnade -- [SCENE.toml] [--frames N]` opens a window
+//! (N frames, then it closes; default: until closed). With `--headless --frames N
+//! --screenshot out.png` it renders into an image instead (no display needed). The default
+//! scene is assets/scenes/colonnade.toml; `--no-fog` renders it without the fog.
 use bevy::core_pipeline::tonemapping::Tonemapping;
 use bevy::prelude::*;
 use bevy::render::render_resource::TextureFormat;
 use brume_bevy::headless::Headless;
-use brume_bevy::scene::{spawn, SpawnOptions};
+use brume_bevy::scene::{spawn, SpawnOptions, UNIT_EXPOSURE};
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut args = std::env::args().skip(1);
-    let (mut path, mut frames, mut shot) = ("assets/scenes/colonnade.toml".to_string(), 4u32, None);
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--headless" => {}
-            "--frames" => frames = args.next().ok_or("--frames needs a number")?.parse()?,
-            "--screenshot" => shot = Some(args.next().ok_or("--screenshot needs a path")?),
-            _ => path = a,
+struct Args {
+    path: String,
+    frames: Option<u32>,
+    headless: bool,
+    screenshot: Option<String>,
+    fog: bool,
+}
+
+fn args() -> Result<Args, Box<dyn std::error::Error>> {
+    let mut a = Args {
+        path: "assets/scenes/colonnade.toml".into(),
+        frames: None,
+        headless: false,
+        screenshot: None,
+        fog: true,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(s) = it.next() {
+        match s.as_str() {
+            "--headless" => a.headless = true,
+            "--no-fog" => a.fog = false,
+            "--frames" => a.frames = Some(it.next().ok_or("--frames needs a number")?.parse()?),
+            "--screenshot" => a.screenshot = Some(it.next().ok_or("--screenshot needs a path")?),
+            _ => a.path = s,
         }
     }
-    let scene = brume_scene::Scene::load(std::path::Path::new(&path))?;
-    let mut h = Headless::new(scene.width, scene.height, TextureFormat::Rgba8UnormSrgb);
-    let opts = SpawnOptions {
-        target: Some(h.render_target()),
-        exposure: brume_bevy::scene::UNIT_EXPOSURE,
+    Ok(a)
+}
+
+fn options(target: Option<bevy::camera::RenderTarget>, fog: bool) -> SpawnOptions {
+    SpawnOptions {
+        target,
+        exposure: UNIT_EXPOSURE,
         black_surfaces: false,
         tonemapping: Tonemapping::AcesFitted,
-    };
+        fog,
+    }
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let a = args()?;
+    let scene = brume_scene::Scene::load(std::path::Path::new(&a.path))?;
+    if !a.headless {
+        return windowed(scene, a.frames, a.fog);
+    }
+    let mut h = Headless::new(scene.width, scene.height, TextureFormat::Rgba8UnormSrgb);
+    let opts = options(Some(h.render_target()), a.fog);
     let world = h.app.world_mut();
     world.resource_scope(|world, mut meshes: Mut<Assets<Mesh>>| {
         world.resource_scope(|world, mut materials: Mut<Assets<StandardMaterial>>| {
-            let mut commands = world.commands();
-            spawn(&mut commands, &mut meshes, &mut materials, &scene, opts);
+            spawn(&mut world.commands(), &mut meshes, &mut materials, &scene, opts);
         });
     });
     world.flush();
-    for _ in 0..frames {
+    for _ in 0..a.frames.unwrap_or(4) {
         h.frame();
     }
     let image = h.screenshot(8).ok_or("no screenshot arrived")?;
@@ -43,9 +73,56 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .get_sub_app(bevy::render::RenderApp)
         .and_then(|r| r.world().get_resource::<brume_bevy::FogRenderer>());
     println!("fog frames recorded: {}", fog.map(|f| f.frames).unwrap_or(0));
-    if let Some(out) = shot {
+    if let Some(out) = a.screenshot {
         image.try_into_dynamic()?.to_rgb8().save(&out)?;
         println!("wrote {out}");
     }
     Ok(())
+}
+
+#[derive(Resource)]
+struct SceneToSpawn(brume_scene::Scene, Option<u32>, bool);
+
+#[cfg(feature = "window")]
+fn windowed(
+    scene: brume_scene::Scene,
+    frames: Option<u32>,
+    fog: bool,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let window = Window {
+        title: "brume-bevy: froxel fog in Bevy".into(),
+        resolution: (scene.width, scene.height).into(),
+        ..default()
+    };
+    App::new()
+        .add_plugins((
+            brume_bevy::BrumeFogPlugin,
+            DefaultPlugins.set(WindowPlugin { primary_window: Some(window), ..default() }),
+        ))
+        .insert_resource(SceneToSpawn(scene, frames, fog))
+        .add_systems(Startup, spawn_scene)
+        .add_systems(Update, stop_after)
+        .run();
+    Ok(())
+}
+
+#[cfg(not(feature = "window"))]
+fn windowed(_: brume_scene::Scene, _: Option<u32>, _: bool) -> Result<(), Box<dyn std::error::Error>> {
+    Err("built without the `window` feature: use --headless".into())
+}
+
+fn spawn_scene(
+    mut commands: Commands,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut materials: ResMut<Assets<StandardMaterial>>,
+    scene: Res<SceneToSpawn>,
+) {
+    spawn(&mut commands, &mut meshes, &mut materials, &scene.0, options(None, scene.2));
+}
+
+fn stop_after(scene: Res<SceneToSpawn>, mut n: Local<u32>, mut exit: MessageWriter<AppExit>) {
+    *n += 1;
+    if scene.1.is_some_and(|f| *n >= f) {
+        exit.write(AppExit::Success);
+    }
 }

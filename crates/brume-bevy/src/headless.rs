@@ -34,17 +34,14 @@ impl Headless {
             synchronous_pipeline_compilation: true,
             ..default()
         };
-        app.add_plugins((
-            BrumeFogPlugin,
-            DefaultPlugins
-                .set(WindowPlugin {
-                    primary_window: None,
-                    exit_condition: ExitCondition::DontExit,
-                    ..default()
-                })
-                .set(render)
-                .disable::<bevy::render::pipelined_rendering::PipelinedRenderingPlugin>(),
-        ));
+        let plugins = DefaultPlugins
+            .set(WindowPlugin { primary_window: None, exit_condition: ExitCondition::DontExit, ..default() })
+            .set(render)
+            .disable::<bevy::render::pipelined_rendering::PipelinedRenderingPlugin>();
+        // No event loop: a test thread has none, and a headless machine no display.
+        #[cfg(feature = "window")]
+        let plugins = plugins.disable::<bevy::winit::WinitPlugin>();
+        app.add_plugins((BrumeFogPlugin, plugins));
         let mut image = Image::new_uninit(
             Extent3d { width, height, depth_or_array_layers: 1 },
             TextureDimension::D2,

@@ -39,6 +39,8 @@ pub struct SpawnOptions {
     pub black_surfaces: bool,
     /// The camera's tone mapping (`None` keeps the linear composite).
     pub tonemapping: bevy::core_pipeline::tonemapping::Tonemapping,
+    /// Put [`FroxelFog`] on the camera (false: Bevy alone, for comparison).
+    pub fog: bool,
 }
 
 /// Spawns the scene; returns the camera entity.
@@ -147,8 +149,14 @@ pub fn spawn(
         Msaa::Off,
         opts.exposure,
         opts.tonemapping,
-        FroxelFog { settings: fog.settings.clone(), medium: fog.medium.clone(), ambient: fog.ambient / e },
     ));
+    if opts.fog {
+        camera.insert(FroxelFog {
+            settings: fog.settings.clone(),
+            medium: fog.medium.clone(),
+            ambient: fog.ambient / e,
+        });
+    }
     let (color, brightness) = split(fog.ambient / e);
     camera.insert(bevy::light::AmbientLight { color, brightness, ..default() });
     if let Some(t) = opts.target {

@@ -89,6 +89,7 @@ fn bevy_app_renders_the_fog_of_the_same_scene() {
         exposure: UNIT_EXPOSURE,
         black_surfaces: true,
         tonemapping: Tonemapping::None,
+        fog: true,
     };
     let world = app.app.world_mut();
     world.resource_scope(|world, mut meshes: Mut<Assets<Mesh>>| {
@@ -120,6 +121,17 @@ fn bevy_app_renders_the_fog_of_the_same_scene() {
         eprintln!("brume/{pass}: {ms:.2} ms (Bevy diagnostics)");
         assert!(ms > 0.0, "no GPU time for {pass} in Bevy's diagnostics");
     }
+    // Resize follows the target: the fog resizes with it and goes on without errors.
+    let before = fog(&app).0;
+    let resized =
+        bevy::render::render_resource::Extent3d { width: 256, height: 144, depth_or_array_layers: 1 };
+    app.app.world_mut().resource_mut::<Assets<Image>>().get_mut(&app.target).expect("target").resize(resized);
+    for _ in 0..3 {
+        app.frame();
+    }
+    let (after_resize, _, error) = fog(&app);
+    assert_eq!(error, None);
+    assert!(after_resize >= before + 2, "fog frames after the resize: {before} -> {after_resize}");
     drop(messenger);
     let messages = MESSAGES.lock().map(|m| m.clone()).unwrap_or_default();
     assert_eq!(ERRORS.load(Ordering::Relaxed), 0, "validation errors: {messages:#?}");
