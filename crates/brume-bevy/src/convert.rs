@@ -37,7 +37,7 @@ pub(crate) fn point_light(
         range: Some(l.range),
         volumetric_scale: m.volumetric_scale,
         atmosphere: true,
-        shadows: false,
+        shadows: l.shadow_maps_enabled,
         dimmed_by_medium: true,
     }
 }
@@ -63,7 +63,7 @@ pub(crate) fn spot_light(
         range: Some(l.range),
         volumetric_scale: m.volumetric_scale,
         atmosphere: true,
-        shadows: false,
+        shadows: l.shadow_maps_enabled,
         dimmed_by_medium: true,
     }
 }

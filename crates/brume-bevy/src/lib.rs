@@ -26,6 +26,7 @@ mod device;
 mod extract;
 mod frames;
 pub mod headless;
+mod light_shadows;
 mod node;
 pub mod scene;
 mod settings;

@@ -6,8 +6,10 @@
 use crate::device;
 use crate::extract::FogExtract;
 use crate::frames::FrameClock;
+use crate::light_shadows::{BevyFace, LightAtlas};
 use crate::shadows::{self, BevyCascade, SunAtlas};
-use bevy::pbr::{ExtractedDirectionalLight, LightEntity, ViewLightEntities, ViewShadowBindings};
+use bevy::pbr::{ExtractedDirectionalLight, LightEntity, PointAndSpotLightViewEntities, ShadowView};
+use bevy::pbr::{ViewLightEntities, ViewShadowBindings};
 use bevy::prelude::*;
 use bevy::render::render_resource::TextureFormat;
 use bevy::render::renderer::raw_vulkan_init::AdditionalVulkanFeatures;
@@ -33,6 +35,8 @@ pub struct FogRenderer {
     pub frames: u64,
     /// The last error `record` returned, if any.
     pub last_error: Option<String>,
+    /// Shadow-map faces of point and spot lights the last frame took from Bevy.
+    pub light_shadow_faces: usize,
 }
 
 impl FogRenderer {
@@ -49,6 +53,7 @@ struct Live {
     clock: FrameClock,
     fog: FogPlugin,
     profiler: brume_profiler::GpuProfiler,
+    lights: LightAtlas,
     /// Profiler frames recorded and not read yet: (fog serial, profiler frame).
     pending: Vec<(u64, u64)>,
     /// The sun atlas, when the sun casts Bevy's shadows: (cascade size, cascades).
@@ -152,10 +157,12 @@ fn start(
     .map_err(|e| e.to_string())?;
     let profiler = brume_profiler::GpuProfiler::new(&device, 64, FRAMES_IN_FLIGHT as usize)
         .map_err(|e| format!("profiler: {e}"))?;
+    let lights = LightAtlas::new(&device, FRAMES_IN_FLIGHT).map_err(|e| format!("light atlas: {e}"))?;
     Ok(Live {
         clock,
         fog,
         profiler,
+        lights,
         pending: Vec::new(),
         atlas,
         atlas_key,
@@ -178,6 +185,8 @@ pub(crate) fn fog_pass(
     )>,
     suns: Query<(Entity, &MainEntity, &ExtractedDirectionalLight)>,
     cascade_views: Query<&LightEntity>,
+    light_face_lists: Query<(&MainEntity, &PointAndSpotLightViewEntities)>,
+    face_views: Query<(&ShadowView, &ExtractedView, &LightEntity)>,
     mut extract: ResMut<FogExtract>,
     mut renderer: ResMut<FogRenderer>,
     timings: Res<crate::timings::FogTimings>,
@@ -282,9 +291,15 @@ pub(crate) fn fog_pass(
         TextureTransition { texture: color_tex, selector: None, state: TextureUses::STORAGE_READ_WRITE },
         TextureTransition { texture: depth_tex, selector: None, state: TextureUses::RESOURCE },
     ];
-    if let Some((b, ..)) = &bevy_sun {
-        let t: &wgpu::Texture = &b.directional_light_depth_texture;
-        transitions.push(TextureTransition { texture: t, selector: None, state: TextureUses::RESOURCE });
+    // Shadowed point and spot lights: their faces, in the fog's order (+x −x +y −y +z −z;
+    // Bevy's layers are +X −X +Y −Y −Z +Z), and each light's first face.
+    let (faces, first_face) = light_faces(&extract, shadow_bindings, &light_face_lists, &face_views);
+    renderer.light_shadow_faces = faces.len();
+    if let Some(b) = shadow_bindings.filter(|_| bevy_sun.is_some() || !faces.is_empty()) {
+        for t in [&b.directional_light_depth_texture, &b.point_light_depth_texture] {
+            let t: &wgpu::Texture = t;
+            transitions.push(TextureTransition { texture: t, selector: None, state: TextureUses::RESOURCE });
+        }
     }
     ctx.command_encoder().transition_resources(std::iter::empty(), transitions.into_iter());
     let shader_rw = (
@@ -310,7 +325,13 @@ pub(crate) fn fog_pass(
             return;
         }
     };
-    let shadows = FrameShadows {
+    if !faces.is_empty()
+        && live.lights.must_grow(faces.len(), faces.iter().map(|f| f.size).max().unwrap_or(1))
+    {
+        // The old atlas goes: the frames that read it must be done.
+        live.clock.wait_all();
+    }
+    let mut shadows = FrameShadows {
         cascades: bevy_sun.as_ref().map(|(_, _, c)| shadows::cascades(c)).unwrap_or_default(),
         ..Default::default()
     };
@@ -319,16 +340,6 @@ pub(crate) fn fog_pass(
         b.directional_light_depth_texture_view.as_hal::<Vulkan>().map(|v| (v.raw_handle(), *base))
     });
     let (scene, ranges) = extract.gathered.frame();
-    let mut frame = FrameInputs {
-        depth: depth_image,
-        color,
-        target: HostTarget { image: color, next_use: shader_rw },
-        sun_atlas: None,
-        light_atlas: None,
-        shadows: &shadows,
-        light_changes: LightChanges::Ranges(ranges),
-        serial,
-    };
     let mut encoder = ctx.render_device().wgpu_device().create_command_encoder(&Default::default());
     // SAFETY: the raw command buffer is recording; the fog leaves colour and depth in the
     // layouts declared above, and wgpu keeps both alive until this frame's submit is done.
@@ -336,11 +347,29 @@ pub(crate) fn fog_pass(
         encoder.as_hal_mut::<Vulkan, _, _>(|e| {
             let e = e.ok_or_else(|| "not a Vulkan encoder".to_string())?;
             let cmd = e.raw_handle();
+            let mut light_atlas = None;
+            if !faces.is_empty() {
+                let (atlas, list) =
+                    live.lights.record(cmd, &faces, serial.frame).map_err(|e| e.to_string())?;
+                light_atlas = Some(atlas);
+                shadows.lights = brume_fog::LightShadows { faces: list, first_face: first_face.clone() };
+            }
+            let mut sun_atlas = None;
             if let (Some(atlas), Some((view, base))) = (live.atlas.as_mut(), sun_view) {
-                frame.sun_atlas = Some(
+                sun_atlas = Some(
                     atlas.record(&live.device, cmd, view, base, serial.frame).map_err(|e| e.to_string())?,
                 );
             }
+            let frame = FrameInputs {
+                depth: depth_image,
+                color,
+                target: HostTarget { image: color, next_use: shader_rw },
+                sun_atlas,
+                light_atlas,
+                shadows: &shadows,
+                light_changes: LightChanges::Ranges(ranges),
+                serial,
+            };
             let mut exec = Executor::new(&live.device, cmd, Some(&mut live.profiler), "graphics");
             live.fog.record(&mut exec, scene, &frame).map_err(|e| e.to_string())
         })
@@ -362,4 +391,60 @@ pub(crate) fn fog_pass(
             renderer.last_error = Some(e);
         }
     }
+}
+
+/// The faces of every gathered light that asked for shadows and that Bevy rendered this
+/// frame, with each light slot's first face (`None`: unshadowed this frame).
+fn light_faces(
+    extract: &FogExtract,
+    bindings: Option<&ViewShadowBindings>,
+    light_views: &Query<(&MainEntity, &PointAndSpotLightViewEntities)>,
+    face_views: &Query<(&ShadowView, &ExtractedView, &LightEntity)>,
+) -> (Vec<BevyFace>, Vec<Option<u32>>) {
+    let scene = extract.gathered.scene();
+    let mut faces = Vec::new();
+    let mut first = vec![None; scene.lights.len()];
+    let Some(b) = bindings else { return (faces, first) };
+    let point_size = b.point_light_depth_texture.width();
+    let spot_size = b.directional_light_depth_texture.width();
+    for (slot, light) in scene.lights.iter().enumerate() {
+        if !light.shadows {
+            continue;
+        }
+        let Some(owner) = extract.gathered.owner(slot as u32) else { continue };
+        let Some((_, views)) = light_views.iter().find(|(m, _)| m.id() == owner) else { continue };
+        let point = matches!(light.kind, brume_fog::LightKind::Point);
+        let mut found: Vec<(usize, BevyFace)> = Vec::new();
+        for v in views.iter() {
+            let Ok((shadow, view, which)) = face_views.get(*v) else { continue };
+            let (index, size) = match which {
+                LightEntity::Point { face_index, .. } => (*face_index, point_size),
+                LightEntity::Spot { .. } => (0, spot_size),
+                LightEntity::Directional { .. } => continue,
+            };
+            let tv: &wgpu::TextureView = &shadow.depth_attachment.view;
+            // SAFETY: the handle is only copied; Bevy's shadow pass uses the view this frame.
+            let Some(raw) = (unsafe { tv.as_hal::<Vulkan>().map(|v| v.raw_handle()) }) else { continue };
+            found.push((
+                index,
+                BevyFace {
+                    view: raw,
+                    size,
+                    view_from_world: view.world_from_view.to_matrix().inverse(),
+                    clip_from_view: view.clip_from_view,
+                },
+            ));
+        }
+        let order: &[usize] = if point { &[0, 1, 2, 3, 5, 4] } else { &[0] };
+        if found.len() != order.len() {
+            continue;
+        }
+        first[slot] = Some(faces.len() as u32);
+        for want in order {
+            if let Some(i) = found.iter().position(|(k, _)| k == want) {
+                faces.push(found.swap_remove(i).1);
+            }
+        }
+    }
+    (faces, first)
 }

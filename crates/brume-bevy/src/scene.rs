@@ -112,7 +112,13 @@ pub fn spawn(
         match l.kind {
             LightKind::Point => {
                 commands.spawn((
-                    PointLight { color, intensity: lumens, range, shadow_maps_enabled: false, ..default() },
+                    PointLight {
+                        color,
+                        intensity: lumens,
+                        range,
+                        shadow_maps_enabled: l.shadows,
+                        ..default()
+                    },
                     Transform::from_translation(at),
                     marker,
                 ));
@@ -125,7 +131,7 @@ pub fn spawn(
                         range,
                         inner_angle: inner_angle_deg.to_radians(),
                         outer_angle: outer_angle_deg.to_radians(),
-                        shadow_maps_enabled: false,
+                        shadow_maps_enabled: l.shadows,
                         ..default()
                     },
                     Transform::from_translation(at).looking_to(bvec(direction), BVec3::Y),

@@ -108,6 +108,14 @@ fn bevy_app_renders_the_fog_of_the_same_scene() {
         (f.frames, f.pipelines_created(), f.last_error.clone())
     };
     let (_, warm, _) = fog(&app);
+    let faces = app
+        .app
+        .get_sub_app(bevy::render::RenderApp)
+        .expect("render app")
+        .world()
+        .resource::<brume_bevy::FogRenderer>()
+        .light_shadow_faces;
+    assert_eq!(faces, 6, "the shadowed point light's 6 cube faces from Bevy");
     let image = app.screenshot(8).expect("a screenshot");
     let (frames, after, error) = fog(&app);
     assert!(frames >= 4, "the fog was recorded into {frames} frames");

@@ -55,6 +55,10 @@ fn steady_state_gather_allocates_nothing() {
     let entities: Vec<Entity> =
         (0..LIGHTS).map(|i| world.spawn((light(i, 0.0), AtmosphereLight::default())).id()).collect();
     let mut schedule = Schedule::default();
+    // The single-threaded executor: with bevy_ecs's `multi_threaded` feature on (brume-bevy
+    // turns it on in a workspace build), the default executor allocates its own tasks each
+    // run (about 8 a frame here), which says nothing about the gather.
+    schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
     brume_ecs::add_systems(&mut schedule);
     let mut bytes = Vec::new();
     let mut run = |world: &mut World, frame: usize, bytes: &mut Vec<u8>| {
