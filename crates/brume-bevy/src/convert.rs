@@ -21,29 +21,45 @@ fn linear(c: bevy::color::Color) -> Vec3 {
     Vec3::new(l.red, l.green, l.blue)
 }
 
-/// A Bevy point light (intensity in lumens; Bevy's shader lights with lm / 4π cd) as
-/// the fog's point light, in cd per channel times `exposure`. Bevy's range window
+/// What Bevy's point and spot lights share: (colour, lumens, range m, shadow map).
+fn parts(color: bevy::color::Color, lumens: f32, range: f32, shadows: bool) -> (Vec3, f32, f32, bool) {
+    (linear(color), lumens, range, shadows)
+}
+
+/// A local light from Bevy's parts: lm / 4π cd per channel (Bevy's shader does the same for
+/// points and spots) times the linear colour and `exposure`. Bevy's range window
 /// `saturate(1 − (d²/r²)²)²` is the one the fog uses for its `range`.
+fn local(
+    kind: LightKind,
+    p: (Vec3, f32, f32, bool),
+    t: &GlobalTransform,
+    m: &AtmosphereLight,
+    e: f32,
+) -> LocalLight {
+    let (color, lumens, range, shadows) = p;
+    LocalLight {
+        kind,
+        position: vec3(t.translation()),
+        intensity: color * (lumens / (4.0 * std::f32::consts::PI) * e),
+        range: Some(range),
+        volumetric_scale: m.volumetric_scale,
+        atmosphere: true,
+        shadows,
+        dimmed_by_medium: true,
+    }
+}
+
+/// A Bevy point light as the fog's.
 pub(crate) fn point_light(
     l: &PointLight,
     t: &GlobalTransform,
     m: &AtmosphereLight,
     exposure: f32,
 ) -> LocalLight {
-    LocalLight {
-        kind: LightKind::Point,
-        position: vec3(t.translation()),
-        intensity: linear(l.color) * (l.intensity / (4.0 * std::f32::consts::PI) * exposure),
-        range: Some(l.range),
-        volumetric_scale: m.volumetric_scale,
-        atmosphere: true,
-        shadows: l.shadow_maps_enabled,
-        dimmed_by_medium: true,
-    }
+    local(LightKind::Point, parts(l.color, l.intensity, l.range, l.shadow_maps_enabled), t, m, exposure)
 }
 
-/// A Bevy spot light: as a point light (Bevy also divides by 4π), pointing along the
-/// transform's forward, with Bevy's half-angles in degrees.
+/// A Bevy spot light, pointing along the transform's forward, Bevy's half-angles in degrees.
 pub(crate) fn spot_light(
     l: &SpotLight,
     t: &GlobalTransform,
@@ -52,20 +68,12 @@ pub(crate) fn spot_light(
 ) -> LocalLight {
     let outer = l.outer_angle.clamp(0.0, std::f32::consts::FRAC_PI_2 - 1e-3);
     let inner = l.inner_angle.clamp(0.0, outer);
-    LocalLight {
-        kind: LightKind::Spot {
-            direction: vec3(t.forward().as_vec3()),
-            inner_angle_deg: inner.to_degrees(),
-            outer_angle_deg: outer.to_degrees(),
-        },
-        position: vec3(t.translation()),
-        intensity: linear(l.color) * (l.intensity / (4.0 * std::f32::consts::PI) * exposure),
-        range: Some(l.range),
-        volumetric_scale: m.volumetric_scale,
-        atmosphere: true,
-        shadows: l.shadow_maps_enabled,
-        dimmed_by_medium: true,
-    }
+    let kind = LightKind::Spot {
+        direction: vec3(t.forward().as_vec3()),
+        inner_angle_deg: inner.to_degrees(),
+        outer_angle_deg: outer.to_degrees(),
+    };
+    local(kind, parts(l.color, l.intensity, l.range, l.shadow_maps_enabled), t, m, exposure)
 }
 
 /// A Bevy directional light (illuminance in lux, shining along the transform's forward)

@@ -109,22 +109,7 @@ impl LightAtlas {
             ])?;
             self.sets[slot].push(set);
         }
-        let barrier = vk::ImageMemoryBarrier2::default()
-            .src_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
-            .src_access_mask(vk::AccessFlags2::SHADER_SAMPLED_READ | vk::AccessFlags2::SHADER_STORAGE_READ)
-            .dst_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
-            .dst_access_mask(vk::AccessFlags2::SHADER_STORAGE_WRITE)
-            .old_layout(if self.written { vk::ImageLayout::GENERAL } else { vk::ImageLayout::UNDEFINED })
-            .new_layout(vk::ImageLayout::GENERAL)
-            .image(atlas.raw())
-            .subresource_range(atlas.subresource_range());
-        let barriers = [barrier];
-        // SAFETY: cmd is recording; the atlas is ours.
-        unsafe {
-            self.device
-                .raw()
-                .cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&barriers))
-        };
+        crate::shadows::before_writes(&self.device, cmd, atlas, self.written);
         self.written = true;
         let mut out = Vec::with_capacity(faces.len());
         for (i, f) in faces.iter().enumerate() {

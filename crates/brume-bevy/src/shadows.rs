@@ -111,23 +111,7 @@ impl SunAtlas {
             (0, R::View(bevy_view, vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL)),
             (1, R::Image(&self.atlas, vk::ImageLayout::GENERAL)),
         ])?;
-        // The fog's reads of the last frame, then this frame's writes.
-        let barrier = vk::ImageMemoryBarrier2::default()
-            .src_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
-            .src_access_mask(vk::AccessFlags2::SHADER_SAMPLED_READ | vk::AccessFlags2::SHADER_STORAGE_READ)
-            .dst_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
-            .dst_access_mask(vk::AccessFlags2::SHADER_STORAGE_WRITE)
-            .old_layout(if self.written { vk::ImageLayout::GENERAL } else { vk::ImageLayout::UNDEFINED })
-            .new_layout(vk::ImageLayout::GENERAL)
-            .image(self.atlas.raw())
-            .subresource_range(self.atlas.subresource_range());
-        let barriers = [barrier];
-        // SAFETY: cmd is recording; the atlas is ours.
-        unsafe {
-            device
-                .raw()
-                .cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&barriers))
-        };
+        before_writes(device, cmd, &self.atlas, self.written);
         self.written = true;
         let push = [self.size, base_layer];
         let bytes: Vec<u8> = push.iter().flat_map(|v| v.to_ne_bytes()).collect();
@@ -147,4 +131,25 @@ impl SunAtlas {
 /// The fog's cascades from Bevy's, nearest first (at most 4).
 pub(crate) fn cascades(list: &[BevyCascade]) -> ShadowCascades {
     ShadowCascades { cascades: list.iter().take(4).map(cascade).collect() }
+}
+
+/// The barrier before a pass writes one of brume-bevy's atlases: after the fog's reads of
+/// it in the last frame (`written`), or from UNDEFINED on its first use.
+pub(crate) fn before_writes(device: &brume_vk::Device, cmd: vk::CommandBuffer, image: &Image, written: bool) {
+    let barrier = vk::ImageMemoryBarrier2::default()
+        .src_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
+        .src_access_mask(vk::AccessFlags2::SHADER_SAMPLED_READ | vk::AccessFlags2::SHADER_STORAGE_READ)
+        .dst_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
+        .dst_access_mask(vk::AccessFlags2::SHADER_STORAGE_WRITE)
+        .old_layout(if written { vk::ImageLayout::GENERAL } else { vk::ImageLayout::UNDEFINED })
+        .new_layout(vk::ImageLayout::GENERAL)
+        .image(image.raw())
+        .subresource_range(image.subresource_range());
+    let barriers = [barrier];
+    // SAFETY: cmd is recording; the image is brume-bevy's own.
+    unsafe {
+        device
+            .raw()
+            .cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&barriers))
+    };
 }

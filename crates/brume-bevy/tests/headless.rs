@@ -4,73 +4,21 @@
 //! one fog volume (assets/scenes/bevy_lamps.toml) — renders with no validation error, adds
 //! no pipeline after warm-up, and its fog (surfaces black and unlit, so the composite is S)
 //! matches `brume render` of the same file outside the lights' cores.
-use ash::vk;
 use bevy::core_pipeline::tonemapping::Tonemapping;
 use bevy::prelude::*;
 use bevy::render::render_resource::TextureFormat;
 use bevy::render::renderer::RenderDevice;
 use brume_bevy::headless::Headless;
 use brume_bevy::scene::{spawn, SpawnOptions, UNIT_EXPOSURE};
-use std::ffi::c_void;
-use std::sync::atomic::{AtomicU32, Ordering};
-use std::sync::Mutex;
 
-static ERRORS: AtomicU32 = AtomicU32::new(0);
-static MESSAGES: Mutex<Vec<String>> = Mutex::new(Vec::new());
-
-unsafe extern "system" fn on_message(
-    severity: vk::DebugUtilsMessageSeverityFlagsEXT,
-    _types: vk::DebugUtilsMessageTypeFlagsEXT,
-    data: *const vk::DebugUtilsMessengerCallbackDataEXT<'_>,
-    _user: *mut c_void,
-) -> vk::Bool32 {
-    if severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::ERROR) {
-        ERRORS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: the layer passes a valid callback-data struct for the call's duration.
-        let text = unsafe { data.as_ref() }
-            .and_then(|d| unsafe { d.message_as_c_str() })
-            .map(|m| m.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        if let Ok(mut m) = MESSAGES.lock() {
-            m.push(text);
-        }
-    }
-    vk::FALSE
-}
-
-/// Our own messenger on Bevy's instance: every messenger sees every message.
-struct Messenger {
-    loader: ash::ext::debug_utils::Instance,
-    raw: vk::DebugUtilsMessengerEXT,
-}
-
-impl Messenger {
-    fn new(device: &RenderDevice) -> Messenger {
-        // SAFETY: handles copied out of wgpu's device; the messenger is destroyed before the app.
-        unsafe {
-            let hal = device.wgpu_device().as_hal::<wgpu::hal::api::Vulkan>().expect("Vulkan");
-            let shared = hal.shared_instance();
-            let loader = ash::ext::debug_utils::Instance::new(shared.entry(), shared.raw_instance());
-            let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
-                .message_severity(
-                    vk::DebugUtilsMessageSeverityFlagsEXT::ERROR
-                        | vk::DebugUtilsMessageSeverityFlagsEXT::WARNING,
-                )
-                .message_type(
-                    vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
-                        | vk::DebugUtilsMessageTypeFlagsEXT::GENERAL,
-                )
-                .pfn_user_callback(Some(on_message));
-            let raw = loader.create_debug_utils_messenger(&info, None).expect("messenger");
-            Messenger { loader, raw }
-        }
-    }
-}
-
-impl Drop for Messenger {
-    fn drop(&mut self) {
-        // SAFETY: created above, on a live instance.
-        unsafe { self.loader.destroy_debug_utils_messenger(self.raw, None) };
+/// Brume's own messenger on Bevy's instance (wgpu only logs what validation says).
+fn messenger(device: &RenderDevice) -> brume_vk::ForeignMessenger {
+    // SAFETY: handles copied out of wgpu's device; wgpu enables VK_EXT_debug_utils with
+    // validation, and the messenger is dropped before the app.
+    unsafe {
+        let hal = device.wgpu_device().as_hal::<wgpu::hal::api::Vulkan>().expect("Vulkan");
+        let shared = hal.shared_instance();
+        brume_vk::ForeignMessenger::attach(shared.entry(), shared.raw_instance()).expect("messenger")
     }
 }
 
@@ -83,7 +31,8 @@ fn bevy_app_renders_the_fog_of_the_same_scene() {
     let scene = brume_scene::Scene::load(&scene_path()).expect("scene");
     let (w, h) = (scene.width, scene.height);
     let mut app = Headless::new(w, h, TextureFormat::Rgba16Float);
-    let messenger = Messenger::new(app.app.world().resource::<RenderDevice>());
+    let messenger = messenger(app.app.world().resource::<RenderDevice>());
+    let log = messenger.log();
     let opts = SpawnOptions {
         target: Some(app.render_target()),
         exposure: UNIT_EXPOSURE,
@@ -141,8 +90,7 @@ fn bevy_app_renders_the_fog_of_the_same_scene() {
     assert_eq!(error, None);
     assert!(after_resize >= before + 2, "fog frames after the resize: {before} -> {after_resize}");
     drop(messenger);
-    let messages = MESSAGES.lock().map(|m| m.clone()).unwrap_or_default();
-    assert_eq!(ERRORS.load(Ordering::Relaxed), 0, "validation errors: {messages:#?}");
+    assert_eq!(log.error_count(), 0, "validation errors: {:#?}", log.messages());
 
     // The fog-only composite against `brume render` of the same file (exact frames both).
     let bevy_s = brume_lab::image_io::RgbImage {

@@ -114,3 +114,40 @@ pub(crate) fn messenger_info(log: &ValidationLog) -> vk::DebugUtilsMessengerCrea
         .pfn_user_callback(Some(callback))
         .user_data(log as *const ValidationLog as *mut c_void)
 }
+
+/// A messenger of Brume's own on an engine's instance (e.g. the one wgpu made for Bevy):
+/// every messenger sees every message, so a test can count what validation reports
+/// while the engine only logs it. Needs VK_EXT_debug_utils on that instance; destroyed on
+/// drop, before the instance.
+pub struct ForeignMessenger {
+    loader: ash::ext::debug_utils::Instance,
+    raw: vk::DebugUtilsMessengerEXT,
+    log: std::sync::Arc<ValidationLog>,
+}
+
+impl ForeignMessenger {
+    /// Attaches a messenger that reports warnings and errors into a fresh [`ValidationLog`].
+    ///
+    /// # Safety
+    /// `instance` is live, was created from `entry` with VK_EXT_debug_utils enabled, and
+    /// outlives the messenger.
+    pub unsafe fn attach(entry: &ash::Entry, instance: &ash::Instance) -> crate::Result<ForeignMessenger> {
+        let log = std::sync::Arc::new(ValidationLog::default());
+        let loader = ash::ext::debug_utils::Instance::new(entry, instance);
+        // SAFETY: the caller's guarantees; the log outlives the messenger (held here).
+        let raw = unsafe { loader.create_debug_utils_messenger(&messenger_info(&log), None) }?;
+        Ok(ForeignMessenger { loader, raw, log })
+    }
+
+    /// What validation reported since the messenger was attached.
+    pub fn log(&self) -> std::sync::Arc<ValidationLog> {
+        self.log.clone()
+    }
+}
+
+impl Drop for ForeignMessenger {
+    fn drop(&mut self) {
+        // SAFETY: created in attach, on an instance that outlives it.
+        unsafe { self.loader.destroy_debug_utils_messenger(self.raw, None) };
+    }
+}

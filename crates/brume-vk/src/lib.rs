@@ -37,7 +37,7 @@ pub use ash;
 pub use ash::vk;
 pub use buffer::{Buffer, BufferDesc};
 pub use command::CommandBuffer;
-pub use debug::ValidationLog;
+pub use debug::{ForeignMessenger, ValidationLog};
 pub use descriptor::{Binding, BindingKind, DescriptorSet, Resource};
 pub use device::{Device, DeviceDesc, ForeignDeviceDesc, MemoryUsage, Queue};
 pub use error::{Error, Result};
