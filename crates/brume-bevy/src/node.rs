@@ -280,9 +280,6 @@ pub(crate) fn fog_pass(
             Err(e) => warn_once!("brume-bevy: profiler: {e}"),
         }
     }
-    if let Err(e) = live.profiler.begin_frame() {
-        warn_once!("brume-bevy: profiler: {e}");
-    }
     // wgpu's tracker puts colour in STORAGE_READ_WRITE (GENERAL) and depth in RESOURCE
     // (DEPTH_STENCIL_READ_ONLY_OPTIMAL), with the barriers from the opaque pass.
     let color_tex: &wgpu::Texture = target.main_texture();
@@ -340,6 +337,11 @@ pub(crate) fn fog_pass(
         b.directional_light_depth_texture_view.as_hal::<Vulkan>().map(|v| (v.raw_handle(), *base))
     });
     let (scene, ranges) = extract.gathered.frame();
+    // From here on the frame is recorded (or its record fails): its profiler frame opens
+    // and is always ended below.
+    if let Err(e) = live.profiler.begin_frame() {
+        warn_once!("brume-bevy: profiler: {e}");
+    }
     let mut encoder = ctx.render_device().wgpu_device().create_command_encoder(&Default::default());
     // SAFETY: the raw command buffer is recording; the fog leaves colour and depth in the
     // layouts declared above, and wgpu keeps both alive until this frame's submit is done.
