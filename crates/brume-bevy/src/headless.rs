@@ -25,6 +25,12 @@ impl Headless {
     /// An app with the fog plugin and Bevy's default plugins, and a `width`×`height`
     /// target of `format` (`Rgba16Float` keeps the linear composite).
     pub fn new(width: u32, height: u32, format: TextureFormat) -> Headless {
+        Self::with_plugin_order(width, height, format, true)
+    }
+
+    /// [`Headless::new`], with the fog plugin added before Bevy's plugins (`fog_first`, as
+    /// it must be) or after them (the mistake: the fog then stays off, saying why).
+    pub fn with_plugin_order(width: u32, height: u32, format: TextureFormat, fog_first: bool) -> Headless {
         let mut app = App::new();
         let render = RenderPlugin {
             render_creation: RenderCreation::Automatic(Box::new(WgpuSettings {
@@ -41,7 +47,11 @@ impl Headless {
         // No event loop: a test thread has none, and a headless machine no display.
         #[cfg(feature = "window")]
         let plugins = plugins.disable::<bevy::winit::WinitPlugin>();
-        app.add_plugins((BrumeFogPlugin, plugins));
+        if fog_first {
+            app.add_plugins((BrumeFogPlugin, plugins));
+        } else {
+            app.add_plugins((plugins, BrumeFogPlugin));
+        }
         let mut image = Image::new_uninit(
             Extent3d { width, height, depth_or_array_layers: 1 },
             TextureDimension::D2,

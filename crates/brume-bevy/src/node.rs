@@ -40,6 +40,11 @@ pub struct FogRenderer {
 }
 
 impl FogRenderer {
+    /// Why the fog is off, once it failed to start (it then stays off for the app's life).
+    pub fn off_reason(&self) -> Option<&str> {
+        self.failed.as_deref()
+    }
+
     /// Pipelines Brume created on Bevy's device so far (0 before the first fog frame).
     pub fn pipelines_created(&self) -> u64 {
         let live = self.live.lock().unwrap_or_else(|p| p.into_inner());

@@ -127,3 +127,35 @@ fn bevy_app_renders_the_fog_of_the_same_scene() {
     }
     assert!(stats.relative_rmse <= 0.02, "S relative RMSE {:.4} > 2%", stats.relative_rmse);
 }
+
+/// The plugin added after `DefaultPlugins` is too late to ask for the device's features:
+/// the fog stays off and says why, Bevy renders on, nothing panics, validation stays clean.
+#[test]
+fn plugin_added_after_default_plugins_leaves_the_fog_off() {
+    let scene = brume_scene::Scene::load(&scene_path()).expect("scene");
+    let mut app = Headless::with_plugin_order(160, 90, TextureFormat::Rgba16Float, false);
+    let messenger = messenger(app.app.world().resource::<RenderDevice>());
+    let log = messenger.log();
+    let opts = SpawnOptions {
+        target: Some(app.render_target()),
+        exposure: UNIT_EXPOSURE,
+        black_surfaces: false,
+        tonemapping: Tonemapping::None,
+        fog: true,
+    };
+    let world = app.app.world_mut();
+    world.resource_scope(|world, mut meshes: Mut<Assets<Mesh>>| {
+        world.resource_scope(|world, mut materials: Mut<Assets<StandardMaterial>>| {
+            spawn(&mut world.commands(), &mut meshes, &mut materials, &scene, opts);
+        });
+    });
+    world.flush();
+    assert!(app.screenshot(8).is_some(), "Bevy renders on");
+    let r = app.app.get_sub_app(bevy::render::RenderApp).expect("render app");
+    let fog = r.world().resource::<brume_bevy::FogRenderer>();
+    assert_eq!(fog.frames, 0);
+    let reason = fog.off_reason().unwrap_or_default().to_string();
+    assert!(reason.contains("before DefaultPlugins"), "off reason: {reason:?}");
+    drop(messenger);
+    assert_eq!(log.error_count(), 0, "validation errors: {:#?}", log.messages());
+}
