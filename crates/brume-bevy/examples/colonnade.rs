@@ -8,7 +8,7 @@ use bevy::core_pipeline::tonemapping::Tonemapping;
 use bevy::prelude::*;
 use bevy::render::render_resource::TextureFormat;
 use brume_bevy::headless::Headless;
-use brume_bevy::scene::{spawn, SpawnOptions, UNIT_EXPOSURE};
+use brume_bevy::scene::{SpawnOptions, UNIT_EXPOSURE};
 
 struct Args {
     path: String,
@@ -57,13 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let mut h = Headless::new(scene.width, scene.height, TextureFormat::Rgba8UnormSrgb);
     let opts = options(Some(h.render_target()), a.fog);
-    let world = h.app.world_mut();
-    world.resource_scope(|world, mut meshes: Mut<Assets<Mesh>>| {
-        world.resource_scope(|world, mut materials: Mut<Assets<StandardMaterial>>| {
-            spawn(&mut world.commands(), &mut meshes, &mut materials, &scene, opts);
-        });
-    });
-    world.flush();
+    h.spawn(&scene, opts);
     for _ in 0..a.frames.unwrap_or(4) {
         h.frame();
     }
@@ -117,7 +111,7 @@ fn spawn_scene(
     mut materials: ResMut<Assets<StandardMaterial>>,
     scene: Res<SceneToSpawn>,
 ) {
-    spawn(&mut commands, &mut meshes, &mut materials, &scene.0, options(None, scene.2));
+    brume_bevy::scene::spawn(&mut commands, &mut meshes, &mut materials, &scene.0, options(None, scene.2));
 }
 
 fn stop_after(scene: Res<SceneToSpawn>, mut n: Local<u32>, mut exit: MessageWriter<AppExit>) {

@@ -66,6 +66,19 @@ impl Headless {
         Headless { app, target }
     }
 
+    /// Spawns `scene` as Bevy entities into the app's world now (see
+    /// [`crate::scene::spawn`]); returns the camera.
+    pub fn spawn(&mut self, scene: &brume_scene::Scene, opts: crate::scene::SpawnOptions) -> Entity {
+        let world = self.app.world_mut();
+        let camera = world.resource_scope(|world, mut meshes: Mut<Assets<Mesh>>| {
+            world.resource_scope(|world, mut materials: Mut<Assets<StandardMaterial>>| {
+                crate::scene::spawn(&mut world.commands(), &mut meshes, &mut materials, scene, opts)
+            })
+        });
+        world.flush();
+        camera
+    }
+
     /// The camera's render target.
     pub fn render_target(&self) -> RenderTarget {
         RenderTarget::Image(self.target.clone().into())

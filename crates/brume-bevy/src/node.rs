@@ -61,9 +61,8 @@ struct Live {
     lights: LightAtlas,
     /// Profiler frames recorded and not read yet: (fog serial, profiler frame).
     pending: Vec<(u64, u64)>,
-    /// The sun atlas, when the sun casts Bevy's shadows: (cascade size, cascades).
+    /// The sun atlas, when the sun casts Bevy's shadows.
     atlas: Option<SunAtlas>,
-    atlas_key: Option<(u32, u32)>,
     resolution: [u32; 3],
     size: [u32; 2],
     device: Arc<brume_vk::Device>,
@@ -170,7 +169,6 @@ fn start(
         lights,
         pending: Vec::new(),
         atlas,
-        atlas_key,
         resolution: scene.settings.resolution,
         size,
         device,
@@ -249,7 +247,8 @@ pub(crate) fn fog_pass(
     let renderer = &mut *renderer;
     let mut live = renderer.live.lock().unwrap_or_else(|p| p.into_inner());
     if live.as_ref().is_some_and(|l| {
-        l.resolution != extract.gathered.scene().settings.resolution || l.atlas_key != atlas_key
+        l.resolution != extract.gathered.scene().settings.resolution
+            || l.atlas.as_ref().map(SunAtlas::key) != atlas_key
     }) {
         *live = None;
     }

@@ -95,6 +95,11 @@ impl SunAtlas {
         })
     }
 
+    /// What it was made for: (texels per cascade side, cascades).
+    pub(crate) fn key(&self) -> (u32, u32) {
+        (self.size, self.desc.tiles)
+    }
+
     /// Records the conversion of Bevy's layers `base_layer..base_layer + tiles` (seen
     /// through `bevy_view`, a 2D-array depth view in DEPTH_STENCIL_READ_ONLY_OPTIMAL) into
     /// the atlas, and returns the atlas as the fog's input.

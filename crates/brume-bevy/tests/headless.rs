@@ -9,7 +9,7 @@ use bevy::prelude::*;
 use bevy::render::render_resource::TextureFormat;
 use bevy::render::renderer::RenderDevice;
 use brume_bevy::headless::Headless;
-use brume_bevy::scene::{spawn, SpawnOptions, UNIT_EXPOSURE};
+use brume_bevy::scene::{SpawnOptions, UNIT_EXPOSURE};
 
 /// Brume's own messenger on Bevy's instance (wgpu only logs what validation says).
 fn messenger(device: &RenderDevice) -> brume_vk::ForeignMessenger {
@@ -40,14 +40,7 @@ fn bevy_app_renders_the_fog_of_the_same_scene() {
         tonemapping: Tonemapping::None,
         fog: true,
     };
-    let world = app.app.world_mut();
-    world.resource_scope(|world, mut meshes: Mut<Assets<Mesh>>| {
-        world.resource_scope(|world, mut materials: Mut<Assets<StandardMaterial>>| {
-            let mut commands = world.commands();
-            spawn(&mut commands, &mut meshes, &mut materials, &scene, opts);
-        });
-    });
-    world.flush();
+    app.spawn(&scene, opts);
     for _ in 0..3 {
         app.frame();
     }
@@ -143,13 +136,7 @@ fn plugin_added_after_default_plugins_leaves_the_fog_off() {
         tonemapping: Tonemapping::None,
         fog: true,
     };
-    let world = app.app.world_mut();
-    world.resource_scope(|world, mut meshes: Mut<Assets<Mesh>>| {
-        world.resource_scope(|world, mut materials: Mut<Assets<StandardMaterial>>| {
-            spawn(&mut world.commands(), &mut meshes, &mut materials, &scene, opts);
-        });
-    });
-    world.flush();
+    app.spawn(&scene, opts);
     assert!(app.screenshot(8).is_some(), "Bevy renders on");
     let r = app.app.get_sub_app(bevy::render::RenderApp).expect("render app");
     let fog = r.world().resource::<brume_bevy::FogRenderer>();
